@@ -1,0 +1,59 @@
+# trifuse parameters (ROS 2 parameter file). Every parameter the node declares is listed
+# here with its default; `trifuse run --params-file F` takes a file of this form.
+# Sections: `/**` applies to every node, `trifuse` (or /<ns>/trifuse) to this node and
+# overrides `/**`. An unknown name, wrong type or out-of-range value is refused.
+# Units are SI unless the name says otherwise (_dps, _c); frames are REP-103 (body x
+# forward, y left, z up; world ENU).
+/**:
+  ros__parameters:
+    # frame_id of every message (string). REP-145 default.
+    frame_id: imu_link
+    # Orientation filter (string): complementary = the seed's filter (Skula, Fig. 9).
+    filter: complementary
+    # Stamp source (string): device = board sample clock mapped to host time (jitter
+    # filtered); receive = host time at the read.
+    timestamp_source: device
+    # ADIS16350 gyro range, deg/s (int: 75, 150, 300). Must match the firmware's SENS_AVG.
+    gyro_range_dps: 300
+    # Start-up gyro offset: standstill averaging time, s (double, 0.1..3600). The seed
+    # chose 300 s from the Allan deviation; a short window is enough at start-up.
+    gyro_offset_window_s: 2.0
+    # Largest gyro rms about the mean that still counts as standstill, deg/s (0.01..100).
+    gyro_offset_max_rms_dps: 3.0
+    # Stored gyro offset, rad/s, body x y z (double[0 or 3]). Empty: measure at start-up.
+    gyro_offset_rad_s: []
+    # Gyro temperature drift from 25 degC, rad/s per degC, body x y z (seed eq. 1).
+    gyro_temp_coeff_rad_s_per_c: [0.0017453292519943296, -0.0013962634015954637, 0.0010471975511965976]
+    # Accelerometer temperature drift from 25 degC, m/s^2 per degC, body x y z (seed eq. 3).
+    accel_temp_coeff_m_s2_per_c: [0.004903325, -0.0039226600000000006, 0.0029419949999999998]
+    # Magnetometer hard-iron offset, T, body x y z (subtracted first).
+    mag_hard_iron_t: [0.0, 0.0, 0.0]
+    # Magnetometer soft-iron correction, row-major 3x3 (applied after the offset).
+    mag_soft_iron: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    # Magnetometer analogue chain (firmware/PROTOCOL.md, docs: board model):
+    # AD7706 reference, V (1.0..3.5).
+    mag_adc_vref_v: 2.5
+    # AD7706 PGA gain (int: 1, 2, 4, ..., 128).
+    mag_adc_pga_gain: 1
+    # In-amp gain in front of the ADC (1..10000).
+    mag_inamp_gain: 200.0
+    # HMC1043 bridge supply, V (1..12).
+    mag_bridge_supply_v: 5.0
+    # HMC1043 sensitivity, mV per V per gauss (0.1..10); 1.0 is an assumption, see board.md.
+    mag_sensitivity_mv_per_v_per_gauss: 1.0
+    # Complementary filter: tilt correction time constant, s (0.01..1000). The seed's gain
+    # per sample is k = dt / (tau + dt), so the filter behaves the same at any rate.
+    complementary_tilt_tau_s: 2.0
+    # Complementary filter: heading correction time constant, s (0.01..1000).
+    complementary_heading_tau_s: 4.0
+    # Magnetic declination, east positive, rad (-pi..pi). 0: yaw relative to magnetic north.
+    magnetic_declination_rad: 0.0
+    # Covariances (REP-145): diagonal variance = stddev^2.
+    # Gyro noise, rad/s (0.6 deg/s rms, ADIS16350).
+    angular_velocity_stddev: 0.0105
+    # Accelerometer noise, m/s^2 (35 mg rms, ADIS16350).
+    linear_acceleration_stddev: 0.343
+    # Magnetometer noise, T.
+    magnetic_field_stddev: 2.0e-08
+    # Orientation uncertainty of the complementary filter, rad (it has no covariance).
+    orientation_stddev: 0.01

@@ -1,0 +1,4 @@
+# A 3-vector.
+float64 x
+float64 y
+float64 z

@@ -1,0 +1,9 @@
+//! Calibration (pure): temperature drift, gyro offset at standstill, magnetometer iron.
+
+pub mod gyro_offset;
+pub mod mag_iron;
+pub mod temperature;
+
+pub use gyro_offset::{GyroOffsetEstimator, OffsetResult};
+pub use mag_iron::MagCalibration;
+pub use temperature::TempCoefficients;

@@ -1,0 +1,250 @@
+//! trifuse command line. Library errors are typed; here they get context and one exit
+//! policy: 0 on success, 1 on any error (message on stderr), 2 on bad usage (clap).
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+use trifuse::board::BoardModel;
+use trifuse::params::Params;
+use trifuse::ros::node::RosConfig;
+use trifuse::session::{self, SessionConfig};
+use trifuse::sim::{scenario, SensorModel, VirtualBoard};
+use trifuse::wire::BAUD_RATE;
+
+const NODE_NAME: &str = "trifuse";
+
+#[derive(Parser)]
+#[command(name = "trifuse", version, about = "ROS 2 driver and fusion node for the ADIS16350 + HMC1043 board")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Read a board on a serial port, publish ROS 2 topics, optionally record a bag.
+    Run {
+        /// Serial device, e.g. /dev/ttyUSB0 (or a pseudo-terminal from `trifuse sim --pty`).
+        #[arg(long)]
+        port: String,
+        /// UART baud rate (the firmware sends at 460800).
+        #[arg(long, default_value_t = BAUD_RATE)]
+        baud: u32,
+        /// ROS 2 parameter file (default: built-in defaults, as in config/trifuse.yaml).
+        #[arg(long)]
+        params_file: Option<PathBuf>,
+        /// Record an MCAP bag (rosbag2 layout) to this file.
+        #[arg(long)]
+        record: Option<PathBuf>,
+    },
+    /// The virtual board: write the byte stream a board would send.
+    Sim {
+        /// Motion scenario (see --list).
+        #[arg(long, default_value = "seed_tilt")]
+        scenario: String,
+        /// Seconds of data (default: the scenario's length).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// List the scenarios and exit.
+        #[arg(long)]
+        list: bool,
+        /// Create a pseudo-terminal and print its path.
+        #[arg(long, conflicts_with = "out")]
+        pty: bool,
+        /// Write the byte stream to this file.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Pace: 1 = real time, 0 = as fast as possible (default 1 for --pty, 0 for --out).
+        #[arg(long)]
+        speed: Option<f64>,
+        /// Noise seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Virtual board on a pseudo-terminal, the node reading it as a real port, topics
+    /// published (loopback only), a bag recorded, accuracy printed.
+    Demo {
+        /// Seconds of simulated data.
+        #[arg(long, default_value_t = 30.0)]
+        duration: f64,
+        /// Bag to record.
+        #[arg(long, default_value = "demo.mcap")]
+        record: PathBuf,
+        /// Motion scenario.
+        #[arg(long, default_value = "seed_tilt")]
+        scenario: String,
+        /// Pace of the virtual board: 1 = real time.
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+        /// Use every network interface for DDS instead of loopback only.
+        #[arg(long)]
+        all_interfaces: bool,
+        /// ROS 2 parameter file.
+        #[arg(long)]
+        params_file: Option<PathBuf>,
+    },
+}
+
+fn load_params(file: Option<&PathBuf>) -> Result<Params> {
+    let mut p = Params::default();
+    if let Some(f) = file {
+        p.load_file(f, NODE_NAME, "/").context("loading parameters")?;
+    }
+    Ok(p)
+}
+
+fn find_scenario(name: &str) -> Result<scenario::Scenario> {
+    match scenario::by_name(name) {
+        Some(s) => Ok(s),
+        None => {
+            let names: Vec<&str> = scenario::all().iter().map(|s| s.name).collect();
+            bail!("unknown scenario '{name}'; scenarios: {}", names.join(", "))
+        }
+    }
+}
+
+fn cmd_run(port: String, baud: u32, params_file: Option<PathBuf>, record: Option<PathBuf>) -> Result<()> {
+    let params = load_params(params_file.as_ref())?;
+    let ros = RosConfig::from_env(NODE_NAME)?;
+    trifuse::signals::install();
+    eprintln!("trifuse: reading {port} at {baud} baud, domain {}", ros.domain_id);
+    let s = session::run(SessionConfig {
+        port: port.clone(),
+        baud,
+        params,
+        ros: Some(ros),
+        record,
+        truth: None,
+        source_done: None,
+        quiet: Duration::from_millis(300),
+    })
+    .with_context(|| format!("session on {port}"))?;
+    let d = s.stats.decoder;
+    eprintln!(
+        "trifuse: {} frames, {} lost, {} CRC errors, {} bytes skipped",
+        d.frames_ok, d.lost_frames, d.crc_errors, d.skipped_bytes
+    );
+    Ok(())
+}
+
+fn cmd_sim(
+    scenario: String,
+    duration: Option<f64>,
+    list: bool,
+    pty: bool,
+    out: Option<PathBuf>,
+    speed: Option<f64>,
+    seed: u64,
+) -> Result<()> {
+    if list {
+        for s in scenario::all() {
+            println!("{:<18} {}", s.name, s.description);
+        }
+        return Ok(());
+    }
+    let sc = find_scenario(&scenario)?;
+    let mut vb = VirtualBoard::new(sc, SensorModel::default(), BoardModel::default(), seed);
+    let frames = VirtualBoard::frames_for(duration.unwrap_or(vb.trajectory().duration_s()));
+    trifuse::signals::install();
+    if let Some(path) = out {
+        let f = std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+        let mut w = std::io::BufWriter::new(f);
+        let n = trifuse::sim_io::stream(&mut vb, frames, speed.unwrap_or(0.0), &mut w, None)
+            .with_context(|| format!("writing {}", path.display()))?;
+        eprintln!("sim: {n} frames written to {}", path.display());
+        return Ok(());
+    }
+    if !pty {
+        bail!("give --pty or --out FILE");
+    }
+    let (mut master, slave) = serialport::TTYPort::pair().context("creating a pseudo-terminal")?;
+    let name = serialport::SerialPort::name(&slave).unwrap_or_default();
+    println!("{name}");
+    eprintln!("sim: virtual board on {name}: trifuse run --port {name}");
+    let n = trifuse::sim_io::stream(&mut vb, frames, speed.unwrap_or(1.0), &mut master, None)
+        .context("writing to the pseudo-terminal")?;
+    eprintln!("sim: {n} frames sent");
+    // Let the reader drain before the terminal disappears.
+    std::thread::sleep(Duration::from_millis(500));
+    drop(slave);
+    Ok(())
+}
+
+fn cmd_demo(
+    duration: f64,
+    record: PathBuf,
+    scenario: String,
+    speed: f64,
+    all_interfaces: bool,
+    params_file: Option<PathBuf>,
+) -> Result<()> {
+    let params = load_params(params_file.as_ref())?;
+    let sc = find_scenario(&scenario)?;
+    let (mut master, slave) = serialport::TTYPort::pair().context("creating a pseudo-terminal")?;
+    let port = serialport::SerialPort::name(&slave).context("pseudo-terminal has no name")?;
+    eprintln!("demo: virtual board '{}' on {port}, {duration} s, recording {}", sc.name, record.display());
+    trifuse::signals::install();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let done = Arc::new(AtomicBool::new(false));
+    let frames = VirtualBoard::frames_for(duration);
+    let sim_done = done.clone();
+    let sim = std::thread::spawn(move || {
+        let mut vb = VirtualBoard::new(sc, SensorModel::default(), BoardModel::default(), 1);
+        let r = trifuse::sim_io::stream(&mut vb, frames, speed, &mut master, Some(&tx));
+        sim_done.store(true, Ordering::SeqCst);
+        // Keep the terminal open until the node has drained it.
+        (r, master, slave)
+    });
+    let mut ros = RosConfig::from_env(NODE_NAME)?;
+    ros.localhost_only = !all_interfaces;
+    let result = session::run(SessionConfig {
+        port: port.clone(),
+        baud: BAUD_RATE,
+        params,
+        ros: Some(ros),
+        record: Some(record.clone()),
+        truth: Some(rx),
+        source_done: Some(done),
+        quiet: Duration::from_millis(300),
+    });
+    let (sent, _, _) = sim.join().map_err(|_| anyhow::anyhow!("virtual board thread panicked"))?;
+    let sent = sent.context("virtual board writing to the pseudo-terminal")?;
+    let s = result.with_context(|| format!("node reading {port}"))?;
+    let d = s.stats.decoder;
+    let lost = sent.saturating_sub(d.frames_ok);
+    eprintln!(
+        "demo: bag {} ({} samples; decoder: {} CRC errors, {} bytes skipped)",
+        record.display(),
+        s.samples,
+        d.crc_errors,
+        d.skipped_bytes
+    );
+    match s.rmse_deg {
+        Some((total, heading, incl)) => {
+            eprintln!("demo: heading RMSE {heading:.2} deg, inclination RMSE {incl:.2} deg over {} samples", s.scored);
+            println!("demo: {} frames, {lost} lost, orientation RMSE {total:.2} deg vs ground truth", d.frames_ok);
+        }
+        None => bail!("demo: {} frames, {lost} lost, but no orientation to score (too short?)", d.frames_ok),
+    }
+    Ok(())
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let r = match cli.cmd {
+        Cmd::Run { port, baud, params_file, record } => cmd_run(port, baud, params_file, record),
+        Cmd::Sim { scenario, duration, list, pty, out, speed, seed } => {
+            cmd_sim(scenario, duration, list, pty, out, speed, seed)
+        }
+        Cmd::Demo { duration, record, scenario, speed, all_interfaces, params_file } => {
+            cmd_demo(duration, record, scenario, speed, all_interfaces, params_file)
+        }
+    };
+    if let Err(e) = r {
+        eprintln!("trifuse: error: {e:#}");
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,406 @@
+//! Node parameters: the declared table (name, type, default, range, meaning) and the
+//! loader for ROS 2 parameter files (`node_name: {ros__parameters: {...}}`, `/**`).
+//!
+//! Rules (as rclcpp applies them): the `/**` section applies first, then the section
+//! named after the node (`trifuse`, `/trifuse` or `/<ns>/trifuse`) overrides it; other
+//! nodes' sections are ignored. Inside our sections an unknown name, a wrong type or
+//! an out-of-range value is refused with the file, the key and the reason. An integer
+//! is accepted where a double is declared (YAML writes `2` for `2.0`).
+
+use crate::board::{BoardModel, GyroRange, MagChain};
+use crate::calib::{MagCalibration, TempCoefficients};
+use crate::clock::TimestampSource;
+use crate::fusion::ComplementaryParams;
+use crate::pipeline::{GyroOffsetMode, PipelineConfig};
+use nalgebra::{Matrix3, Vector3};
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// A parameter value (the ROS 2 parameter types this node uses).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Value {
+    Bool(bool),
+    Int(i64),
+    Double(f64),
+    Str(String),
+    DoubleArray(Vec<f64>),
+}
+
+impl fmt::Display for Value {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Value::Bool(b) => write!(f, "{b}"),
+            Value::Int(i) => write!(f, "{i}"),
+            Value::Double(d) => write!(f, "{d}"),
+            Value::Str(s) => write!(f, "{s:?}"),
+            Value::DoubleArray(v) => write!(f, "{v:?}"),
+        }
+    }
+}
+
+/// Declared type and constraint of a parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Kind {
+    Bool,
+    Int { min: i64, max: i64, allowed: &'static [i64] },
+    Double { min: f64, max: f64 },
+    Str { allowed: &'static [&'static str] },
+    /// Doubles; `lens` lists the accepted lengths; each element within [min, max].
+    DoubleArray { lens: &'static [usize], min: f64, max: f64 },
+}
+
+/// One declared parameter.
+#[derive(Debug, Clone)]
+pub struct Spec {
+    pub name: &'static str,
+    pub kind: Kind,
+    pub default: Value,
+    pub description: &'static str,
+}
+
+fn d(name: &'static str, min: f64, max: f64, default: f64, description: &'static str) -> Spec {
+    Spec { name, kind: Kind::Double { min, max }, default: Value::Double(default), description }
+}
+fn arr(name: &'static str, lens: &'static [usize], lim: f64, default: Vec<f64>, description: &'static str) -> Spec {
+    Spec { name, kind: Kind::DoubleArray { lens, min: -lim, max: lim }, default: Value::DoubleArray(default), description }
+}
+
+/// Every parameter of the node. `config/trifuse.yaml` lists the same set with defaults.
+pub fn specs() -> Vec<Spec> {
+    let g = crate::sim::default_gyr_temp_coeff();
+    let a = crate::sim::default_acc_temp_coeff();
+    let chain = MagChain::default();
+    vec![
+        Spec { name: "frame_id", kind: Kind::Str { allowed: &[] }, default: Value::Str("imu_link".into()),
+            description: "frame_id of every published message (REP-145 default imu_link)" },
+        Spec { name: "filter", kind: Kind::Str { allowed: &["complementary"] }, default: Value::Str("complementary".into()),
+            description: "orientation filter: complementary (the seed's, Fig. 9)" },
+        Spec { name: "timestamp_source", kind: Kind::Str { allowed: &["device", "receive"] }, default: Value::Str("device".into()),
+            description: "stamps from the board's sample clock mapped to host time (device) or the host receive time (receive)" },
+        Spec { name: "gyro_range_dps", kind: Kind::Int { min: 75, max: 300, allowed: &[75, 150, 300] }, default: Value::Int(300),
+            description: "ADIS16350 gyro range set in SENS_AVG, deg/s: 75, 150 or 300" },
+        d("gyro_offset_window_s", 0.1, 3600.0, 2.0,
+            "standstill averaging time for the start-up gyro offset, s (the seed's Allan minimum is 300 s)"),
+        d("gyro_offset_max_rms_dps", 0.01, 100.0, 3.0,
+            "largest gyro rms about the mean that still counts as standstill, deg/s"),
+        arr("gyro_offset_rad_s", &[0, 3], 1.0, vec![],
+            "stored gyro offset, rad/s, body x y z; empty: measure at standstill on start-up"),
+        arr("gyro_temp_coeff_rad_s_per_c", &[3], 0.1, vec![g.x, g.y, g.z],
+            "gyro drift per degC from 25 degC, rad/s/degC, body x y z (seed eq. 1)"),
+        arr("accel_temp_coeff_m_s2_per_c", &[3], 1.0, vec![a.x, a.y, a.z],
+            "accelerometer drift per degC from 25 degC, m/s^2/degC, body x y z (seed eq. 3)"),
+        arr("mag_hard_iron_t", &[3], 1e-3, vec![0.0; 3], "hard-iron offset removed from the field, T, body x y z"),
+        arr("mag_soft_iron", &[9], 10.0, vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+            "soft-iron correction matrix, row-major 3x3, applied after the hard-iron offset"),
+        d("mag_adc_vref_v", 1.0, 3.5, chain.vref_v, "AD7706 reference voltage, V"),
+        Spec { name: "mag_adc_pga_gain", kind: Kind::Int { min: 1, max: 128, allowed: &[1, 2, 4, 8, 16, 32, 64, 128] },
+            default: Value::Int(chain.pga_gain as i64), description: "AD7706 PGA gain" },
+        d("mag_inamp_gain", 1.0, 10000.0, chain.inamp_gain, "instrumentation-amplifier gain before the ADC"),
+        d("mag_bridge_supply_v", 1.0, 12.0, chain.bridge_supply_v, "HMC1043 bridge supply, V"),
+        d("mag_sensitivity_mv_per_v_per_gauss", 0.1, 10.0, chain.sensitivity_mv_per_v_per_gauss,
+            "HMC1043 bridge sensitivity, mV per V of supply per gauss"),
+        d("complementary_tilt_tau_s", 0.01, 1000.0, 2.0,
+            "complementary filter: time constant of the tilt correction, s (gain k = dt/(tau+dt))"),
+        d("complementary_heading_tau_s", 0.01, 1000.0, 4.0,
+            "complementary filter: time constant of the heading correction, s"),
+        d("magnetic_declination_rad", -std::f64::consts::PI, std::f64::consts::PI, 0.0,
+            "magnetic declination, east positive, rad (0: heading relative to magnetic north)"),
+        d("angular_velocity_stddev", 0.0, 10.0, 0.0105, "gyro noise for angular_velocity_covariance, rad/s (0.6 deg/s)"),
+        d("linear_acceleration_stddev", 0.0, 100.0, 0.343, "accelerometer noise for linear_acceleration_covariance, m/s^2 (35 mg)"),
+        d("magnetic_field_stddev", 0.0, 1e-3, 2e-8, "magnetometer noise for magnetic_field_covariance, T"),
+        d("orientation_stddev", 0.0, 3.2, 0.01, "orientation uncertainty for orientation_covariance, rad"),
+    ]
+}
+
+/// Why a parameter file or value was refused.
+#[derive(Debug, Error)]
+pub enum ParamError {
+    #[error("{file}: cannot read: {source}")]
+    Read { file: PathBuf, source: std::io::Error },
+    #[error("{file}: not valid YAML: {source}")]
+    Yaml { file: PathBuf, source: serde_yaml::Error },
+    #[error("{file}: {reason}")]
+    Layout { file: PathBuf, reason: String },
+    #[error("{file}: parameter '{key}': {reason}")]
+    Value { file: PathBuf, key: String, reason: String },
+}
+
+/// Validated parameter values, every declared name present.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Params {
+    values: BTreeMap<&'static str, Value>,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params { values: specs().into_iter().map(|s| (s.name, s.default)).collect() }
+    }
+}
+
+fn check(spec: &Spec, v: &Value) -> Result<Value, String> {
+    match (&spec.kind, v) {
+        (Kind::Bool, Value::Bool(_)) => Ok(v.clone()),
+        (Kind::Int { min, max, allowed }, Value::Int(i)) => {
+            if !allowed.is_empty() && !allowed.contains(i) {
+                Err(format!("{i} is not one of {allowed:?}"))
+            } else if i < min || i > max {
+                Err(format!("{i} is outside [{min}, {max}]"))
+            } else {
+                Ok(v.clone())
+            }
+        }
+        (Kind::Double { min, max }, Value::Double(_) | Value::Int(_)) => {
+            let x = as_f64(v);
+            if !x.is_finite() || x < *min || x > *max {
+                Err(format!("{x} is outside [{min}, {max}]"))
+            } else {
+                Ok(Value::Double(x))
+            }
+        }
+        (Kind::Str { allowed }, Value::Str(s)) => {
+            if !allowed.is_empty() && !allowed.contains(&s.as_str()) {
+                Err(format!("{s:?} is not one of {allowed:?}"))
+            } else {
+                Ok(v.clone())
+            }
+        }
+        (Kind::DoubleArray { lens, min, max }, Value::DoubleArray(xs)) => {
+            if !lens.contains(&xs.len()) {
+                Err(format!("has {} elements, expected {}", xs.len(), lens.iter().map(|l| l.to_string()).collect::<Vec<_>>().join(" or ")))
+            } else if let Some(x) = xs.iter().find(|x| !x.is_finite() || **x < *min || **x > *max) {
+                Err(format!("element {x} is outside [{min}, {max}]"))
+            } else {
+                Ok(v.clone())
+            }
+        }
+        (kind, v) => Err(format!("wrong type: expected {}, got {}", kind_name(kind), value_type(v))),
+    }
+}
+
+fn as_f64(v: &Value) -> f64 {
+    match v {
+        Value::Double(x) => *x,
+        Value::Int(i) => *i as f64,
+        _ => f64::NAN,
+    }
+}
+
+fn kind_name(k: &Kind) -> &'static str {
+    match k {
+        Kind::Bool => "bool",
+        Kind::Int { .. } => "integer",
+        Kind::Double { .. } => "double",
+        Kind::Str { .. } => "string",
+        Kind::DoubleArray { .. } => "double array",
+    }
+}
+fn value_type(v: &Value) -> &'static str {
+    match v {
+        Value::Bool(_) => "bool",
+        Value::Int(_) => "integer",
+        Value::Double(_) => "double",
+        Value::Str(_) => "string",
+        Value::DoubleArray(_) => "array",
+    }
+}
+
+fn from_yaml(y: &serde_yaml::Value) -> Result<Value, String> {
+    use serde_yaml::Value as Y;
+    Ok(match y {
+        Y::Bool(b) => Value::Bool(*b),
+        Y::Number(n) if n.is_i64() => Value::Int(n.as_i64().unwrap_or_default()),
+        Y::Number(n) => Value::Double(n.as_f64().unwrap_or(f64::NAN)),
+        Y::String(s) => Value::Str(s.clone()),
+        Y::Sequence(items) => Value::DoubleArray(
+            items
+                .iter()
+                .map(|i| match i {
+                    Y::Number(n) => n.as_f64().ok_or_else(|| "array element is not a number".to_string()),
+                    other => Err(format!("array element {other:?} is not a number")),
+                })
+                .collect::<Result<_, _>>()?,
+        ),
+        Y::Null => return Err("no value".into()),
+        other => return Err(format!("unsupported value {other:?} (nested maps are not parameters)")),
+    })
+}
+
+impl Params {
+    /// Sets one parameter by name (from a file, `-p name:=value` or a remote set).
+    pub fn set(&mut self, name: &str, v: &Value) -> Result<(), String> {
+        let spec = specs().into_iter().find(|s| s.name == name).ok_or_else(|| "unknown parameter".to_string())?;
+        let checked = check(&spec, v)?;
+        self.values.insert(spec.name, checked);
+        Ok(())
+    }
+
+    pub fn get(&self, name: &str) -> Option<&Value> {
+        self.values.get(name)
+    }
+
+    /// Applies a parameter file's sections for node `node_name` in namespace `ns`.
+    pub fn load_file(&mut self, file: &Path, node_name: &str, ns: &str) -> Result<(), ParamError> {
+        let text = std::fs::read_to_string(file).map_err(|source| ParamError::Read { file: file.into(), source })?;
+        self.load_str(&text, file, node_name, ns)
+    }
+
+    pub fn load_str(&mut self, text: &str, file: &Path, node_name: &str, ns: &str) -> Result<(), ParamError> {
+        let layout = |reason: String| ParamError::Layout { file: file.into(), reason };
+        let doc: serde_yaml::Value =
+            serde_yaml::from_str(text).map_err(|source| ParamError::Yaml { file: file.into(), source })?;
+        let serde_yaml::Value::Mapping(top) = doc else {
+            return Err(layout("top level must map node names to {ros__parameters: ...}".into()));
+        };
+        let ns = ns.trim_end_matches('/');
+        let full = format!("{ns}/{node_name}");
+        let names = ["/**".to_string(), node_name.to_string(), full.clone(), full.trim_start_matches('/').to_string()];
+        // /** first, then the node's own sections, as rclcpp orders them.
+        let mut matched = false;
+        for wanted in names.iter().enumerate().filter(|(i, n)| *i == 0 || !names[..*i].contains(n)).map(|(_, n)| n) {
+            for (k, section) in &top {
+                let Some(k) = k.as_str() else {
+                    return Err(layout(format!("section name {k:?} is not a string")));
+                };
+                if k != wanted {
+                    continue;
+                }
+                matched = true;
+                let params = section
+                    .get("ros__parameters")
+                    .ok_or_else(|| layout(format!("section '{k}' has no ros__parameters")))?;
+                let serde_yaml::Value::Mapping(params) = params else {
+                    return Err(layout(format!("'{k}.ros__parameters' must be a map")));
+                };
+                for (pk, pv) in params {
+                    let key = pk.as_str().unwrap_or_default().to_string();
+                    let err = |reason: String| ParamError::Value { file: file.into(), key: key.clone(), reason };
+                    let v = from_yaml(pv).map_err(err)?;
+                    self.set(&key, &v).map_err(err)?;
+                }
+            }
+        }
+        if !matched {
+            return Err(layout(format!("no section for this node: expected '/**', '{node_name}' or '{full}'")));
+        }
+        Ok(())
+    }
+
+    fn f(&self, name: &str) -> f64 {
+        self.values.get(name).map_or(f64::NAN, as_f64)
+    }
+    fn v3(&self, name: &str) -> Vector3<f64> {
+        match self.values.get(name) {
+            Some(Value::DoubleArray(v)) if v.len() == 3 => Vector3::new(v[0], v[1], v[2]),
+            _ => Vector3::zeros(),
+        }
+    }
+    pub fn str(&self, name: &str) -> &str {
+        match self.values.get(name) {
+            Some(Value::Str(s)) => s,
+            _ => "",
+        }
+    }
+    pub fn double(&self, name: &str) -> f64 {
+        self.f(name)
+    }
+
+    /// The pipeline configuration these parameters describe.
+    pub fn pipeline_config(&self) -> PipelineConfig {
+        let soft = match self.values.get("mag_soft_iron") {
+            Some(Value::DoubleArray(v)) if v.len() == 9 => Matrix3::from_row_slice(v),
+            _ => Matrix3::identity(),
+        };
+        let gyro_offset = match self.values.get("gyro_offset_rad_s") {
+            Some(Value::DoubleArray(v)) if v.len() == 3 => GyroOffsetMode::Stored(Vector3::new(v[0], v[1], v[2])),
+            _ => GyroOffsetMode::Standstill {
+                window_s: self.f("gyro_offset_window_s"),
+                max_rms_rad_s: self.f("gyro_offset_max_rms_dps").to_radians(),
+            },
+        };
+        let range = match self.values.get("gyro_range_dps") {
+            Some(Value::Int(i)) => GyroRange::from_dps(*i).unwrap_or_default(),
+            _ => GyroRange::default(),
+        };
+        PipelineConfig {
+            board: BoardModel {
+                gyro_range: range,
+                mag_chain: MagChain {
+                    vref_v: self.f("mag_adc_vref_v"),
+                    pga_gain: self.f("mag_adc_pga_gain"),
+                    inamp_gain: self.f("mag_inamp_gain"),
+                    bridge_supply_v: self.f("mag_bridge_supply_v"),
+                    sensitivity_mv_per_v_per_gauss: self.f("mag_sensitivity_mv_per_v_per_gauss"),
+                },
+                ..BoardModel::default()
+            },
+            temp: TempCoefficients {
+                gyr_rad_s_per_c: self.v3("gyro_temp_coeff_rad_s_per_c"),
+                acc_m_s2_per_c: self.v3("accel_temp_coeff_m_s2_per_c"),
+            },
+            mag_cal: MagCalibration { hard_iron_t: self.v3("mag_hard_iron_t"), soft_iron: soft },
+            gyro_offset,
+            complementary: ComplementaryParams {
+                tilt_tau_s: self.f("complementary_tilt_tau_s"),
+                heading_tau_s: self.f("complementary_heading_tau_s"),
+                declination_rad: self.f("magnetic_declination_rad"),
+            },
+            timestamp_source: if self.str("timestamp_source") == "receive" {
+                TimestampSource::Receive
+            } else {
+                TimestampSource::Device
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load(text: &str) -> Result<Params, ParamError> {
+        let mut p = Params::default();
+        p.load_str(text, Path::new("test.yaml"), "trifuse", "/")?;
+        Ok(p)
+    }
+
+    #[test]
+    fn shipped_config_matches_declarations() {
+        let text = include_str!("../config/trifuse.yaml");
+        let p = load(text).unwrap();
+        assert_eq!(p, Params::default(), "config/trifuse.yaml must list the defaults");
+        // And it names every declared parameter, so it documents all of them.
+        for s in specs() {
+            assert!(text.contains(&format!("    {}:", s.name)), "config/trifuse.yaml lacks {}", s.name);
+        }
+    }
+
+    #[test]
+    fn node_section_overrides_wildcard() {
+        let p = load("/**:\n  ros__parameters:\n    frame_id: a\ntrifuse:\n  ros__parameters:\n    frame_id: b\nother:\n  ros__parameters:\n    junk: 1\n").unwrap();
+        assert_eq!(p.str("frame_id"), "b");
+    }
+
+    #[test]
+    fn refuses_unknown_wrong_type_and_range_with_key() {
+        let e = load("trifuse:\n  ros__parameters:\n    frame_idd: x\n").unwrap_err().to_string();
+        assert!(e.contains("test.yaml") && e.contains("frame_idd") && e.contains("unknown"), "{e}");
+        let e = load("trifuse:\n  ros__parameters:\n    complementary_tilt_tau_s: fast\n").unwrap_err().to_string();
+        assert!(e.contains("complementary_tilt_tau_s") && e.contains("wrong type"), "{e}");
+        let e = load("trifuse:\n  ros__parameters:\n    gyro_range_dps: 200\n").unwrap_err().to_string();
+        assert!(e.contains("gyro_range_dps") && e.contains("not one of"), "{e}");
+        let e = load("trifuse:\n  ros__parameters:\n    mag_soft_iron: [1, 2]\n").unwrap_err().to_string();
+        assert!(e.contains("expected 9"), "{e}");
+        let e = load("trifuse: [1\n").unwrap_err().to_string();
+        assert!(e.contains("not valid YAML"), "{e}");
+        let e = load("someone_else:\n  ros__parameters: {}\n").unwrap_err().to_string();
+        assert!(e.contains("no section for this node"), "{e}");
+    }
+
+    #[test]
+    fn int_accepted_for_double() {
+        let p = load("/**:\n  ros__parameters:\n    complementary_tilt_tau_s: 3\n").unwrap();
+        assert_eq!(p.double("complementary_tilt_tau_s"), 3.0);
+    }
+}

@@ -1,0 +1,281 @@
+//! The pipeline (pure, shared by the live port, the virtual board and replay):
+//! bytes -> frames -> SI samples -> temperature compensation -> gyro offset -> filter.
+
+use crate::board::{BoardModel, ImuSample, MagSample};
+use crate::calib::{GyroOffsetEstimator, MagCalibration, OffsetResult, TempCoefficients};
+use crate::clock::{ClockMapper, SampleTime, TimestampSource};
+use crate::fusion::{Complementary, ComplementaryParams};
+use crate::wire::{Decoder, DecoderStats, Frame, Order, StatusFlags, NOMINAL_FRAME_RATE_HZ};
+use nalgebra::{UnitQuaternion, Vector3};
+
+/// How the gyro offset is obtained.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GyroOffsetMode {
+    /// Average over a standstill window at start-up.
+    Standstill {
+        /// Averaging time, s.
+        window_s: f64,
+        /// Largest rate rms about the mean that still counts as standstill, rad/s.
+        max_rms_rad_s: f64,
+    },
+    /// A stored offset, rad/s, body frame.
+    Stored(Vector3<f64>),
+}
+
+/// Everything the pipeline needs; built from the parameter file by `params`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PipelineConfig {
+    pub board: BoardModel,
+    pub temp: TempCoefficients,
+    pub mag_cal: MagCalibration,
+    pub gyro_offset: GyroOffsetMode,
+    pub complementary: ComplementaryParams,
+    pub timestamp_source: TimestampSource,
+}
+
+impl Default for PipelineConfig {
+    fn default() -> Self {
+        PipelineConfig {
+            board: BoardModel::default(),
+            temp: TempCoefficients {
+                gyr_rad_s_per_c: crate::sim::default_gyr_temp_coeff(),
+                acc_m_s2_per_c: crate::sim::default_acc_temp_coeff(),
+            },
+            mag_cal: MagCalibration::default(),
+            gyro_offset: GyroOffsetMode::Standstill {
+                window_s: 2.0,
+                max_rms_rad_s: 3f64.to_radians(),
+            },
+            complementary: ComplementaryParams::default(),
+            timestamp_source: TimestampSource::Device,
+        }
+    }
+}
+
+/// Where the pipeline is in its start-up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// Averaging the gyro offset; no orientation yet.
+    Calibrating,
+    /// Publishing orientation.
+    Running,
+}
+
+/// One processed sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Output {
+    /// Unwrapped frame counter.
+    pub seq: u64,
+    pub time: SampleTime,
+    /// The raw frame.
+    pub frame: Frame,
+    /// Compensated inertial sample (gyro offset and temperature drift removed).
+    pub imu: ImuSample,
+    /// A new, calibrated magnetometer sample, if this frame completed one.
+    pub mag: Option<MagSample>,
+    /// Body-to-ENU orientation, once running.
+    pub orientation: Option<UnitQuaternion<f64>>,
+    pub phase: Phase,
+}
+
+/// Counters beyond the decoder's.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PipelineStats {
+    pub decoder: DecoderStats,
+    /// Frames dropped as duplicates or late.
+    pub stale_frames: u64,
+    /// Board restarts seen (counter restarted).
+    pub restarts: u64,
+    /// Magnetometer samples used.
+    pub mag_samples: u64,
+    /// Standstill windows refused because the board moved.
+    pub offset_windows_moved: u64,
+}
+
+pub struct Pipeline {
+    cfg: PipelineConfig,
+    decoder: Decoder,
+    clock: ClockMapper,
+    offset_est: Option<GyroOffsetEstimator>,
+    gyro_offset: Option<Vector3<f64>>,
+    filter: Complementary,
+    last_mag_counter: Option<u8>,
+    last_mag_device_s: f64,
+    /// Sums of accelerometer and field over the standstill window, for the initial attitude.
+    init_acc: Vector3<f64>,
+    init_mag: (Vector3<f64>, u32),
+    stats: PipelineStats,
+}
+
+impl Pipeline {
+    pub fn new(cfg: PipelineConfig) -> Self {
+        let (offset_est, gyro_offset) = match cfg.gyro_offset {
+            GyroOffsetMode::Standstill { window_s, max_rms_rad_s } => (
+                Some(GyroOffsetEstimator::new(window_s, NOMINAL_FRAME_RATE_HZ, max_rms_rad_s)),
+                None,
+            ),
+            GyroOffsetMode::Stored(o) => (None, Some(o)),
+        };
+        Pipeline {
+            decoder: Decoder::new(),
+            clock: ClockMapper::new(cfg.timestamp_source, 500.0),
+            offset_est,
+            gyro_offset,
+            filter: Complementary::new(cfg.complementary),
+            last_mag_counter: None,
+            last_mag_device_s: 0.0,
+            init_acc: Vector3::zeros(),
+            init_mag: (Vector3::zeros(), 0),
+            stats: PipelineStats::default(),
+            cfg,
+        }
+    }
+
+    pub fn config(&self) -> &PipelineConfig {
+        &self.cfg
+    }
+
+    pub fn stats(&self) -> PipelineStats {
+        PipelineStats {
+            decoder: self.decoder.stats(),
+            ..self.stats
+        }
+    }
+
+    /// Current gyro offset, rad/s, once known.
+    pub fn gyro_offset(&self) -> Option<Vector3<f64>> {
+        self.gyro_offset
+    }
+
+    /// Feeds bytes read at host time `receive_s`; calls `out` for each new sample.
+    pub fn push_bytes(&mut self, bytes: &[u8], receive_s: f64, out: &mut impl FnMut(&Output)) {
+        // Decoded frames borrow the decoder; collect them first (at most a few per read).
+        let mut frames: [Option<crate::wire::Decoded>; 64] = [None; 64];
+        let mut rest = bytes;
+        while !rest.is_empty() {
+            // Feed in slices that cannot complete more than 64 frames.
+            let take = rest.len().min(64 * crate::wire::WIRE_FRAME_LEN);
+            let (now, later) = rest.split_at(take);
+            rest = later;
+            let mut n = 0;
+            for d in self.decoder.push(now) {
+                frames[n] = Some(d);
+                n += 1;
+            }
+            for d in frames.iter_mut().take(n) {
+                if let Some(d) = d.take() {
+                    match d.order {
+                        Order::Stale => self.stats.stale_frames += 1,
+                        Order::Restart => {
+                            self.stats.restarts += 1;
+                            self.clock.reset();
+                            self.last_mag_counter = None;
+                            out(&self.process(d.seq, &d.frame, receive_s));
+                        }
+                        _ => out(&self.process(d.seq, &d.frame, receive_s)),
+                    }
+                }
+            }
+        }
+    }
+
+    /// One in-order frame.
+    pub fn process(&mut self, seq: u64, frame: &Frame, receive_s: f64) -> Output {
+        let time = self.clock.map(frame.sample_clock, receive_s);
+        let raw = self.cfg.board.imu(frame);
+        let (gyr, acc) = self.cfg.temp.apply(&raw.gyr_rad_s, &raw.acc_m_s2, raw.temp_c);
+
+        let new_mag = frame.status.has(StatusFlags::MAG_VALID)
+            && self.last_mag_counter != Some(frame.mag_counter);
+        let mag = new_mag.then(|| {
+            self.last_mag_counter = Some(frame.mag_counter);
+            self.stats.mag_samples += 1;
+            let m = self.cfg.board.mag(frame);
+            MagSample { mag_t: self.cfg.mag_cal.apply(&m.mag_t), ..m }
+        });
+
+        if self.gyro_offset.is_none() {
+            if let Some(est) = self.offset_est.as_mut() {
+                self.init_acc += acc;
+                if let Some(m) = &mag {
+                    self.init_mag.0 += m.mag_t;
+                    self.init_mag.1 += 1;
+                }
+                match est.push(&gyr) {
+                    OffsetResult::Done(o) => {
+                        self.gyro_offset = Some(o);
+                        let m = (self.init_mag.1 > 0).then(|| self.init_mag.0 / f64::from(self.init_mag.1));
+                        // Direction only matters, so the sum serves as well as the mean.
+                        self.filter.initialise(&self.init_acc, m.as_ref());
+                    }
+                    OffsetResult::Moved(_) => {
+                        self.stats.offset_windows_moved += 1;
+                        self.init_acc = Vector3::zeros();
+                        self.init_mag = (Vector3::zeros(), 0);
+                    }
+                    OffsetResult::Pending => {}
+                }
+            }
+        }
+        let imu = ImuSample {
+            gyr_rad_s: gyr - self.gyro_offset.unwrap_or_else(Vector3::zeros),
+            acc_m_s2: acc,
+            ..raw
+        };
+        let phase = if self.gyro_offset.is_some() { Phase::Running } else { Phase::Calibrating };
+        let mut orientation = None;
+        if phase == Phase::Running {
+            let dt = time.dt_s.clamp(0.0, 0.1);
+            self.filter.update_imu(&imu.gyr_rad_s, &imu.acc_m_s2, dt);
+            if let Some(m) = &mag {
+                let dt_mag = (time.device_s - self.last_mag_device_s).clamp(0.0, 1.0);
+                self.filter.update_mag(&m.mag_t, dt_mag);
+            }
+            orientation = self.filter.orientation();
+        }
+        if mag.is_some() {
+            self.last_mag_device_s = time.device_s;
+        }
+        Output { seq, time, frame: *frame, imu, mag, orientation, phase }
+    }
+
+    /// Restart the filter (the gyro offset is kept).
+    pub fn reset_filter(&mut self) {
+        self.filter.reset();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::{errors, Rmse};
+    use crate::sim::{scenario, SensorModel, VirtualBoard};
+    use crate::wire::encode_frame;
+
+    #[test]
+    fn seed_tilt_scenario_beats_the_seed() {
+        let mut vb = VirtualBoard::new(
+            scenario::by_name("seed_tilt").unwrap(),
+            SensorModel::default(),
+            BoardModel::default(),
+            42,
+        );
+        let mut p = Pipeline::new(PipelineConfig::default());
+        let mut rmse = Rmse::default();
+        let n = VirtualBoard::frames_for(vb.trajectory().duration_s());
+        for _ in 0..n {
+            let sf = vb.next_frame();
+            let bytes = encode_frame(&sf.frame);
+            p.push_bytes(&bytes, sf.t_s + 0.001, &mut |o| {
+                if let Some(q) = o.orientation {
+                    rmse.push(errors(&q, &sf.truth));
+                }
+            });
+        }
+        let (total, _, _) = rmse.degrees().unwrap();
+        assert!(rmse.count() > n - 3000);
+        eprintln!("seed_tilt complementary RMSE {total:.3} deg");
+        assert!(total < 2.0, "RMSE {total} deg");
+        assert_eq!(p.stats().decoder.frames_ok, n);
+    }
+}

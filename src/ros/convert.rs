@@ -1,0 +1,66 @@
+//! Pipeline output -> ROS messages (REP-145 conventions).
+
+use super::msgs::{Header, Imu, MagneticField, Quaternion, Time, Vector3};
+use crate::params::Params;
+use crate::pipeline::Output;
+
+/// What the conversion needs from the parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MessageConfig {
+    pub frame_id: String,
+    pub angular_velocity_stddev: f64,
+    pub linear_acceleration_stddev: f64,
+    pub magnetic_field_stddev: f64,
+    pub orientation_stddev: f64,
+}
+
+impl MessageConfig {
+    pub fn from_params(p: &Params) -> Self {
+        MessageConfig {
+            frame_id: p.str("frame_id").to_string(),
+            angular_velocity_stddev: p.double("angular_velocity_stddev"),
+            linear_acceleration_stddev: p.double("linear_acceleration_stddev"),
+            magnetic_field_stddev: p.double("magnetic_field_stddev"),
+            orientation_stddev: p.double("orientation_stddev"),
+        }
+    }
+}
+
+fn diag(stddev: f64) -> [f64; 9] {
+    let v = stddev * stddev;
+    [v, 0.0, 0.0, 0.0, v, 0.0, 0.0, 0.0, v]
+}
+
+/// The messages of one sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Messages {
+    pub imu_raw: Imu,
+    pub imu: Option<Imu>,
+    pub mag: Option<MagneticField>,
+}
+
+pub fn messages(o: &Output, c: &MessageConfig) -> Messages {
+    let header = Header { stamp: Time::from_secs_f64(o.time.stamp_s), frame_id: c.frame_id.clone() };
+    let mut not_reported = [0.0; 9];
+    not_reported[0] = -1.0;
+    let imu_raw = Imu {
+        header: header.clone(),
+        orientation: Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 0.0 },
+        orientation_covariance: not_reported,
+        angular_velocity: o.imu.gyr_rad_s.into(),
+        angular_velocity_covariance: diag(c.angular_velocity_stddev),
+        linear_acceleration: o.imu.acc_m_s2.into(),
+        linear_acceleration_covariance: diag(c.linear_acceleration_stddev),
+    };
+    let imu = o.orientation.map(|q| Imu {
+        orientation: q.into(),
+        orientation_covariance: diag(c.orientation_stddev),
+        ..imu_raw.clone()
+    });
+    let mag = o.mag.map(|m| MagneticField {
+        header,
+        magnetic_field: Vector3::from(m.mag_t),
+        magnetic_field_covariance: diag(c.magnetic_field_stddev),
+    });
+    Messages { imu_raw, imu, mag }
+}

@@ -1,0 +1,5 @@
+//! The ROS 2 edge: messages, conversion from pipeline outputs, and the DDS node.
+
+pub mod convert;
+pub mod msgs;
+pub mod node;

@@ -1,0 +1,205 @@
+//! ROS 2 message types as serde structs (fields in .msg order, see `msg_mapping/msg/`),
+//! their `ros2msg` schema text, and CDR encoding identical to what DDS sends.
+
+use serde::{Deserialize, Serialize};
+
+macro_rules! msg_text {
+    ($pkg:literal, $name:literal) => {
+        include_str!(concat!("../../msg_mapping/msg/", $pkg, "/", $name, ".msg"))
+    };
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct Time {
+    pub sec: i32,
+    pub nanosec: u32,
+}
+
+impl Time {
+    /// From seconds; negative or huge values saturate (stamps are host times, so positive).
+    pub fn from_secs_f64(t: f64) -> Self {
+        let t = if t.is_finite() { t.clamp(0.0, f64::from(i32::MAX)) } else { 0.0 };
+        let mut sec = t.floor();
+        let mut ns = ((t - sec) * 1e9).round();
+        if ns >= 1e9 {
+            sec += 1.0;
+            ns -= 1e9;
+        }
+        Time { sec: sec as i32, nanosec: ns as u32 }
+    }
+    pub fn as_nanos(&self) -> u64 {
+        (self.sec.max(0) as u64) * 1_000_000_000 + u64::from(self.nanosec)
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct Header {
+    pub stamp: Time,
+    pub frame_id: String,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Quaternion {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    pub w: f64,
+}
+
+impl Default for Quaternion {
+    fn default() -> Self {
+        Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct Vector3 {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+
+impl From<nalgebra::Vector3<f64>> for Vector3 {
+    fn from(v: nalgebra::Vector3<f64>) -> Self {
+        Vector3 { x: v.x, y: v.y, z: v.z }
+    }
+}
+impl From<nalgebra::UnitQuaternion<f64>> for Quaternion {
+    fn from(q: nalgebra::UnitQuaternion<f64>) -> Self {
+        Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Imu {
+    pub header: Header,
+    pub orientation: Quaternion,
+    pub orientation_covariance: [f64; 9],
+    pub angular_velocity: Vector3,
+    pub angular_velocity_covariance: [f64; 9],
+    pub linear_acceleration: Vector3,
+    pub linear_acceleration_covariance: [f64; 9],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct MagneticField {
+    pub header: Header,
+    pub magnetic_field: Vector3,
+    pub magnetic_field_covariance: [f64; 9],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct QuaternionStamped {
+    pub header: Header,
+    pub quaternion: Quaternion,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct SerialChunk {
+    pub header: Header,
+    pub data: Vec<u8>,
+}
+
+impl ros2_client::Message for Imu {}
+impl ros2_client::Message for MagneticField {}
+impl ros2_client::Message for QuaternionStamped {}
+impl ros2_client::Message for SerialChunk {}
+
+/// A message type's names and schema.
+pub trait RosType {
+    /// `pkg`, `Type`.
+    const NAME: (&'static str, &'static str);
+    /// The .msg text of the type followed by its dependencies (rosbag2 `ros2msg` layout).
+    fn schema() -> String;
+    /// `pkg/msg/Type`.
+    fn type_name() -> String {
+        format!("{}/msg/{}", Self::NAME.0, Self::NAME.1)
+    }
+}
+
+const TIME: (&str, &str) = ("builtin_interfaces/Time", msg_text!("builtin_interfaces", "Time"));
+const HEADER: (&str, &str) = ("std_msgs/Header", msg_text!("std_msgs", "Header"));
+const QUAT: (&str, &str) = ("geometry_msgs/Quaternion", msg_text!("geometry_msgs", "Quaternion"));
+const VEC3: (&str, &str) = ("geometry_msgs/Vector3", msg_text!("geometry_msgs", "Vector3"));
+
+fn schema(main: &str, deps: &[(&str, &str)]) -> String {
+    let mut s = main.to_string();
+    for (name, text) in deps {
+        s.push_str(&"=".repeat(80));
+        s.push_str(&format!("\nMSG: {name}\n{text}"));
+    }
+    s
+}
+
+impl RosType for Imu {
+    const NAME: (&'static str, &'static str) = ("sensor_msgs", "Imu");
+    fn schema() -> String {
+        schema(msg_text!("sensor_msgs", "Imu"), &[HEADER, TIME, QUAT, VEC3])
+    }
+}
+impl RosType for MagneticField {
+    const NAME: (&'static str, &'static str) = ("sensor_msgs", "MagneticField");
+    fn schema() -> String {
+        schema(msg_text!("sensor_msgs", "MagneticField"), &[HEADER, TIME, VEC3])
+    }
+}
+impl RosType for QuaternionStamped {
+    const NAME: (&'static str, &'static str) = ("geometry_msgs", "QuaternionStamped");
+    fn schema() -> String {
+        schema(msg_text!("geometry_msgs", "QuaternionStamped"), &[HEADER, TIME, QUAT])
+    }
+}
+impl RosType for SerialChunk {
+    const NAME: (&'static str, &'static str) = ("trifuse_msgs", "SerialChunk");
+    fn schema() -> String {
+        schema(msg_text!("trifuse_msgs", "SerialChunk"), &[HEADER, TIME])
+    }
+}
+
+/// CDR (little endian) with the 4-byte encapsulation header, as RustDDS puts it on the wire.
+pub fn to_cdr<T: Serialize>(msg: &T) -> Result<Vec<u8>, cdr_encoding::Error> {
+    let mut out = vec![0x00, 0x01, 0x00, 0x00];
+    cdr_encoding::to_writer::<T, byteorder::LittleEndian, _>(&mut out, msg)?;
+    Ok(out)
+}
+
+/// Inverse of [`to_cdr`] (replay, tests).
+pub fn from_cdr<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, cdr_encoding::Error> {
+    if bytes.len() < 4 || bytes[..2] != [0x00, 0x01] {
+        return Err(cdr_encoding::Error::Message("not little-endian CDR (encapsulation header)".into()));
+    }
+    cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(&bytes[4..]).map(|(v, _)| v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn imu_cdr_layout() {
+        let m = Imu {
+            header: Header { stamp: Time { sec: 1, nanosec: 2 }, frame_id: "imu_link".into() },
+            ..Imu::default()
+        };
+        let b = to_cdr(&m).unwrap();
+        // Alignment counts from the body, after the 4-byte encapsulation: stamp 8, string
+        // length 4, "imu_link\0" 9 = 21, padded to 24; then 4 + 9 + 3 + 9 + 3 + 9 = 37 doubles.
+        assert_eq!(b.len(), 4 + 24 + 37 * 8);
+        assert_eq!(&b[4..12], &[1, 0, 0, 0, 2, 0, 0, 0]);
+        assert_eq!(from_cdr::<Imu>(&b).unwrap(), m);
+    }
+
+    #[test]
+    fn schema_lists_dependencies() {
+        let s = Imu::schema();
+        assert!(s.starts_with("# Inertial"));
+        assert!(s.contains(&format!("{}\nMSG: std_msgs/Header\n", "=".repeat(80))));
+        assert_eq!(Imu::type_name(), "sensor_msgs/msg/Imu");
+    }
+
+    #[test]
+    fn time_rounding() {
+        assert_eq!(Time::from_secs_f64(1.9999999999), Time { sec: 2, nanosec: 0 });
+        assert_eq!(Time::from_secs_f64(-3.0), Time { sec: 0, nanosec: 0 });
+    }
+}

@@ -1,0 +1,179 @@
+//! The virtual board: frames a real board would send for a motion scenario, with the
+//! sensor errors of [`SensorModel`], and the true orientation for each frame.
+//! Pure: the edges decide where the bytes go (pseudo-terminal, file, pipeline).
+
+mod rng;
+pub mod scenario;
+mod sensor_model;
+
+pub use rng::Rng;
+pub use scenario::{Scenario, Trajectory, TrueState};
+pub use sensor_model::{default_acc_temp_coeff, default_gyr_temp_coeff, SensorModel};
+
+use crate::board::{adis16350, BoardModel};
+use crate::wire::{Frame, MagPhases, StatusFlags, NOMINAL_FRAME_RATE_HZ, SAMPLE_CLOCK_HZ};
+use nalgebra::{UnitQuaternion, Vector3};
+
+/// Frames per magnetometer sample: six AD7706 conversions with settling take about 40 ms
+/// (board.md section 3), so the board completes one every 33 frames (24.8 Hz).
+pub const FRAMES_PER_MAG: u64 = 33;
+
+/// Gravity vector in ENU, m/s^2.
+const GRAVITY_WORLD: Vector3<f64> = Vector3::new(0.0, 0.0, -adis16350::STANDARD_GRAVITY_M_S2);
+
+/// What the virtual board produced for one sample period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimFrame {
+    pub frame: Frame,
+    /// Frame index since start (not wrapped).
+    pub index: u64,
+    /// True time of the sample, s since start.
+    pub t_s: f64,
+    /// True body-to-world (ENU) orientation at the sample.
+    pub truth: UnitQuaternion<f64>,
+}
+
+/// The virtual board.
+#[derive(Debug, Clone)]
+pub struct VirtualBoard {
+    trajectory: Trajectory,
+    model: SensorModel,
+    board: BoardModel,
+    rng: Rng,
+    index: u64,
+    gyr_walk: Vector3<f64>,
+    mag_counter: u8,
+    mag: Option<MagPhases>,
+}
+
+impl VirtualBoard {
+    pub fn new(scenario: Scenario, model: SensorModel, board: BoardModel, seed: u64) -> Self {
+        VirtualBoard {
+            trajectory: Trajectory::new(scenario),
+            model,
+            board,
+            rng: Rng::new(seed),
+            index: 0,
+            gyr_walk: Vector3::zeros(),
+            mag_counter: 0,
+            mag: None,
+        }
+    }
+
+    pub fn trajectory(&self) -> &Trajectory {
+        &self.trajectory
+    }
+
+    /// Frames needed to cover `duration_s`.
+    pub fn frames_for(duration_s: f64) -> u64 {
+        (duration_s * NOMINAL_FRAME_RATE_HZ).round() as u64
+    }
+
+    fn noise3(&mut self, sigma: f64) -> Vector3<f64> {
+        Vector3::new(self.rng.normal(), self.rng.normal(), self.rng.normal()) * sigma
+    }
+
+    /// Produces the next frame.
+    pub fn next_frame(&mut self) -> SimFrame {
+        let dt = 1.0 / NOMINAL_FRAME_RATE_HZ;
+        let k = self.index;
+        let t = k as f64 * dt;
+        let st = self.trajectory.state(t);
+        let m = self.model.clone();
+        let dtemp = st.temp_c - 25.0;
+        let q = st.q_body_to_world;
+        // Sensor axes from body axes: the inverse of the mapping the host applies.
+        let to_imu = self.board.axes.imu_to_body.transpose();
+        let to_mag = self.board.axes.mag_to_body.transpose();
+
+        let walk = self.noise3(m.gyr_bias_walk_rad_s_sqrt_s * dt.sqrt());
+        self.gyr_walk += walk;
+        let gyr = to_imu * st.gyr_rad_s
+            + m.gyr_bias_rad_s
+            + self.gyr_walk
+            + m.gyr_temp_coeff_rad_s_per_c * dtemp
+            + self.noise3(m.gyr_noise_rad_s);
+        let f_world = st.lin_acc_world_m_s2 - GRAVITY_WORLD;
+        let acc = to_imu * (q.inverse() * f_world)
+            + m.acc_bias_m_s2
+            + m.acc_temp_coeff_m_s2_per_c * dtemp
+            + self.noise3(m.acc_noise_m_s2);
+
+        if k % FRAMES_PER_MAG == FRAMES_PER_MAG - 1 {
+            let chain = self.board.mag_chain;
+            let b_world = m.earth_field_world_t + st.mag_dist_world_t;
+            let b_sensor = m.soft_iron * (to_mag * (q.inverse() * b_world)) + m.hard_iron_t;
+            let offset = m.mag_offset_v + m.mag_offset_temp_v_per_c * dtemp;
+            let mut p = MagPhases::default();
+            for i in 0..3 {
+                let h = (b_sensor[i] + self.rng.normal() * m.mag_noise_t) * chain.v_per_tesla();
+                p.set[i] = chain.code(offset[i] + h);
+                p.reset[i] = chain.code(offset[i] - h);
+            }
+            self.mag = Some(p);
+            self.mag_counter = self.mag_counter.wrapping_add(1);
+        }
+
+        let mut status = StatusFlags::ADIS_READY;
+        // The mag fields stay zero until the first complete SET/RESET cycle.
+        if self.mag.is_some() {
+            status |= StatusFlags::MAG_VALID;
+        }
+        let range = self.board.gyro_range;
+        let ticks = t * f64::from(SAMPLE_CLOCK_HZ) * (1.0 + m.clock_ppm * 1e-6);
+        let frame = Frame {
+            status: StatusFlags(status),
+            counter: k as u16,
+            sample_clock: (ticks.round() as u64 & 0xFFFF_FFFF) as u32,
+            gyro_words: [0, 1, 2].map(|i| adis16350::gyro_word(gyr[i], range)),
+            accel_words: [0, 1, 2].map(|i| adis16350::accel_word(acc[i])),
+            temp_word: adis16350::temp_word(st.temp_c),
+            diag_stat: 0,
+            mag_counter: self.mag_counter,
+            mag: self.mag.unwrap_or_default(),
+        };
+        self.index += 1;
+        SimFrame {
+            frame,
+            index: k,
+            t_s: t,
+            truth: q,
+        }
+    }
+}
+
+impl Iterator for VirtualBoard {
+    type Item = SimFrame;
+    fn next(&mut self) -> Option<SimFrame> {
+        Some(self.next_frame())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn level_board_reads_one_g_up_and_field_north() {
+        let mut model = SensorModel::default();
+        model.gyr_noise_rad_s = 0.0;
+        model.acc_noise_m_s2 = 0.0;
+        model.acc_bias_m_s2 = Vector3::zeros();
+        model.acc_temp_coeff_m_s2_per_c = Vector3::zeros();
+        model.mag_noise_t = 0.0;
+        let sc = scenario::by_name("temperature_ramp").unwrap();
+        let board = BoardModel::default();
+        let mut vb = VirtualBoard::new(sc, model, board, 1);
+        let frames: Vec<SimFrame> = (0..40).map(|_| vb.next_frame()).collect();
+        let f = frames.last().unwrap().frame;
+        let imu = board.imu(&f);
+        assert!((imu.acc_m_s2.z - 9.80665).abs() < 0.03);
+        assert!(imu.acc_m_s2.xy().norm() < 0.03);
+        let mag = board.mag(&f);
+        // Level, yaw 0 (x east): the horizontal field points along body +y (north).
+        assert!((mag.mag_t.y - 49e-6 * 65f64.to_radians().cos()).abs() < 2e-8);
+        assert!(mag.mag_t.x.abs() < 2e-8);
+        assert_eq!(f.mag_counter, 1);
+        assert_eq!(frames[1].frame.sample_clock - frames[0].frame.sample_clock, 2250);
+    }
+}
