@@ -13,11 +13,21 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum BagError {
     #[error("{file}: cannot create: {source}")]
-    Create { file: PathBuf, source: std::io::Error },
+    Create {
+        file: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{file}: {source}")]
-    Mcap { file: PathBuf, source: mcap::McapError },
+    Mcap {
+        file: PathBuf,
+        source: mcap::McapError,
+    },
     #[error("{file}: CDR encoding of {topic}: {source}")]
-    Cdr { file: PathBuf, topic: String, source: cdr_encoding::Error },
+    Cdr {
+        file: PathBuf,
+        topic: String,
+        source: cdr_encoding::Error,
+    },
     #[error("{file}: topic {topic} was not added")]
     UnknownTopic { file: PathBuf, topic: String },
 }
@@ -35,49 +45,103 @@ pub struct BagWriter {
 
 impl BagWriter {
     pub fn create(path: &Path) -> Result<Self, BagError> {
-        let f = File::create(path).map_err(|source| BagError::Create { file: path.into(), source })?;
+        let f = File::create(path).map_err(|source| BagError::Create {
+            file: path.into(),
+            source,
+        })?;
         let writer = WriteOptions::new()
             .profile("ros2")
             .library("trifuse")
             .compression(Some(mcap::Compression::Zstd))
             .chunk_size(Some(256 * 1024))
             .create(BufWriter::new(f))
-            .map_err(|source| BagError::Mcap { file: path.into(), source })?;
-        Ok(BagWriter { file: path.into(), writer: Some(writer), channels: BTreeMap::new(), sequence: 0 })
+            .map_err(|source| BagError::Mcap {
+                file: path.into(),
+                source,
+            })?;
+        Ok(BagWriter {
+            file: path.into(),
+            writer: Some(writer),
+            channels: BTreeMap::new(),
+            sequence: 0,
+        })
     }
 
     fn mcap_err(&self, source: mcap::McapError) -> BagError {
-        BagError::Mcap { file: self.file.clone(), source }
+        BagError::Mcap {
+            file: self.file.clone(),
+            source,
+        }
     }
 
     /// Declares `topic` carrying `T`.
     pub fn add_topic<T: RosType>(&mut self, topic: &str) -> Result<(), BagError> {
         let file = self.file.clone();
-        let w = self.writer.as_mut().ok_or_else(|| BagError::UnknownTopic { file: file.clone(), topic: topic.into() })?;
+        let w = self.writer.as_mut().ok_or_else(|| BagError::UnknownTopic {
+            file: file.clone(),
+            topic: topic.into(),
+        })?;
         let schema = w.add_schema(&T::type_name(), "ros2msg", T::schema().as_bytes());
-        let schema = schema.map_err(|source| BagError::Mcap { file: file.clone(), source })?;
-        let meta = BTreeMap::from([("offered_qos_profiles".to_string(), SENSOR_DATA_QOS_YAML.to_string())]);
-        let ch = w.add_channel(schema, topic, "cdr", &meta).map_err(|source| BagError::Mcap { file, source })?;
+        let schema = schema.map_err(|source| BagError::Mcap {
+            file: file.clone(),
+            source,
+        })?;
+        let meta = BTreeMap::from([(
+            "offered_qos_profiles".to_string(),
+            SENSOR_DATA_QOS_YAML.to_string(),
+        )]);
+        let ch = w
+            .add_channel(schema, topic, "cdr", &meta)
+            .map_err(|source| BagError::Mcap { file, source })?;
         self.channels.insert(topic.to_string(), ch);
         Ok(())
     }
 
     /// Writes one message; `log_time_ns` = receive time, `publish_time_ns` = header stamp.
-    pub fn write<T: Serialize>(&mut self, topic: &str, msg: &T, log_time_ns: u64, publish_time_ns: u64) -> Result<(), BagError> {
-        let data = to_cdr(msg).map_err(|source| BagError::Cdr { file: self.file.clone(), topic: topic.into(), source })?;
+    pub fn write<T: Serialize>(
+        &mut self,
+        topic: &str,
+        msg: &T,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+    ) -> Result<(), BagError> {
+        let data = to_cdr(msg).map_err(|source| BagError::Cdr {
+            file: self.file.clone(),
+            topic: topic.into(),
+            source,
+        })?;
         self.write_cdr(topic, &data, log_time_ns, publish_time_ns)
     }
 
     /// Writes already-encoded CDR bytes.
-    pub fn write_cdr(&mut self, topic: &str, data: &[u8], log_time_ns: u64, publish_time_ns: u64) -> Result<(), BagError> {
+    pub fn write_cdr(
+        &mut self,
+        topic: &str,
+        data: &[u8],
+        log_time_ns: u64,
+        publish_time_ns: u64,
+    ) -> Result<(), BagError> {
         let Some(&channel_id) = self.channels.get(topic) else {
-            return Err(BagError::UnknownTopic { file: self.file.clone(), topic: topic.into() });
+            return Err(BagError::UnknownTopic {
+                file: self.file.clone(),
+                topic: topic.into(),
+            });
         };
         self.sequence = self.sequence.wrapping_add(1);
-        let header = MessageHeader { channel_id, sequence: self.sequence, log_time: log_time_ns, publish_time: publish_time_ns };
+        let header = MessageHeader {
+            channel_id,
+            sequence: self.sequence,
+            log_time: log_time_ns,
+            publish_time: publish_time_ns,
+        };
         let r = match self.writer.as_mut() {
             Some(w) => w.write_to_known_channel(&header, data),
-            None => return Err(BagError::UnknownTopic { file: self.file.clone(), topic: topic.into() }),
+            None => {
+                return Err(BagError::UnknownTopic {
+                    file: self.file.clone(),
+                    topic: topic.into(),
+                })
+            }
         };
         r.map_err(|e| self.mcap_err(e))
     }
@@ -87,8 +151,7 @@ impl BagWriter {
         if let Some(mut w) = self.writer.take() {
             w.finish().map_err(|e| self.mcap_err(e))?;
             let mut inner = w.into_inner();
-            std::io::Write::flush(&mut inner)
-                .map_err(|e| self.mcap_err(mcap::McapError::Io(e)))?;
+            std::io::Write::flush(&mut inner).map_err(|e| self.mcap_err(mcap::McapError::Io(e)))?;
         }
         Ok(())
     }

@@ -83,7 +83,11 @@ impl ClockMapper {
         // Monotonic by construction of the envelope, but a reset may step back: clamp.
         let stamp_s = stamp.max(self.last_stamp_s + 1e-9);
         self.last_stamp_s = stamp_s;
-        SampleTime { device_s, dt_s, stamp_s }
+        SampleTime {
+            device_s,
+            dt_s,
+            stamp_s,
+        }
     }
 }
 

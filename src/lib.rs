@@ -3,19 +3,19 @@
 //! The pure core (`wire`, `board`, `calib`, `fusion`, `pipeline`, `sim`) does no I/O; the
 //! edges (`serial`, `ros`, `bag`) are thin. See `docs/ARCHITECTURE.md`.
 
-pub mod wire;
+pub mod bag;
 pub mod board;
-pub mod sim;
-pub mod fusion;
 pub mod calib;
 pub mod clock;
+pub mod fusion;
 pub mod metrics;
-pub mod pipeline;
 pub mod params;
-pub mod ros;
-pub mod bag;
-pub mod serial;
-pub mod signals;
+pub mod pipeline;
 pub mod recorder;
+pub mod ros;
+pub mod serial;
 pub mod session;
+pub mod signals;
+pub mod sim;
 pub mod sim_io;
+pub mod wire;

@@ -17,7 +17,11 @@ use trifuse::wire::BAUD_RATE;
 const NODE_NAME: &str = "trifuse";
 
 #[derive(Parser)]
-#[command(name = "trifuse", version, about = "ROS 2 driver and fusion node for the ADIS16350 + HMC1043 board")]
+#[command(
+    name = "trifuse",
+    version,
+    about = "ROS 2 driver and fusion node for the ADIS16350 + HMC1043 board"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -91,7 +95,8 @@ enum Cmd {
 fn load_params(file: Option<&PathBuf>) -> Result<Params> {
     let mut p = Params::default();
     if let Some(f) = file {
-        p.load_file(f, NODE_NAME, "/").context("loading parameters")?;
+        p.load_file(f, NODE_NAME, "/")
+            .context("loading parameters")?;
     }
     Ok(p)
 }
@@ -106,11 +111,19 @@ fn find_scenario(name: &str) -> Result<scenario::Scenario> {
     }
 }
 
-fn cmd_run(port: String, baud: u32, params_file: Option<PathBuf>, record: Option<PathBuf>) -> Result<()> {
+fn cmd_run(
+    port: String,
+    baud: u32,
+    params_file: Option<PathBuf>,
+    record: Option<PathBuf>,
+) -> Result<()> {
     let params = load_params(params_file.as_ref())?;
     let ros = RosConfig::from_env(NODE_NAME)?;
     trifuse::signals::install();
-    eprintln!("trifuse: reading {port} at {baud} baud, domain {}", ros.domain_id);
+    eprintln!(
+        "trifuse: reading {port} at {baud} baud, domain {}",
+        ros.domain_id
+    );
     let s = session::run(SessionConfig {
         port: port.clone(),
         baud,
@@ -150,7 +163,8 @@ fn cmd_sim(
     let frames = VirtualBoard::frames_for(duration.unwrap_or(vb.trajectory().duration_s()));
     trifuse::signals::install();
     if let Some(path) = out {
-        let f = std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+        let f =
+            std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
         let mut w = std::io::BufWriter::new(f);
         let n = trifuse::sim_io::stream(&mut vb, frames, speed.unwrap_or(0.0), &mut w, None)
             .with_context(|| format!("writing {}", path.display()))?;
@@ -185,7 +199,11 @@ fn cmd_demo(
     let sc = find_scenario(&scenario)?;
     let (mut master, slave) = serialport::TTYPort::pair().context("creating a pseudo-terminal")?;
     let port = serialport::SerialPort::name(&slave).context("pseudo-terminal has no name")?;
-    eprintln!("demo: virtual board '{}' on {port}, {duration} s, recording {}", sc.name, record.display());
+    eprintln!(
+        "demo: virtual board '{}' on {port}, {duration} s, recording {}",
+        sc.name,
+        record.display()
+    );
     trifuse::signals::install();
     let (tx, rx) = std::sync::mpsc::channel();
     let done = Arc::new(AtomicBool::new(false));
@@ -210,7 +228,9 @@ fn cmd_demo(
         source_done: Some(done),
         quiet: Duration::from_millis(300),
     });
-    let (sent, _, _) = sim.join().map_err(|_| anyhow::anyhow!("virtual board thread panicked"))?;
+    let (sent, _, _) = sim
+        .join()
+        .map_err(|_| anyhow::anyhow!("virtual board thread panicked"))?;
     let sent = sent.context("virtual board writing to the pseudo-terminal")?;
     let s = result.with_context(|| format!("node reading {port}"))?;
     let d = s.stats.decoder;
@@ -225,9 +245,15 @@ fn cmd_demo(
     match s.rmse_deg {
         Some((total, heading, incl)) => {
             eprintln!("demo: heading RMSE {heading:.2} deg, inclination RMSE {incl:.2} deg over {} samples", s.scored);
-            println!("demo: {} frames, {lost} lost, orientation RMSE {total:.2} deg vs ground truth", d.frames_ok);
+            println!(
+                "demo: {} frames, {lost} lost, orientation RMSE {total:.2} deg vs ground truth",
+                d.frames_ok
+            );
         }
-        None => bail!("demo: {} frames, {lost} lost, but no orientation to score (too short?)", d.frames_ok),
+        None => bail!(
+            "demo: {} frames, {lost} lost, but no orientation to score (too short?)",
+            d.frames_ok
+        ),
     }
     Ok(())
 }
@@ -235,13 +261,36 @@ fn cmd_demo(
 fn main() {
     let cli = Cli::parse();
     let r = match cli.cmd {
-        Cmd::Run { port, baud, params_file, record } => cmd_run(port, baud, params_file, record),
-        Cmd::Sim { scenario, duration, list, pty, out, speed, seed } => {
-            cmd_sim(scenario, duration, list, pty, out, speed, seed)
-        }
-        Cmd::Demo { duration, record, scenario, speed, all_interfaces, params_file } => {
-            cmd_demo(duration, record, scenario, speed, all_interfaces, params_file)
-        }
+        Cmd::Run {
+            port,
+            baud,
+            params_file,
+            record,
+        } => cmd_run(port, baud, params_file, record),
+        Cmd::Sim {
+            scenario,
+            duration,
+            list,
+            pty,
+            out,
+            speed,
+            seed,
+        } => cmd_sim(scenario, duration, list, pty, out, speed, seed),
+        Cmd::Demo {
+            duration,
+            record,
+            scenario,
+            speed,
+            all_interfaces,
+            params_file,
+        } => cmd_demo(
+            duration,
+            record,
+            scenario,
+            speed,
+            all_interfaces,
+            params_file,
+        ),
     };
     if let Err(e) = r {
         eprintln!("trifuse: error: {e:#}");

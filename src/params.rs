@@ -44,11 +44,24 @@ impl fmt::Display for Value {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Kind {
     Bool,
-    Int { min: i64, max: i64, allowed: &'static [i64] },
-    Double { min: f64, max: f64 },
-    Str { allowed: &'static [&'static str] },
+    Int {
+        min: i64,
+        max: i64,
+        allowed: &'static [i64],
+    },
+    Double {
+        min: f64,
+        max: f64,
+    },
+    Str {
+        allowed: &'static [&'static str],
+    },
     /// Doubles; `lens` lists the accepted lengths; each element within [min, max].
-    DoubleArray { lens: &'static [usize], min: f64, max: f64 },
+    DoubleArray {
+        lens: &'static [usize],
+        min: f64,
+        max: f64,
+    },
 }
 
 /// One declared parameter.
@@ -61,10 +74,30 @@ pub struct Spec {
 }
 
 fn d(name: &'static str, min: f64, max: f64, default: f64, description: &'static str) -> Spec {
-    Spec { name, kind: Kind::Double { min, max }, default: Value::Double(default), description }
+    Spec {
+        name,
+        kind: Kind::Double { min, max },
+        default: Value::Double(default),
+        description,
+    }
 }
-fn arr(name: &'static str, lens: &'static [usize], lim: f64, default: Vec<f64>, description: &'static str) -> Spec {
-    Spec { name, kind: Kind::DoubleArray { lens, min: -lim, max: lim }, default: Value::DoubleArray(default), description }
+fn arr(
+    name: &'static str,
+    lens: &'static [usize],
+    lim: f64,
+    default: Vec<f64>,
+    description: &'static str,
+) -> Spec {
+    Spec {
+        name,
+        kind: Kind::DoubleArray {
+            lens,
+            min: -lim,
+            max: lim,
+        },
+        default: Value::DoubleArray(default),
+        description,
+    }
 }
 
 /// Every parameter of the node. `config/trifuse.yaml` lists the same set with defaults.
@@ -118,13 +151,23 @@ pub fn specs() -> Vec<Spec> {
 #[derive(Debug, Error)]
 pub enum ParamError {
     #[error("{file}: cannot read: {source}")]
-    Read { file: PathBuf, source: std::io::Error },
+    Read {
+        file: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{file}: not valid YAML: {source}")]
-    Yaml { file: PathBuf, source: serde_yaml::Error },
+    Yaml {
+        file: PathBuf,
+        source: serde_yaml::Error,
+    },
     #[error("{file}: {reason}")]
     Layout { file: PathBuf, reason: String },
     #[error("{file}: parameter '{key}': {reason}")]
-    Value { file: PathBuf, key: String, reason: String },
+    Value {
+        file: PathBuf,
+        key: String,
+        reason: String,
+    },
 }
 
 /// Validated parameter values, every declared name present.
@@ -135,7 +178,9 @@ pub struct Params {
 
 impl Default for Params {
     fn default() -> Self {
-        Params { values: specs().into_iter().map(|s| (s.name, s.default)).collect() }
+        Params {
+            values: specs().into_iter().map(|s| (s.name, s.default)).collect(),
+        }
     }
 }
 
@@ -168,14 +213,28 @@ fn check(spec: &Spec, v: &Value) -> Result<Value, String> {
         }
         (Kind::DoubleArray { lens, min, max }, Value::DoubleArray(xs)) => {
             if !lens.contains(&xs.len()) {
-                Err(format!("has {} elements, expected {}", xs.len(), lens.iter().map(|l| l.to_string()).collect::<Vec<_>>().join(" or ")))
-            } else if let Some(x) = xs.iter().find(|x| !x.is_finite() || **x < *min || **x > *max) {
+                Err(format!(
+                    "has {} elements, expected {}",
+                    xs.len(),
+                    lens.iter()
+                        .map(|l| l.to_string())
+                        .collect::<Vec<_>>()
+                        .join(" or ")
+                ))
+            } else if let Some(x) = xs
+                .iter()
+                .find(|x| !x.is_finite() || **x < *min || **x > *max)
+            {
                 Err(format!("element {x} is outside [{min}, {max}]"))
             } else {
                 Ok(v.clone())
             }
         }
-        (kind, v) => Err(format!("wrong type: expected {}, got {}", kind_name(kind), value_type(v))),
+        (kind, v) => Err(format!(
+            "wrong type: expected {}, got {}",
+            kind_name(kind),
+            value_type(v)
+        )),
     }
 }
 
@@ -217,20 +276,29 @@ fn from_yaml(y: &serde_yaml::Value) -> Result<Value, String> {
             items
                 .iter()
                 .map(|i| match i {
-                    Y::Number(n) => n.as_f64().ok_or_else(|| "array element is not a number".to_string()),
+                    Y::Number(n) => n
+                        .as_f64()
+                        .ok_or_else(|| "array element is not a number".to_string()),
                     other => Err(format!("array element {other:?} is not a number")),
                 })
                 .collect::<Result<_, _>>()?,
         ),
         Y::Null => return Err("no value".into()),
-        other => return Err(format!("unsupported value {other:?} (nested maps are not parameters)")),
+        other => {
+            return Err(format!(
+                "unsupported value {other:?} (nested maps are not parameters)"
+            ))
+        }
     })
 }
 
 impl Params {
     /// Sets one parameter by name (from a file, `-p name:=value` or a remote set).
     pub fn set(&mut self, name: &str, v: &Value) -> Result<(), String> {
-        let spec = specs().into_iter().find(|s| s.name == name).ok_or_else(|| "unknown parameter".to_string())?;
+        let spec = specs()
+            .into_iter()
+            .find(|s| s.name == name)
+            .ok_or_else(|| "unknown parameter".to_string())?;
         let checked = check(&spec, v)?;
         self.values.insert(spec.name, checked);
         Ok(())
@@ -242,23 +310,50 @@ impl Params {
 
     /// Applies a parameter file's sections for node `node_name` in namespace `ns`.
     pub fn load_file(&mut self, file: &Path, node_name: &str, ns: &str) -> Result<(), ParamError> {
-        let text = std::fs::read_to_string(file).map_err(|source| ParamError::Read { file: file.into(), source })?;
+        let text = std::fs::read_to_string(file).map_err(|source| ParamError::Read {
+            file: file.into(),
+            source,
+        })?;
         self.load_str(&text, file, node_name, ns)
     }
 
-    pub fn load_str(&mut self, text: &str, file: &Path, node_name: &str, ns: &str) -> Result<(), ParamError> {
-        let layout = |reason: String| ParamError::Layout { file: file.into(), reason };
+    pub fn load_str(
+        &mut self,
+        text: &str,
+        file: &Path,
+        node_name: &str,
+        ns: &str,
+    ) -> Result<(), ParamError> {
+        let layout = |reason: String| ParamError::Layout {
+            file: file.into(),
+            reason,
+        };
         let doc: serde_yaml::Value =
-            serde_yaml::from_str(text).map_err(|source| ParamError::Yaml { file: file.into(), source })?;
+            serde_yaml::from_str(text).map_err(|source| ParamError::Yaml {
+                file: file.into(),
+                source,
+            })?;
         let serde_yaml::Value::Mapping(top) = doc else {
-            return Err(layout("top level must map node names to {ros__parameters: ...}".into()));
+            return Err(layout(
+                "top level must map node names to {ros__parameters: ...}".into(),
+            ));
         };
         let ns = ns.trim_end_matches('/');
         let full = format!("{ns}/{node_name}");
-        let names = ["/**".to_string(), node_name.to_string(), full.clone(), full.trim_start_matches('/').to_string()];
+        let names = [
+            "/**".to_string(),
+            node_name.to_string(),
+            full.clone(),
+            full.trim_start_matches('/').to_string(),
+        ];
         // /** first, then the node's own sections, as rclcpp orders them.
         let mut matched = false;
-        for wanted in names.iter().enumerate().filter(|(i, n)| *i == 0 || !names[..*i].contains(n)).map(|(_, n)| n) {
+        for wanted in names
+            .iter()
+            .enumerate()
+            .filter(|(i, n)| *i == 0 || !names[..*i].contains(n))
+            .map(|(_, n)| n)
+        {
             for (k, section) in &top {
                 let Some(k) = k.as_str() else {
                     return Err(layout(format!("section name {k:?} is not a string")));
@@ -275,14 +370,20 @@ impl Params {
                 };
                 for (pk, pv) in params {
                     let key = pk.as_str().unwrap_or_default().to_string();
-                    let err = |reason: String| ParamError::Value { file: file.into(), key: key.clone(), reason };
+                    let err = |reason: String| ParamError::Value {
+                        file: file.into(),
+                        key: key.clone(),
+                        reason,
+                    };
                     let v = from_yaml(pv).map_err(err)?;
                     self.set(&key, &v).map_err(err)?;
                 }
             }
         }
         if !matched {
-            return Err(layout(format!("no section for this node: expected '/**', '{node_name}' or '{full}'")));
+            return Err(layout(format!(
+                "no section for this node: expected '/**', '{node_name}' or '{full}'"
+            )));
         }
         Ok(())
     }
@@ -313,7 +414,9 @@ impl Params {
             _ => Matrix3::identity(),
         };
         let gyro_offset = match self.values.get("gyro_offset_rad_s") {
-            Some(Value::DoubleArray(v)) if v.len() == 3 => GyroOffsetMode::Stored(Vector3::new(v[0], v[1], v[2])),
+            Some(Value::DoubleArray(v)) if v.len() == 3 => {
+                GyroOffsetMode::Stored(Vector3::new(v[0], v[1], v[2]))
+            }
             _ => GyroOffsetMode::Standstill {
                 window_s: self.f("gyro_offset_window_s"),
                 max_rms_rad_s: self.f("gyro_offset_max_rms_dps").to_radians(),
@@ -339,7 +442,10 @@ impl Params {
                 gyr_rad_s_per_c: self.v3("gyro_temp_coeff_rad_s_per_c"),
                 acc_m_s2_per_c: self.v3("accel_temp_coeff_m_s2_per_c"),
             },
-            mag_cal: MagCalibration { hard_iron_t: self.v3("mag_hard_iron_t"), soft_iron: soft },
+            mag_cal: MagCalibration {
+                hard_iron_t: self.v3("mag_hard_iron_t"),
+                soft_iron: soft,
+            },
             gyro_offset,
             complementary: ComplementaryParams {
                 tilt_tau_s: self.f("complementary_tilt_tau_s"),
@@ -369,10 +475,18 @@ mod tests {
     fn shipped_config_matches_declarations() {
         let text = include_str!("../config/trifuse.yaml");
         let p = load(text).unwrap();
-        assert_eq!(p, Params::default(), "config/trifuse.yaml must list the defaults");
+        assert_eq!(
+            p,
+            Params::default(),
+            "config/trifuse.yaml must list the defaults"
+        );
         // And it names every declared parameter, so it documents all of them.
         for s in specs() {
-            assert!(text.contains(&format!("    {}:", s.name)), "config/trifuse.yaml lacks {}", s.name);
+            assert!(
+                text.contains(&format!("    {}:", s.name)),
+                "config/trifuse.yaml lacks {}",
+                s.name
+            );
         }
     }
 
@@ -384,17 +498,36 @@ mod tests {
 
     #[test]
     fn refuses_unknown_wrong_type_and_range_with_key() {
-        let e = load("trifuse:\n  ros__parameters:\n    frame_idd: x\n").unwrap_err().to_string();
-        assert!(e.contains("test.yaml") && e.contains("frame_idd") && e.contains("unknown"), "{e}");
-        let e = load("trifuse:\n  ros__parameters:\n    complementary_tilt_tau_s: fast\n").unwrap_err().to_string();
-        assert!(e.contains("complementary_tilt_tau_s") && e.contains("wrong type"), "{e}");
-        let e = load("trifuse:\n  ros__parameters:\n    gyro_range_dps: 200\n").unwrap_err().to_string();
-        assert!(e.contains("gyro_range_dps") && e.contains("not one of"), "{e}");
-        let e = load("trifuse:\n  ros__parameters:\n    mag_soft_iron: [1, 2]\n").unwrap_err().to_string();
+        let e = load("trifuse:\n  ros__parameters:\n    frame_idd: x\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("test.yaml") && e.contains("frame_idd") && e.contains("unknown"),
+            "{e}"
+        );
+        let e = load("trifuse:\n  ros__parameters:\n    complementary_tilt_tau_s: fast\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("complementary_tilt_tau_s") && e.contains("wrong type"),
+            "{e}"
+        );
+        let e = load("trifuse:\n  ros__parameters:\n    gyro_range_dps: 200\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("gyro_range_dps") && e.contains("not one of"),
+            "{e}"
+        );
+        let e = load("trifuse:\n  ros__parameters:\n    mag_soft_iron: [1, 2]\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("expected 9"), "{e}");
         let e = load("trifuse: [1\n").unwrap_err().to_string();
         assert!(e.contains("not valid YAML"), "{e}");
-        let e = load("someone_else:\n  ros__parameters: {}\n").unwrap_err().to_string();
+        let e = load("someone_else:\n  ros__parameters: {}\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("no section for this node"), "{e}");
     }
 

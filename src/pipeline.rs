@@ -110,8 +110,15 @@ pub struct Pipeline {
 impl Pipeline {
     pub fn new(cfg: PipelineConfig) -> Self {
         let (offset_est, gyro_offset) = match cfg.gyro_offset {
-            GyroOffsetMode::Standstill { window_s, max_rms_rad_s } => (
-                Some(GyroOffsetEstimator::new(window_s, NOMINAL_FRAME_RATE_HZ, max_rms_rad_s)),
+            GyroOffsetMode::Standstill {
+                window_s,
+                max_rms_rad_s,
+            } => (
+                Some(GyroOffsetEstimator::new(
+                    window_s,
+                    NOMINAL_FRAME_RATE_HZ,
+                    max_rms_rad_s,
+                )),
                 None,
             ),
             GyroOffsetMode::Stored(o) => (None, Some(o)),
@@ -183,7 +190,10 @@ impl Pipeline {
     pub fn process(&mut self, seq: u64, frame: &Frame, receive_s: f64) -> Output {
         let time = self.clock.map(frame.sample_clock, receive_s);
         let raw = self.cfg.board.imu(frame);
-        let (gyr, acc) = self.cfg.temp.apply(&raw.gyr_rad_s, &raw.acc_m_s2, raw.temp_c);
+        let (gyr, acc) = self
+            .cfg
+            .temp
+            .apply(&raw.gyr_rad_s, &raw.acc_m_s2, raw.temp_c);
 
         let new_mag = frame.status.has(StatusFlags::MAG_VALID)
             && self.last_mag_counter != Some(frame.mag_counter);
@@ -191,7 +201,10 @@ impl Pipeline {
             self.last_mag_counter = Some(frame.mag_counter);
             self.stats.mag_samples += 1;
             let m = self.cfg.board.mag(frame);
-            MagSample { mag_t: self.cfg.mag_cal.apply(&m.mag_t), ..m }
+            MagSample {
+                mag_t: self.cfg.mag_cal.apply(&m.mag_t),
+                ..m
+            }
         });
 
         if self.gyro_offset.is_none() {
@@ -204,7 +217,8 @@ impl Pipeline {
                 match est.push(&gyr) {
                     OffsetResult::Done(o) => {
                         self.gyro_offset = Some(o);
-                        let m = (self.init_mag.1 > 0).then(|| self.init_mag.0 / f64::from(self.init_mag.1));
+                        let m = (self.init_mag.1 > 0)
+                            .then(|| self.init_mag.0 / f64::from(self.init_mag.1));
                         // Direction only matters, so the sum serves as well as the mean.
                         self.filter.initialise(&self.init_acc, m.as_ref());
                     }
@@ -222,7 +236,11 @@ impl Pipeline {
             acc_m_s2: acc,
             ..raw
         };
-        let phase = if self.gyro_offset.is_some() { Phase::Running } else { Phase::Calibrating };
+        let phase = if self.gyro_offset.is_some() {
+            Phase::Running
+        } else {
+            Phase::Calibrating
+        };
         let mut orientation = None;
         if phase == Phase::Running {
             let dt = time.dt_s.clamp(0.0, 0.1);
@@ -236,7 +254,15 @@ impl Pipeline {
         if mag.is_some() {
             self.last_mag_device_s = time.device_s;
         }
-        Output { seq, time, frame: *frame, imu, mag, orientation, phase }
+        Output {
+            seq,
+            time,
+            frame: *frame,
+            imu,
+            mag,
+            orientation,
+            phase,
+        }
     }
 
     /// Restart the filter (the gyro offset is kept).

@@ -48,28 +48,47 @@ impl Recorder {
         Ok(Recorder { bag, topics })
     }
 
-    pub fn serial_chunk(&mut self, port: &str, data: &[u8], receive_s: f64) -> Result<(), BagError> {
+    pub fn serial_chunk(
+        &mut self,
+        port: &str,
+        data: &[u8],
+        receive_s: f64,
+    ) -> Result<(), BagError> {
         let stamp = Time::from_secs_f64(receive_s);
-        let msg = SerialChunk { header: Header { stamp, frame_id: port.into() }, data: data.to_vec() };
+        let msg = SerialChunk {
+            header: Header {
+                stamp,
+                frame_id: port.into(),
+            },
+            data: data.to_vec(),
+        };
         let t = stamp.as_nanos();
         self.bag.write(&self.topics.serial, &msg, t, t)
     }
 
     pub fn messages(&mut self, m: &Messages, receive_s: f64) -> Result<(), BagError> {
         let log = Time::from_secs_f64(receive_s).as_nanos();
-        self.bag.write(&self.topics.imu_raw, &m.imu_raw, log, m.imu_raw.header.stamp.as_nanos())?;
+        self.bag.write(
+            &self.topics.imu_raw,
+            &m.imu_raw,
+            log,
+            m.imu_raw.header.stamp.as_nanos(),
+        )?;
         if let Some(i) = &m.imu {
-            self.bag.write(&self.topics.imu, i, log, i.header.stamp.as_nanos())?;
+            self.bag
+                .write(&self.topics.imu, i, log, i.header.stamp.as_nanos())?;
         }
         if let Some(mg) = &m.mag {
-            self.bag.write(&self.topics.mag, mg, log, mg.header.stamp.as_nanos())?;
+            self.bag
+                .write(&self.topics.mag, mg, log, mg.header.stamp.as_nanos())?;
         }
         Ok(())
     }
 
     pub fn truth(&mut self, msg: &QuaternionStamped, receive_s: f64) -> Result<(), BagError> {
         let log = Time::from_secs_f64(receive_s).as_nanos();
-        self.bag.write(&self.topics.truth, msg, log, msg.header.stamp.as_nanos())
+        self.bag
+            .write(&self.topics.truth, msg, log, msg.header.stamp.as_nanos())
     }
 
     pub fn finish(&mut self) -> Result<(), BagError> {

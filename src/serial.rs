@@ -10,7 +10,10 @@ pub enum SerialError {
     #[error("serial port {port}: cannot open: {reason}")]
     Open { port: PathBuf, reason: String },
     #[error("serial port {port}: read failed: {source}")]
-    Read { port: PathBuf, source: std::io::Error },
+    Read {
+        port: PathBuf,
+        source: std::io::Error,
+    },
 }
 
 pub struct SerialPort {
@@ -27,17 +30,31 @@ impl SerialPort {
             .flow_control(serialport::FlowControl::None)
             .timeout(Duration::from_millis(50))
             .open_native()
-            .map_err(|e| SerialError::Open { port: path.into(), reason: e.to_string() })?;
-        Ok(SerialPort { path: path.into(), port })
+            .map_err(|e| SerialError::Open {
+                port: path.into(),
+                reason: e.to_string(),
+            })?;
+        Ok(SerialPort {
+            path: path.into(),
+            port,
+        })
     }
 
     /// Reads into `buf`; `Ok(0)` after a quiet timeout.
     pub fn read(&mut self, buf: &mut [u8]) -> Result<usize, SerialError> {
         match self.port.read(buf) {
             Ok(n) => Ok(n),
-            Err(e) if e.kind() == std::io::ErrorKind::TimedOut || e.kind() == std::io::ErrorKind::WouldBlock => Ok(0),
+            Err(e)
+                if e.kind() == std::io::ErrorKind::TimedOut
+                    || e.kind() == std::io::ErrorKind::WouldBlock =>
+            {
+                Ok(0)
+            }
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => Ok(0),
-            Err(source) => Err(SerialError::Read { port: self.path.clone(), source }),
+            Err(source) => Err(SerialError::Read {
+                port: self.path.clone(),
+                source,
+            }),
         }
     }
 

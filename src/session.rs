@@ -62,14 +62,19 @@ pub struct Summary {
 }
 
 fn now_s() -> f64 {
-    SystemTime::now().duration_since(UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64())
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
 }
 
 pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
     let mut port = SerialPort::open(&cfg.port, cfg.baud)?;
     let mut pipeline = Pipeline::new(cfg.params.pipeline_config());
     let msg_cfg = MessageConfig::from_params(&cfg.params);
-    let namespace = cfg.ros.as_ref().map_or("/".to_string(), |r| r.namespace.clone());
+    let namespace = cfg
+        .ros
+        .as_ref()
+        .map_or("/".to_string(), |r| r.namespace.clone());
     let node = cfg.ros.as_ref().map(RosNode::new).transpose()?;
     let mut rec = cfg
         .record
@@ -92,7 +97,10 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
             }
         };
         if n == 0 {
-            let done = cfg.source_done.as_ref().is_some_and(|d| d.load(Ordering::SeqCst));
+            let done = cfg
+                .source_done
+                .as_ref()
+                .is_some_and(|d| d.load(Ordering::SeqCst));
             if done && last_data.elapsed() >= cfg.quiet {
                 break;
             }
@@ -130,7 +138,10 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
                     }
                     if let Some(r) = rec.as_mut() {
                         let msg = QuaternionStamped {
-                            header: Header { stamp: Time::from_secs_f64(o.time.stamp_s), frame_id: "world".into() },
+                            header: Header {
+                                stamp: Time::from_secs_f64(o.time.stamp_s),
+                                frame_id: "world".into(),
+                            },
                             quaternion: t.q_body_to_world.into(),
                         };
                         if let Err(e) = r.truth(&msg, recv) {

@@ -30,7 +30,10 @@ pub fn stream(
             let sf = board.next_frame();
             if let Some(tx) = truth {
                 // The scorer may have gone; the stream goes on regardless.
-                let _ = tx.send(TruthSample { index: sf.index, q_body_to_world: sf.truth });
+                let _ = tx.send(TruthSample {
+                    index: sf.index,
+                    q_body_to_world: sf.truth,
+                });
             }
             buf.extend_from_slice(&encode_frame(&sf.frame));
         }

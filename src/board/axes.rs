@@ -31,10 +31,15 @@ pub struct AxisMap {
 
 fn checked(name: &'static str, rows: [[i8; 3]; 3]) -> Result<Matrix3<f64>, AxesError> {
     let m = Matrix3::from_fn(|r, c| f64::from(rows[r][c]));
-    let is_perm = rows.iter().all(|row| row.iter().filter(|v| **v != 0).count() == 1)
+    let is_perm = rows
+        .iter()
+        .all(|row| row.iter().filter(|v| **v != 0).count() == 1)
         && rows.iter().flatten().all(|v| v.abs() <= 1);
     let det = m.determinant();
-    if !is_perm || (det - 1.0).abs() > 1e-12 || (m.transpose() * m - Matrix3::identity()).norm() > 1e-12 {
+    if !is_perm
+        || (det - 1.0).abs() > 1e-12
+        || (m.transpose() * m - Matrix3::identity()).norm() > 1e-12
+    {
         return Err(AxesError::NotRotation { name, det });
     }
     Ok(m)
@@ -76,8 +81,15 @@ mod tests {
 
     #[test]
     fn rejects_reflection_and_scaling() {
-        let refl = "imu_to_body: [[-1,0,0],[0,1,0],[0,0,1]]\nmag_to_body: [[1,0,0],[0,1,0],[0,0,1]]";
-        assert!(matches!(AxisMap::parse(refl), Err(AxesError::NotRotation { name: "imu_to_body", .. })));
+        let refl =
+            "imu_to_body: [[-1,0,0],[0,1,0],[0,0,1]]\nmag_to_body: [[1,0,0],[0,1,0],[0,0,1]]";
+        assert!(matches!(
+            AxisMap::parse(refl),
+            Err(AxesError::NotRotation {
+                name: "imu_to_body",
+                ..
+            })
+        ));
         let dup = "imu_to_body: [[1,0,0],[1,0,0],[0,0,1]]\nmag_to_body: [[1,0,0],[0,1,0],[0,0,1]]";
         assert!(AxisMap::parse(dup).is_err());
     }
@@ -87,6 +99,9 @@ mod tests {
         // Sensor x along body y, sensor y along body -x: a 90 degree yaw mount.
         let y = "imu_to_body: [[0,-1,0],[1,0,0],[0,0,1]]\nmag_to_body: [[1,0,0],[0,1,0],[0,0,1]]";
         let m = AxisMap::parse(y).unwrap();
-        assert_eq!(m.imu(Vector3::new(1.0, 0.0, 0.0)), Vector3::new(0.0, 1.0, 0.0));
+        assert_eq!(
+            m.imu(Vector3::new(1.0, 0.0, 0.0)),
+            Vector3::new(0.0, 1.0, 0.0)
+        );
     }
 }

@@ -80,7 +80,9 @@ impl BoardModel {
         let mut b = [0.0; 3];
         let mut os = [0.0; 3];
         for i in 0..3 {
-            (b[i], os[i]) = self.mag_chain.field_and_offset(f.mag.set[i], f.mag.reset[i]);
+            (b[i], os[i]) = self
+                .mag_chain
+                .field_and_offset(f.mag.set[i], f.mag.reset[i]);
         }
         MagSample {
             mag_t: self.axes.mag(Vector3::from(b)),

@@ -77,7 +77,9 @@ mod tests {
             let n = Vector3::new(r.normal(), r.normal(), r.normal()) * 0.0105;
             out = e.push(&(bias + n));
         }
-        let OffsetResult::Done(m) = out else { panic!("{out:?}") };
+        let OffsetResult::Done(m) = out else {
+            panic!("{out:?}")
+        };
         // Standard error: 0.0105 / sqrt(1638) = 2.6e-4 rad/s.
         assert!((m - bias).norm() < 1.5e-3, "{m:?}");
         let mut out = OffsetResult::Pending;

@@ -35,7 +35,10 @@ mod tests {
         let hard = Vector3::new(3e-6, -2e-6, 5e-6);
         let truth = Vector3::new(10e-6, 20e-6, -40e-6);
         let measured = soft * truth + hard;
-        let cal = MagCalibration { hard_iron_t: hard, soft_iron: soft.try_inverse().unwrap() };
+        let cal = MagCalibration {
+            hard_iron_t: hard,
+            soft_iron: soft.try_inverse().unwrap(),
+        };
         assert!((cal.apply(&measured) - truth).norm() < 1e-15);
     }
 }

@@ -24,9 +24,17 @@ impl TempCoefficients {
     }
 
     /// Removes the drift from one gyro and one accelerometer reading.
-    pub fn apply(&self, gyr: &Vector3<f64>, acc: &Vector3<f64>, temp_c: f64) -> (Vector3<f64>, Vector3<f64>) {
+    pub fn apply(
+        &self,
+        gyr: &Vector3<f64>,
+        acc: &Vector3<f64>,
+        temp_c: f64,
+    ) -> (Vector3<f64>, Vector3<f64>) {
         let dt = temp_c - REFERENCE_TEMP_C;
-        (gyr - self.gyr_rad_s_per_c * dt, acc - self.acc_m_s2_per_c * dt)
+        (
+            gyr - self.gyr_rad_s_per_c * dt,
+            acc - self.acc_m_s2_per_c * dt,
+        )
     }
 }
 
@@ -40,7 +48,11 @@ mod tests {
             gyr_rad_s_per_c: Vector3::new(0.001, -0.002, 0.0),
             acc_m_s2_per_c: Vector3::new(0.0, 0.0, 0.01),
         };
-        let (g, a) = c.apply(&Vector3::new(0.01, -0.02, 0.0), &Vector3::new(0.0, 0.0, 9.91), 35.0);
+        let (g, a) = c.apply(
+            &Vector3::new(0.01, -0.02, 0.0),
+            &Vector3::new(0.0, 0.0, 9.91),
+            35.0,
+        );
         assert!(g.norm() < 1e-15);
         assert!((a.z - 9.81).abs() < 1e-12);
         let (g, _) = c.apply(&Vector3::new(0.5, 0.5, 0.5), &Vector3::zeros(), 25.0);

@@ -43,8 +43,14 @@ mod tests {
         let g = Vector3::new(0.0, 0.0, 9.81);
         let incl = 65f64.to_radians();
         let field = Vector3::new(0.0, incl.cos(), -incl.sin()) * 49e-6;
-        for (y, p, r) in [(0.0, 0.0, 0.0), (30.0, 10.0, -20.0), (-170.0, -45.0, 45.0), (90.0, 44.0, 0.0)] {
-            let (y, p, r): (f64, f64, f64) = (f64::to_radians(y), f64::to_radians(p), f64::to_radians(r));
+        for (y, p, r) in [
+            (0.0, 0.0, 0.0),
+            (30.0, 10.0, -20.0),
+            (-170.0, -45.0, 45.0),
+            (90.0, 44.0, 0.0),
+        ] {
+            let (y, p, r): (f64, f64, f64) =
+                (f64::to_radians(y), f64::to_radians(p), f64::to_radians(r));
             let q = UnitQuaternion::from_euler_angles(r, p, y);
             let (rr, pp) = tilt_rad(&(q.inverse() * g));
             assert!((rr - r).abs() < 1e-9 && (pp - p).abs() < 1e-9);

@@ -81,7 +81,11 @@ impl Complementary {
         }
         let (sr, cr) = self.roll.sin_cos();
         let (sp, cp) = self.pitch.sin_cos();
-        let cp = if cp.abs() < 1e-6 { 1e-6f64.copysign(cp) } else { cp };
+        let cp = if cp.abs() < 1e-6 {
+            1e-6f64.copysign(cp)
+        } else {
+            cp
+        };
         let (p, q, r) = (gyr_rad_s.x, gyr_rad_s.y, gyr_rad_s.z);
         self.roll += (p + (sr * q + cr * r) * sp / cp) * dt_s;
         self.pitch += (cr * q - sr * r) * dt_s;
@@ -140,7 +144,9 @@ mod tests {
                 f.update_mag(&mag, 0.04);
             }
         }
-        let err = (f.orientation().unwrap().inverse() * q).angle().to_degrees();
+        let err = (f.orientation().unwrap().inverse() * q)
+            .angle()
+            .to_degrees();
         assert!(err < 0.01, "error {err} deg");
     }
 }

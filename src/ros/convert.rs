@@ -40,12 +40,20 @@ pub struct Messages {
 }
 
 pub fn messages(o: &Output, c: &MessageConfig) -> Messages {
-    let header = Header { stamp: Time::from_secs_f64(o.time.stamp_s), frame_id: c.frame_id.clone() };
+    let header = Header {
+        stamp: Time::from_secs_f64(o.time.stamp_s),
+        frame_id: c.frame_id.clone(),
+    };
     let mut not_reported = [0.0; 9];
     not_reported[0] = -1.0;
     let imu_raw = Imu {
         header: header.clone(),
-        orientation: Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 0.0 },
+        orientation: Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 0.0,
+        },
         orientation_covariance: not_reported,
         angular_velocity: o.imu.gyr_rad_s.into(),
         angular_velocity_covariance: diag(c.angular_velocity_stddev),

@@ -18,14 +18,21 @@ pub struct Time {
 impl Time {
     /// From seconds; negative or huge values saturate (stamps are host times, so positive).
     pub fn from_secs_f64(t: f64) -> Self {
-        let t = if t.is_finite() { t.clamp(0.0, f64::from(i32::MAX)) } else { 0.0 };
+        let t = if t.is_finite() {
+            t.clamp(0.0, f64::from(i32::MAX))
+        } else {
+            0.0
+        };
         let mut sec = t.floor();
         let mut ns = ((t - sec) * 1e9).round();
         if ns >= 1e9 {
             sec += 1.0;
             ns -= 1e9;
         }
-        Time { sec: sec as i32, nanosec: ns as u32 }
+        Time {
+            sec: sec as i32,
+            nanosec: ns as u32,
+        }
     }
     pub fn as_nanos(&self) -> u64 {
         (self.sec.max(0) as u64) * 1_000_000_000 + u64::from(self.nanosec)
@@ -48,7 +55,12 @@ pub struct Quaternion {
 
 impl Default for Quaternion {
     fn default() -> Self {
-        Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }
+        Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 1.0,
+        }
     }
 }
 
@@ -61,12 +73,21 @@ pub struct Vector3 {
 
 impl From<nalgebra::Vector3<f64>> for Vector3 {
     fn from(v: nalgebra::Vector3<f64>) -> Self {
-        Vector3 { x: v.x, y: v.y, z: v.z }
+        Vector3 {
+            x: v.x,
+            y: v.y,
+            z: v.z,
+        }
     }
 }
 impl From<nalgebra::UnitQuaternion<f64>> for Quaternion {
     fn from(q: nalgebra::UnitQuaternion<f64>) -> Self {
-        Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }
+        Quaternion {
+            x: q.i,
+            y: q.j,
+            z: q.k,
+            w: q.w,
+        }
     }
 }
 
@@ -117,10 +138,19 @@ pub trait RosType {
     }
 }
 
-const TIME: (&str, &str) = ("builtin_interfaces/Time", msg_text!("builtin_interfaces", "Time"));
+const TIME: (&str, &str) = (
+    "builtin_interfaces/Time",
+    msg_text!("builtin_interfaces", "Time"),
+);
 const HEADER: (&str, &str) = ("std_msgs/Header", msg_text!("std_msgs", "Header"));
-const QUAT: (&str, &str) = ("geometry_msgs/Quaternion", msg_text!("geometry_msgs", "Quaternion"));
-const VEC3: (&str, &str) = ("geometry_msgs/Vector3", msg_text!("geometry_msgs", "Vector3"));
+const QUAT: (&str, &str) = (
+    "geometry_msgs/Quaternion",
+    msg_text!("geometry_msgs", "Quaternion"),
+);
+const VEC3: (&str, &str) = (
+    "geometry_msgs/Vector3",
+    msg_text!("geometry_msgs", "Vector3"),
+);
 
 fn schema(main: &str, deps: &[(&str, &str)]) -> String {
     let mut s = main.to_string();
@@ -140,13 +170,19 @@ impl RosType for Imu {
 impl RosType for MagneticField {
     const NAME: (&'static str, &'static str) = ("sensor_msgs", "MagneticField");
     fn schema() -> String {
-        schema(msg_text!("sensor_msgs", "MagneticField"), &[HEADER, TIME, VEC3])
+        schema(
+            msg_text!("sensor_msgs", "MagneticField"),
+            &[HEADER, TIME, VEC3],
+        )
     }
 }
 impl RosType for QuaternionStamped {
     const NAME: (&'static str, &'static str) = ("geometry_msgs", "QuaternionStamped");
     fn schema() -> String {
-        schema(msg_text!("geometry_msgs", "QuaternionStamped"), &[HEADER, TIME, QUAT])
+        schema(
+            msg_text!("geometry_msgs", "QuaternionStamped"),
+            &[HEADER, TIME, QUAT],
+        )
     }
 }
 impl RosType for SerialChunk {
@@ -166,7 +202,9 @@ pub fn to_cdr<T: Serialize>(msg: &T) -> Result<Vec<u8>, cdr_encoding::Error> {
 /// Inverse of [`to_cdr`] (replay, tests).
 pub fn from_cdr<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, cdr_encoding::Error> {
     if bytes.len() < 4 || bytes[..2] != [0x00, 0x01] {
-        return Err(cdr_encoding::Error::Message("not little-endian CDR (encapsulation header)".into()));
+        return Err(cdr_encoding::Error::Message(
+            "not little-endian CDR (encapsulation header)".into(),
+        ));
     }
     cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(&bytes[4..]).map(|(v, _)| v)
 }
@@ -178,7 +216,10 @@ mod tests {
     #[test]
     fn imu_cdr_layout() {
         let m = Imu {
-            header: Header { stamp: Time { sec: 1, nanosec: 2 }, frame_id: "imu_link".into() },
+            header: Header {
+                stamp: Time { sec: 1, nanosec: 2 },
+                frame_id: "imu_link".into(),
+            },
             ..Imu::default()
         };
         let b = to_cdr(&m).unwrap();
@@ -199,7 +240,10 @@ mod tests {
 
     #[test]
     fn time_rounding() {
-        assert_eq!(Time::from_secs_f64(1.9999999999), Time { sec: 2, nanosec: 0 });
+        assert_eq!(
+            Time::from_secs_f64(1.9999999999),
+            Time { sec: 2, nanosec: 0 }
+        );
         assert_eq!(Time::from_secs_f64(-3.0), Time { sec: 0, nanosec: 0 });
     }
 }

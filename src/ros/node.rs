@@ -4,8 +4,8 @@
 use super::convert::Messages;
 use super::msgs::{Imu, MagneticField, RosType};
 use ros2_client::{
-    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
     qos::{Durability, History},
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
 };
 use std::net::Ipv4Addr;
 use thiserror::Error;
@@ -35,14 +35,25 @@ impl RosConfig {
     /// Domain and localhost-only from the environment, as rclcpp reads them.
     pub fn from_env(node_name: &str) -> Result<Self, RosError> {
         let domain_id = match std::env::var("ROS_DOMAIN_ID") {
-            Ok(s) if !s.trim().is_empty() => s.trim().parse::<u16>().ok().filter(|d| *d <= 232).ok_or_else(|| {
-                RosError::Participant { domain: 0, reason: format!("ROS_DOMAIN_ID={s:?} is not a domain id (0..232)") }
-            })?,
+            Ok(s) if !s.trim().is_empty() => s
+                .trim()
+                .parse::<u16>()
+                .ok()
+                .filter(|d| *d <= 232)
+                .ok_or_else(|| RosError::Participant {
+                    domain: 0,
+                    reason: format!("ROS_DOMAIN_ID={s:?} is not a domain id (0..232)"),
+                })?,
             _ => 0,
         };
         let localhost_only = std::env::var("ROS_LOCALHOST_ONLY").is_ok_and(|v| v == "1")
             || std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").is_ok_and(|v| v == "LOCALHOST");
-        Ok(RosConfig { domain_id, localhost_only, namespace: "/".into(), node_name: node_name.into() })
+        Ok(RosConfig {
+            domain_id,
+            localhost_only,
+            namespace: "/".into(),
+            node_name: node_name.into(),
+        })
     }
 }
 
@@ -64,7 +75,10 @@ pub struct RosNode {
 }
 
 fn create<T>(what: &str, r: Result<T, impl std::fmt::Debug>) -> Result<T, RosError> {
-    r.map_err(|e| RosError::Create { what: what.into(), reason: format!("{e:?}") })
+    r.map_err(|e| RosError::Create {
+        what: what.into(),
+        reason: format!("{e:?}"),
+    })
 }
 
 impl RosNode {
@@ -74,29 +88,51 @@ impl RosNode {
             if cfg.localhost_only {
                 b = b.with_only_networks([Ipv4Addr::LOCALHOST]);
             }
-            b.build().map_err(|e| RosError::Participant { domain: cfg.domain_id, reason: format!("{e:?}") })?
+            b.build().map_err(|e| RosError::Participant {
+                domain: cfg.domain_id,
+                reason: format!("{e:?}"),
+            })?
         };
         let context = create("context", Context::from_domain_participant(participant))?;
-        let node_name = NodeName::new(&cfg.namespace, &cfg.node_name)
-            .map_err(|e| RosError::Name { name: cfg.node_name.clone(), reason: format!("{e:?}") })?;
+        let node_name =
+            NodeName::new(&cfg.namespace, &cfg.node_name).map_err(|e| RosError::Name {
+                name: cfg.node_name.clone(),
+                reason: format!("{e:?}"),
+            })?;
         let mut node = create(
             "node",
-            context.new_node(node_name, NodeOptions::new().enable_rosout(true).start_parameter_services(false)),
+            context.new_node(
+                node_name,
+                NodeOptions::new()
+                    .enable_rosout(true)
+                    .start_parameter_services(false),
+            ),
         )?;
         let qos = sensor_data_qos();
         let ns = cfg.namespace.trim_end_matches('/');
         let topic = |base: &str, (pkg, ty): (&str, &str)| -> Result<rustdds::Topic, RosError> {
             let full = format!("{ns}/{base}");
             let (parent, leaf) = full.rsplit_once('/').unwrap_or(("", &full));
-            let name = Name::new(if parent.is_empty() { "/" } else { parent }, leaf)
-                .map_err(|e| RosError::Name { name: full.clone(), reason: format!("{e:?}") })?;
-            create(&full, node.create_topic(&name, MessageTypeName::new(pkg, ty), &qos))
+            let name =
+                Name::new(if parent.is_empty() { "/" } else { parent }, leaf).map_err(|e| {
+                    RosError::Name {
+                        name: full.clone(),
+                        reason: format!("{e:?}"),
+                    }
+                })?;
+            create(
+                &full,
+                node.create_topic(&name, MessageTypeName::new(pkg, ty), &qos),
+            )
         };
         let t_raw = topic("imu/data_raw", Imu::NAME)?;
         let t_imu = topic("imu/data", Imu::NAME)?;
         let t_mag = topic("imu/mag", MagneticField::NAME)?;
         Ok(RosNode {
-            imu_raw: create("imu/data_raw publisher", node.create_publisher(&t_raw, None))?,
+            imu_raw: create(
+                "imu/data_raw publisher",
+                node.create_publisher(&t_raw, None),
+            )?,
             imu: create("imu/data publisher", node.create_publisher(&t_imu, None))?,
             mag: create("imu/mag publisher", node.create_publisher(&t_mag, None))?,
             _node: node,

@@ -155,12 +155,14 @@ mod tests {
 
     #[test]
     fn level_board_reads_one_g_up_and_field_north() {
-        let mut model = SensorModel::default();
-        model.gyr_noise_rad_s = 0.0;
-        model.acc_noise_m_s2 = 0.0;
-        model.acc_bias_m_s2 = Vector3::zeros();
-        model.acc_temp_coeff_m_s2_per_c = Vector3::zeros();
-        model.mag_noise_t = 0.0;
+        let model = SensorModel {
+            gyr_noise_rad_s: 0.0,
+            acc_noise_m_s2: 0.0,
+            acc_bias_m_s2: Vector3::zeros(),
+            acc_temp_coeff_m_s2_per_c: Vector3::zeros(),
+            mag_noise_t: 0.0,
+            ..SensorModel::default()
+        };
         let sc = scenario::by_name("temperature_ramp").unwrap();
         let board = BoardModel::default();
         let mut vb = VirtualBoard::new(sc, model, board, 1);
@@ -174,6 +176,9 @@ mod tests {
         assert!((mag.mag_t.y - 49e-6 * 65f64.to_radians().cos()).abs() < 2e-8);
         assert!(mag.mag_t.x.abs() < 2e-8);
         assert_eq!(f.mag_counter, 1);
-        assert_eq!(frames[1].frame.sample_clock - frames[0].frame.sample_clock, 2250);
+        assert_eq!(
+            frames[1].frame.sample_clock - frames[0].frame.sample_clock,
+            2250
+        );
     }
 }

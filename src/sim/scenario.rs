@@ -98,7 +98,10 @@ impl Trajectory {
     pub fn new(scenario: Scenario) -> Self {
         let mut segments = Vec::new();
         let mut t = 0.0;
-        let mut q = ypr(scenario.moves.first().map_or([0.0; 3], |m| m.target_ypr_deg));
+        let mut q = ypr(scenario
+            .moves
+            .first()
+            .map_or([0.0; 3], |m| m.target_ypr_deg));
         for m in &scenario.moves {
             let target = ypr(m.target_ypr_deg);
             let v = (q.inverse() * target).scaled_axis();
@@ -135,7 +138,11 @@ impl Trajectory {
             }
         }
         let mut md = Vector3::zeros();
-        for d in sc.mag_disturbances.iter().filter(|d| t >= d.start_s && t < d.end_s) {
+        for d in sc
+            .mag_disturbances
+            .iter()
+            .filter(|d| t >= d.start_s && t < d.end_s)
+        {
             md += Vector3::from(d.field_t);
         }
         let tp = sc.temperature;
@@ -152,10 +159,18 @@ impl Trajectory {
         let Some(first) = self.segments.first() else {
             return (UnitQuaternion::identity(), Vector3::zeros());
         };
-        let seg = self.segments.iter().rev().find(|s| t >= s.t0).unwrap_or(first);
+        let seg = self
+            .segments
+            .iter()
+            .rev()
+            .find(|s| t >= s.t0)
+            .unwrap_or(first);
         let tau = t - seg.t0;
         if seg.move_s <= 0.0 || tau >= seg.move_s {
-            return (seg.q_start * UnitQuaternion::from_scaled_axis(seg.v), Vector3::zeros());
+            return (
+                seg.q_start * UnitQuaternion::from_scaled_axis(seg.v),
+                Vector3::zeros(),
+            );
         }
         let x = (tau / seg.move_s).max(0.0);
         let s = 0.5 * (1.0 - (PI * x).cos());
@@ -187,7 +202,14 @@ fn seed_tilt() -> Scenario {
     for k in 0..8 {
         let az = 45.0 * k as f64;
         moves.push(hold([az, 0.0, 0.0], 2.0, 0.5));
-        for (p, r) in [(45.0, 0.0), (-45.0, 0.0), (0.0, 45.0), (0.0, -45.0), (30.0, 30.0), (0.0, 0.0)] {
+        for (p, r) in [
+            (45.0, 0.0),
+            (-45.0, 0.0),
+            (0.0, 45.0),
+            (0.0, -45.0),
+            (30.0, 30.0),
+            (0.0, 0.0),
+        ] {
             moves.push(hold([az, p, r], 1.5, 0.8));
         }
     }
@@ -209,7 +231,11 @@ fn standstill() -> Scenario {
         moves: vec![hold([30.0, 0.0, 0.0], 0.0, 600.0)],
         shakes: vec![],
         mag_disturbances: vec![],
-        temperature: TempProfile { start_c: 25.0, rise_c: 0.0, tau_s: 1.0 },
+        temperature: TempProfile {
+            start_c: 25.0,
+            rise_c: 0.0,
+            tau_s: 1.0,
+        },
     }
 }
 
@@ -235,7 +261,12 @@ fn shaking() -> Scenario {
     let mut sc = seed_tilt();
     sc.name = "shaking";
     sc.description = "the seed's test with 3 m/s^2, 2 Hz shaking from 10 s to 40 s";
-    sc.shakes = vec![Shake { start_s: 10.0, end_s: 40.0, amplitude_m_s2: [3.0, 3.0, 1.5], frequency_hz: 2.0 }];
+    sc.shakes = vec![Shake {
+        start_s: 10.0,
+        end_s: 40.0,
+        amplitude_m_s2: [3.0, 3.0, 1.5],
+        frequency_hz: 2.0,
+    }];
     sc
 }
 
@@ -243,7 +274,11 @@ fn mag_disturbance() -> Scenario {
     let mut sc = seed_tilt();
     sc.name = "mag_disturbance";
     sc.description = "the seed's test with a 30 uT magnet nearby from 12 s to 20 s";
-    sc.mag_disturbances = vec![MagDisturbance { start_s: 12.0, end_s: 20.0, field_t: [25e-6, -10e-6, 12e-6] }];
+    sc.mag_disturbances = vec![MagDisturbance {
+        start_s: 12.0,
+        end_s: 20.0,
+        field_t: [25e-6, -10e-6, 12e-6],
+    }];
     sc
 }
 
@@ -254,13 +289,24 @@ fn temperature_ramp() -> Scenario {
         moves: vec![hold([0.0; 3], 0.0, 600.0)],
         shakes: vec![],
         mag_disturbances: vec![],
-        temperature: TempProfile { start_c: 15.0, rise_c: 30.0, tau_s: 200.0 },
+        temperature: TempProfile {
+            start_c: 15.0,
+            rise_c: 30.0,
+            tau_s: 200.0,
+        },
     }
 }
 
 /// Every built-in scenario, the default first.
 pub fn all() -> Vec<Scenario> {
-    vec![seed_tilt(), standstill(), fast_rotation(), shaking(), mag_disturbance(), temperature_ramp()]
+    vec![
+        seed_tilt(),
+        standstill(),
+        fast_rotation(),
+        shaking(),
+        mag_disturbance(),
+        temperature_ramp(),
+    ]
 }
 
 /// A built-in scenario by name.
@@ -301,7 +347,10 @@ mod tests {
             azimuths.insert((y.to_degrees().rem_euclid(360.0) / 45.0).round() as i64 % 8);
             t += 0.05;
         }
-        assert!((max_tilt - 45.0).abs() < 0.5 || max_tilt > 45.0, "max tilt {max_tilt}");
+        assert!(
+            (max_tilt - 45.0).abs() < 0.5 || max_tilt > 45.0,
+            "max tilt {max_tilt}"
+        );
         assert_eq!(azimuths.len(), 8);
     }
 }

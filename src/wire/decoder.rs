@@ -150,7 +150,11 @@ impl Decoder {
         let Some(last) = self.last_counter else {
             self.last_counter = Some(counter);
             self.last_seq = u64::from(counter);
-            return Decoded { frame, seq: self.last_seq, order: Order::InSequence };
+            return Decoded {
+                frame,
+                seq: self.last_seq,
+                order: Order::InSequence,
+            };
         };
         let gap = counter.wrapping_sub(last).wrapping_sub(1);
         let order = if gap >= 0x8000 {
@@ -161,18 +165,30 @@ impl Decoder {
             if !restart {
                 self.stats.out_of_order += 1;
                 let back = u64::from(last.wrapping_sub(counter));
-                return Decoded { frame, seq: self.last_seq.saturating_sub(back), order: Order::Stale };
+                return Decoded {
+                    frame,
+                    seq: self.last_seq.saturating_sub(back),
+                    order: Order::Stale,
+                };
             }
             self.last_seq += 1;
             Order::Restart
         } else {
             self.stats.lost_frames += u64::from(gap);
             self.last_seq += u64::from(gap) + 1;
-            if gap == 0 { Order::InSequence } else { Order::AfterGap(gap) }
+            if gap == 0 {
+                Order::InSequence
+            } else {
+                Order::AfterGap(gap)
+            }
         };
         self.backwards = None;
         self.last_counter = Some(counter);
-        Decoded { frame, seq: self.last_seq, order }
+        Decoded {
+            frame,
+            seq: self.last_seq,
+            order,
+        }
     }
 }
 
@@ -225,7 +241,10 @@ mod tests {
     }
 
     fn stream(counters: impl IntoIterator<Item = u16>) -> Vec<u8> {
-        counters.into_iter().flat_map(|c| encode_frame(&frame(c))).collect()
+        counters
+            .into_iter()
+            .flat_map(|c| encode_frame(&frame(c)))
+            .collect()
     }
 
     #[test]
@@ -239,7 +258,10 @@ mod tests {
                 .collect();
             assert_eq!(got, (0..50).map(frame).collect::<Vec<_>>());
             let s = d.stats();
-            assert_eq!((s.frames_ok, s.crc_errors, s.lost_frames, s.skipped_bytes), (50, 0, 0, 0));
+            assert_eq!(
+                (s.frames_ok, s.crc_errors, s.lost_frames, s.skipped_bytes),
+                (50, 0, 0, 0)
+            );
         }
     }
 

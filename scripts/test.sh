@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Runs every test of trifuse. On a fresh machine it first installs what the tests need:
+# Debian packages (util-linux for unshare, iproute2 for the private network namespace)
+# and a Python venv with the interop peers (tests/peers/requirements.txt).
+# Usage: scripts/test.sh        (CI: .ci/run calls this)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+log() { printf '== %s\n' "$*"; }
+
+# --- Debian packages -------------------------------------------------------------------
+need=()
+command -v unshare >/dev/null || need+=(util-linux)
+command -v ip >/dev/null || need+=(iproute2)
+command -v cc >/dev/null || need+=(gcc)   # zstd for the MCAP writer is built from C
+if ((${#need[@]})); then
+  log "installing ${need[*]}"
+  if [ "$(id -u)" = 0 ]; then apt-get update -qq && apt-get install -y -qq "${need[@]}"
+  else sudo apt-get update -qq && sudo apt-get install -y -qq "${need[@]}"; fi
+fi
+
+# --- Python peers ----------------------------------------------------------------------
+if ! .venv/bin/python -c 'import cyclonedds, mcap, mcap_ros2' 2>/dev/null; then
+  log "creating .venv with the interop peers"
+  python3 -m venv .venv
+  .venv/bin/pip install -q --disable-pip-version-check -r tests/peers/requirements.txt
+fi
+export TRIFUSE_PYTHON="$PWD/.venv/bin/python"
+
+# --- Checks and tests ------------------------------------------------------------------
+log "cargo fmt --check"
+cargo fmt --all -- --check
+log "cargo clippy -D warnings"
+cargo clippy --release --all-targets -- -D warnings
+log "golden vectors are what scripts/gen_golden.py makes"
+python3 scripts/gen_golden.py | diff -u firmware/protocol/golden_v1.txt - \
+  || { echo "firmware/protocol/golden_v1.txt is stale: regenerate it" >&2; exit 1; }
+log "cargo test (unit, integration, and interop in private network namespaces)"
+cargo test --release -- --include-ignored
+log "all tests passed"

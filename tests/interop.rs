@@ -1,0 +1,70 @@
+//! Interop with real third-party peers, inside a private network namespace:
+//! - an Eclipse Cyclone DDS subscriber (Python `cyclonedds`) receives imu/data_raw,
+//!   imu/data and imu/mag from `trifuse demo`, and every message it got equals, field for
+//!   field, the message recorded in the demo's bag;
+//! - the bag is read by Python `mcap` + `mcap-ros2-support` with the expected counts.
+
+mod common;
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+
+#[test]
+#[ignore = "needs the interop venv and unshare: scripts/test.sh runs it"]
+fn cyclone_dds_peer_and_mcap_reader_agree_with_the_demo() {
+    if !common::enter_private_netns("cyclone_dds_peer_and_mcap_reader_agree_with_the_demo") {
+        return;
+    }
+    let dir = common::tmp_dir("interop");
+    let peer_out = dir.join("peer.jsonl");
+    let bag = dir.join("demo.mcap");
+    let py = common::python();
+    let mut sub = Command::new(&py)
+        .arg(common::peers_dir().join("cyclone_sub.py"))
+        .arg(&peer_out)
+        .arg("14")
+        .current_dir(common::peers_dir())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("start the Cyclone DDS subscriber");
+    let mut line = String::new();
+    BufReader::new(sub.stdout.as_mut().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    assert_eq!(line.trim(), "ready", "subscriber did not start");
+
+    let duration = 6.0;
+    let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args(["demo", "--duration", &duration.to_string(), "--record"])
+        .arg(&bag)
+        .output()
+        .expect("run trifuse demo");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "demo failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let frames = (duration * 819.2_f64).round() as u64;
+    assert!(
+        stdout.contains(&format!("demo: {frames} frames, 0 lost, orientation RMSE")),
+        "{stdout}"
+    );
+    assert!(sub.wait().unwrap().success(), "subscriber failed");
+
+    let check = Command::new(&py)
+        .arg(common::peers_dir().join("check_bag.py"))
+        .arg(&bag)
+        .arg(&peer_out)
+        .args(["--frames", &frames.to_string()])
+        .output()
+        .expect("run check_bag.py");
+    assert!(
+        check.status.success(),
+        "third-party check failed: {}{}",
+        String::from_utf8_lossy(&check.stdout),
+        String::from_utf8_lossy(&check.stderr)
+    );
+    eprintln!("{}", String::from_utf8_lossy(&check.stdout));
+    let _ = std::fs::remove_dir_all(&dir);
+}
