@@ -36,5 +36,11 @@ log "golden vectors are what scripts/gen_golden.py makes"
 python3 scripts/gen_golden.py | diff -u firmware/protocol/golden_v1.txt - \
   || { echo "firmware/protocol/golden_v1.txt is stale: regenerate it" >&2; exit 1; }
 log "cargo test (unit, integration, and interop in private network namespaces)"
-cargo test --release -- --include-ignored
-log "all tests passed"
+# --all-targets: lib, bin and tests/ (no doc tests: the crate's docs hold no examples).
+out=$(mktemp)
+trap 'rm -f "$out"' EXIT
+cargo test --release --all-targets -- --include-ignored 2>&1 | tee "$out"
+# Tests re-executed inside a network namespace print their own result line too; count
+# each test binary once (the outer line), then print the plain closing line.
+awk '/^     Running /{run=1} /^test result:/{ if (run) { p+=$4; f+=$6; run=0 } }
+     END { printf "trifuse tests: %d passed, %d failed\n", p, f; exit (f > 0) }' "$out"
