@@ -48,6 +48,14 @@
     complementary_heading_tau_s: 4.0
     # Magnetic declination, east positive, rad (-pi..pi). 0: yaw relative to magnetic north.
     magnetic_declination_rad: 0.0
+    # Magnetic disturbance gate (an addition to the seed's filter): a field sample whose
+    # norm changes by more than this fraction (0..10, 0 = off) or whose dip angle changes
+    # by more than mag_dip_tolerance_deg (0..180, 0 = off) from the reference taken at
+    # start-up is not used for heading.
+    mag_norm_tolerance: 0.1
+    mag_dip_tolerance_deg: 5.0
+    # After this long rejecting every sample, the new field becomes the reference, s.
+    mag_reject_timeout_s: 30.0
     # Covariances (REP-145): diagonal variance = stddev^2.
     # Gyro noise, rad/s (0.6 deg/s rms, ADIS16350).
     angular_velocity_stddev: 0.0105

@@ -1,12 +1,16 @@
 //! MCAP recording in the rosbag2 layout (profile `ros2`, `ros2msg` schemas, `cdr`
 //! payloads identical to the DDS ones, zstd chunks, summary and indexes).
+//!
+//! A path ending in `.mcap` is one file. Any other path is a rosbag2 bag directory:
+//! `<dir>/<name>_0.mcap` plus `<dir>/metadata.yaml`, which `ros2 bag` and `rosbags` need.
+//! The file is written without a user-space buffer, so every completed chunk is on disk
+//! at once and survives a SIGKILL (`trifuse bag recover` salvages it).
 
 use crate::ros::msgs::{to_cdr, RosType};
 use mcap::{records::MessageHeader, WriteOptions, Writer};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -30,41 +34,83 @@ pub enum BagError {
     },
     #[error("{file}: topic {topic} was not added")]
     UnknownTopic { file: PathBuf, topic: String },
+    #[error("{file}: already finished")]
+    Finished { file: PathBuf },
 }
 
 /// rosbag2's YAML for one offered QoS profile: sensor data (keep last 5, best effort,
 /// volatile, automatic liveliness, infinite durations).
 pub const SENSOR_DATA_QOS_YAML: &str = "- history: 1\n  depth: 5\n  reliability: 2\n  durability: 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions: false\n";
 
+/// Chunk size before compression. Small enough that a SIGKILL loses under a second.
+const CHUNK_BYTES: u64 = 128 * 1024;
+
+#[derive(Debug, Clone)]
+struct TopicInfo {
+    channel: u16,
+    type_name: String,
+    qos: String,
+    count: u64,
+}
+
 pub struct BagWriter {
     file: PathBuf,
-    writer: Option<Writer<BufWriter<File>>>,
-    channels: BTreeMap<String, u16>,
+    /// Bag directory (rosbag2 layout) when not a plain file.
+    dir: Option<PathBuf>,
+    writer: Option<Writer<File>>,
+    topics: BTreeMap<String, TopicInfo>,
     sequence: u32,
+    first_ns: Option<u64>,
+    last_ns: u64,
 }
 
 impl BagWriter {
+    /// Creates `path` (a `.mcap` file or a bag directory).
     pub fn create(path: &Path) -> Result<Self, BagError> {
-        let f = File::create(path).map_err(|source| BagError::Create {
-            file: path.into(),
+        let is_file = path.extension().is_some_and(|e| e == "mcap");
+        let (file, dir) = if is_file {
+            (path.to_path_buf(), None)
+        } else {
+            std::fs::create_dir_all(path).map_err(|source| BagError::Create {
+                file: path.into(),
+                source,
+            })?;
+            let name = path
+                .file_name()
+                .map_or("bag".into(), |n| n.to_string_lossy().into_owned());
+            (
+                path.join(format!("{name}_0.mcap")),
+                Some(path.to_path_buf()),
+            )
+        };
+        let f = File::create(&file).map_err(|source| BagError::Create {
+            file: file.clone(),
             source,
         })?;
         let writer = WriteOptions::new()
             .profile("ros2")
-            .library("trifuse")
+            .library(concat!("trifuse ", env!("CARGO_PKG_VERSION")))
             .compression(Some(mcap::Compression::Zstd))
-            .chunk_size(Some(256 * 1024))
-            .create(BufWriter::new(f))
+            .chunk_size(Some(CHUNK_BYTES))
+            .create(f)
             .map_err(|source| BagError::Mcap {
-                file: path.into(),
+                file: file.clone(),
                 source,
             })?;
         Ok(BagWriter {
-            file: path.into(),
+            file,
+            dir,
             writer: Some(writer),
-            channels: BTreeMap::new(),
+            topics: BTreeMap::new(),
             sequence: 0,
+            first_ns: None,
+            last_ns: 0,
         })
+    }
+
+    fn w(&mut self) -> Result<&mut Writer<File>, BagError> {
+        let file = self.file.clone();
+        self.writer.as_mut().ok_or(BagError::Finished { file })
     }
 
     fn mcap_err(&self, source: mcap::McapError) -> BagError {
@@ -74,26 +120,49 @@ impl BagWriter {
         }
     }
 
-    /// Declares `topic` carrying `T`.
+    /// Declares `topic` with a schema and channel metadata given as they are.
+    pub fn add_topic_raw(
+        &mut self,
+        topic: &str,
+        type_name: &str,
+        schema_encoding: &str,
+        schema: &[u8],
+        metadata: &BTreeMap<String, String>,
+    ) -> Result<u16, BagError> {
+        let w = self.w()?;
+        let r = w
+            .add_schema(type_name, schema_encoding, schema)
+            .and_then(|s| w.add_channel(s, topic, "cdr", metadata));
+        let channel = r.map_err(|e| self.mcap_err(e))?;
+        let qos = metadata
+            .get("offered_qos_profiles")
+            .cloned()
+            .unwrap_or_default();
+        self.topics.insert(
+            topic.into(),
+            TopicInfo {
+                channel,
+                type_name: type_name.into(),
+                qos,
+                count: 0,
+            },
+        );
+        Ok(channel)
+    }
+
+    /// Declares `topic` carrying `T` with sensor-data QoS.
     pub fn add_topic<T: RosType>(&mut self, topic: &str) -> Result<(), BagError> {
-        let file = self.file.clone();
-        let w = self.writer.as_mut().ok_or_else(|| BagError::UnknownTopic {
-            file: file.clone(),
-            topic: topic.into(),
-        })?;
-        let schema = w.add_schema(&T::type_name(), "ros2msg", T::schema().as_bytes());
-        let schema = schema.map_err(|source| BagError::Mcap {
-            file: file.clone(),
-            source,
-        })?;
         let meta = BTreeMap::from([(
             "offered_qos_profiles".to_string(),
             SENSOR_DATA_QOS_YAML.to_string(),
         )]);
-        let ch = w
-            .add_channel(schema, topic, "cdr", &meta)
-            .map_err(|source| BagError::Mcap { file, source })?;
-        self.channels.insert(topic.to_string(), ch);
+        self.add_topic_raw(
+            topic,
+            &T::type_name(),
+            "ros2msg",
+            T::schema().as_bytes(),
+            &meta,
+        )?;
         Ok(())
     }
 
@@ -121,41 +190,129 @@ impl BagWriter {
         log_time_ns: u64,
         publish_time_ns: u64,
     ) -> Result<(), BagError> {
-        let Some(&channel_id) = self.channels.get(topic) else {
+        let Some(info) = self.topics.get_mut(topic) else {
             return Err(BagError::UnknownTopic {
                 file: self.file.clone(),
                 topic: topic.into(),
             });
         };
+        info.count += 1;
+        let channel_id = info.channel;
         self.sequence = self.sequence.wrapping_add(1);
+        self.first_ns.get_or_insert(log_time_ns);
+        self.last_ns = self.last_ns.max(log_time_ns);
         let header = MessageHeader {
             channel_id,
             sequence: self.sequence,
             log_time: log_time_ns,
             publish_time: publish_time_ns,
         };
-        let r = match self.writer.as_mut() {
-            Some(w) => w.write_to_known_channel(&header, data),
-            None => {
-                return Err(BagError::UnknownTopic {
-                    file: self.file.clone(),
-                    topic: topic.into(),
-                })
-            }
-        };
+        let r = self.w()?.write_to_known_channel(&header, data);
         r.map_err(|e| self.mcap_err(e))
     }
 
-    /// Writes the summary and indexes and closes the file. Idempotent.
+    /// Writes an MCAP metadata record (e.g. the parameters used).
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: BTreeMap<String, String>,
+    ) -> Result<(), BagError> {
+        let r = self.w()?.write_metadata(&mcap::records::Metadata {
+            name: name.into(),
+            metadata: entries,
+        });
+        r.map_err(|e| self.mcap_err(e))
+    }
+
+    /// Writes the summary and indexes (and `metadata.yaml` for a directory). Idempotent.
     pub fn finish(&mut self) -> Result<(), BagError> {
-        if let Some(mut w) = self.writer.take() {
-            w.finish().map_err(|e| self.mcap_err(e))?;
-            let mut inner = w.into_inner();
-            std::io::Write::flush(&mut inner).map_err(|e| self.mcap_err(mcap::McapError::Io(e)))?;
+        let Some(mut w) = self.writer.take() else {
+            return Ok(());
+        };
+        w.finish().map_err(|e| self.mcap_err(e))?;
+        let f = w.into_inner();
+        f.sync_all()
+            .map_err(|e| self.mcap_err(mcap::McapError::Io(e)))?;
+        if let Some(dir) = &self.dir {
+            let yaml = self.metadata_yaml();
+            let path = dir.join("metadata.yaml");
+            std::fs::write(&path, yaml)
+                .map_err(|source| BagError::Create { file: path, source })?;
         }
         Ok(())
     }
 
+    /// rosbag2 `metadata.yaml` (version 5 layout, storage mcap), built as a YAML tree so
+    /// the multi-line QoS strings are quoted correctly.
+    fn metadata_yaml(&self) -> String {
+        use serde_yaml::{Mapping, Value as Y};
+        fn map(entries: Vec<(&str, Y)>) -> Y {
+            Y::Mapping(
+                entries
+                    .into_iter()
+                    .map(|(k, v)| (Y::String(k.into()), v))
+                    .collect::<Mapping>(),
+            )
+        }
+        let n = |v: u64| Y::Number(v.into());
+        let start = self.first_ns.unwrap_or(0);
+        let dur = self.last_ns.saturating_sub(start);
+        let total: u64 = self.topics.values().map(|t| t.count).sum();
+        let file = self
+            .file
+            .file_name()
+            .map_or(String::new(), |n| n.to_string_lossy().into_owned());
+        let topics = self
+            .topics
+            .iter()
+            .map(|(name, t)| {
+                map(vec![
+                    (
+                        "topic_metadata",
+                        map(vec![
+                            ("name", Y::String(name.clone())),
+                            ("type", Y::String(t.type_name.clone())),
+                            ("serialization_format", Y::String("cdr".into())),
+                            ("offered_qos_profiles", Y::String(t.qos.clone())),
+                        ]),
+                    ),
+                    ("message_count", n(t.count)),
+                ])
+            })
+            .collect();
+        let info = map(vec![
+            ("version", n(5)),
+            ("storage_identifier", Y::String("mcap".into())),
+            ("duration", map(vec![("nanoseconds", n(dur))])),
+            (
+                "starting_time",
+                map(vec![("nanoseconds_since_epoch", n(start))]),
+            ),
+            ("message_count", n(total)),
+            ("topics_with_message_count", Y::Sequence(topics)),
+            ("compression_format", Y::String(String::new())),
+            ("compression_mode", Y::String(String::new())),
+            (
+                "relative_file_paths",
+                Y::Sequence(vec![Y::String(file.clone())]),
+            ),
+            (
+                "files",
+                Y::Sequence(vec![map(vec![
+                    ("path", Y::String(file)),
+                    (
+                        "starting_time",
+                        map(vec![("nanoseconds_since_epoch", n(start))]),
+                    ),
+                    ("duration", map(vec![("nanoseconds", n(dur))])),
+                    ("message_count", n(total)),
+                ])]),
+            ),
+        ]);
+        serde_yaml::to_string(&map(vec![("rosbag2_bagfile_information", info)])).unwrap_or_default()
+    }
+
+    /// The .mcap file being written.
     pub fn path(&self) -> &Path {
         &self.file
     }
@@ -163,7 +320,7 @@ impl BagWriter {
 
 impl Drop for BagWriter {
     fn drop(&mut self) {
-        // Best effort on an early exit path: a finished file beats a truncated one.
+        // An early-exit path: a finished file beats one without a summary.
         let _ = self.finish();
     }
 }

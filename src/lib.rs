@@ -4,6 +4,7 @@
 //! edges (`serial`, `ros`, `bag`) are thin. See `docs/ARCHITECTURE.md`.
 
 pub mod bag;
+pub mod bag_read;
 pub mod board;
 pub mod calib;
 pub mod clock;
@@ -12,6 +13,7 @@ pub mod metrics;
 pub mod params;
 pub mod pipeline;
 pub mod recorder;
+pub mod replay;
 pub mod ros;
 pub mod serial;
 pub mod session;

@@ -67,6 +67,9 @@ enum Cmd {
         /// Noise seed.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Corrupt the link: bit errors, dropped bytes, noise bursts, outages.
+        #[arg(long)]
+        corrupt: bool,
     },
     /// Virtual board on a pseudo-terminal, the node reading it as a real port, topics
     /// published (loopback only), a bag recorded, accuracy printed.
@@ -89,7 +92,52 @@ enum Cmd {
         /// ROS 2 parameter file.
         #[arg(long)]
         params_file: Option<PathBuf>,
+        /// Record only: open no DDS participant.
+        #[arg(long)]
+        no_publish: bool,
+        /// Noise seed of the virtual board.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Corrupt the link between board and node (see `trifuse sim --corrupt`).
+        #[arg(long)]
+        corrupt: bool,
     },
+    /// Feed a bag's recorded serial bytes through the pipeline again.
+    Replay {
+        /// Bag (.mcap file or rosbag2 directory).
+        bag: PathBuf,
+        /// Playback rate, 1 = original timing (default: as fast as possible).
+        #[arg(long, conflicts_with = "max")]
+        rate: Option<f64>,
+        /// As fast as possible (the default).
+        #[arg(long)]
+        max: bool,
+        /// Publish the outputs on ROS 2.
+        #[arg(long)]
+        publish: bool,
+        /// Record the replay's outputs to a new bag.
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// Re-fuse with these parameters instead of the ones stored in the bag.
+        #[arg(long)]
+        params_file: Option<PathBuf>,
+        /// Fail unless the outputs equal the recorded ones byte for byte.
+        #[arg(long)]
+        verify: bool,
+    },
+    /// Topics, types, counts, duration, rates and frame errors of a bag.
+    Info { bag: PathBuf },
+    /// Bag maintenance.
+    Bag {
+        #[command(subcommand)]
+        cmd: BagCmd,
+    },
+}
+
+#[derive(Subcommand)]
+enum BagCmd {
+    /// Salvage every complete chunk of a bag that was cut off (power loss, SIGKILL).
+    Recover { input: PathBuf, output: PathBuf },
 }
 
 fn load_params(file: Option<&PathBuf>) -> Result<Params> {
@@ -143,6 +191,7 @@ fn cmd_run(
     Ok(())
 }
 
+#[allow(clippy::too_many_arguments)]
 fn cmd_sim(
     scenario: String,
     duration: Option<f64>,
@@ -151,7 +200,9 @@ fn cmd_sim(
     out: Option<PathBuf>,
     speed: Option<f64>,
     seed: u64,
+    corrupt: bool,
 ) -> Result<()> {
+    let faults = corrupt.then(trifuse::sim_io::LinkFaults::corrupted);
     if list {
         for s in scenario::all() {
             println!("{:<18} {}", s.name, s.description);
@@ -166,8 +217,9 @@ fn cmd_sim(
         let f =
             std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
         let mut w = std::io::BufWriter::new(f);
-        let n = trifuse::sim_io::stream(&mut vb, frames, speed.unwrap_or(0.0), &mut w, None)
-            .with_context(|| format!("writing {}", path.display()))?;
+        let n =
+            trifuse::sim_io::stream(&mut vb, frames, speed.unwrap_or(0.0), &mut w, None, faults)
+                .with_context(|| format!("writing {}", path.display()))?;
         eprintln!("sim: {n} frames written to {}", path.display());
         return Ok(());
     }
@@ -178,8 +230,15 @@ fn cmd_sim(
     let name = serialport::SerialPort::name(&slave).unwrap_or_default();
     println!("{name}");
     eprintln!("sim: virtual board on {name}: trifuse run --port {name}");
-    let n = trifuse::sim_io::stream(&mut vb, frames, speed.unwrap_or(1.0), &mut master, None)
-        .context("writing to the pseudo-terminal")?;
+    let n = trifuse::sim_io::stream(
+        &mut vb,
+        frames,
+        speed.unwrap_or(1.0),
+        &mut master,
+        None,
+        faults,
+    )
+    .context("writing to the pseudo-terminal")?;
     eprintln!("sim: {n} frames sent");
     // Let the reader drain before the terminal disappears.
     std::thread::sleep(Duration::from_millis(500));
@@ -187,14 +246,31 @@ fn cmd_sim(
     Ok(())
 }
 
-fn cmd_demo(
+struct DemoArgs {
     duration: f64,
     record: PathBuf,
     scenario: String,
     speed: f64,
     all_interfaces: bool,
     params_file: Option<PathBuf>,
-) -> Result<()> {
+    no_publish: bool,
+    seed: u64,
+    corrupt: bool,
+}
+
+fn cmd_demo(a: DemoArgs) -> Result<()> {
+    let DemoArgs {
+        duration,
+        record,
+        scenario,
+        speed,
+        all_interfaces,
+        params_file,
+        no_publish,
+        seed,
+        corrupt,
+    } = a;
+    let faults = corrupt.then(trifuse::sim_io::LinkFaults::corrupted);
     let params = load_params(params_file.as_ref())?;
     let sc = find_scenario(&scenario)?;
     let (mut master, slave) = serialport::TTYPort::pair().context("creating a pseudo-terminal")?;
@@ -210,8 +286,8 @@ fn cmd_demo(
     let frames = VirtualBoard::frames_for(duration);
     let sim_done = done.clone();
     let sim = std::thread::spawn(move || {
-        let mut vb = VirtualBoard::new(sc, SensorModel::default(), BoardModel::default(), 1);
-        let r = trifuse::sim_io::stream(&mut vb, frames, speed, &mut master, Some(&tx));
+        let mut vb = VirtualBoard::new(sc, SensorModel::default(), BoardModel::default(), seed);
+        let r = trifuse::sim_io::stream(&mut vb, frames, speed, &mut master, Some(&tx), faults);
         sim_done.store(true, Ordering::SeqCst);
         // Keep the terminal open until the node has drained it.
         (r, master, slave)
@@ -222,7 +298,7 @@ fn cmd_demo(
         port: port.clone(),
         baud: BAUD_RATE,
         params,
-        ros: Some(ros),
+        ros: (!no_publish).then_some(ros),
         record: Some(record.clone()),
         truth: Some(rx),
         source_done: Some(done),
@@ -234,6 +310,7 @@ fn cmd_demo(
     let sent = sent.context("virtual board writing to the pseudo-terminal")?;
     let s = result.with_context(|| format!("node reading {port}"))?;
     let d = s.stats.decoder;
+    // Lost = frames the board sent that did not arrive intact (link faults included).
     let lost = sent.saturating_sub(d.frames_ok);
     eprintln!(
         "demo: bag {} ({} samples; decoder: {} CRC errors, {} bytes skipped)",
@@ -258,6 +335,102 @@ fn cmd_demo(
     Ok(())
 }
 
+fn cmd_replay(
+    bag: PathBuf,
+    rate: Option<f64>,
+    publish: bool,
+    record: Option<PathBuf>,
+    params_file: Option<PathBuf>,
+    verify: bool,
+) -> Result<()> {
+    use trifuse::replay::{replay, ParamsSource, ReplayOptions};
+    let params = params_file
+        .as_ref()
+        .map(|f| load_params(Some(f)))
+        .transpose()?;
+    let publish = if publish {
+        Some(RosConfig::from_env(NODE_NAME)?)
+    } else {
+        None
+    };
+    trifuse::signals::install();
+    let r = replay(
+        &bag,
+        ReplayOptions {
+            params,
+            rate,
+            publish,
+            record: record.clone(),
+        },
+    )
+    .with_context(|| format!("replaying {}", bag.display()))?;
+    let d = r.stats.decoder;
+    let src = match r.params_source {
+        ParamsSource::Bag => "the bag's parameters",
+        ParamsSource::Given => "the given parameters",
+        ParamsSource::Defaults => "default parameters (the bag stores none)",
+    };
+    println!(
+        "replay: {} samples with {src}; {} frames, {} lost, {} CRC errors, {} bytes skipped",
+        r.samples, d.frames_ok, d.lost_frames, d.crc_errors, d.skipped_bytes
+    );
+    if let Some((t, h, i)) = r.rmse_deg {
+        println!("replay: orientation RMSE {t:.3} deg (heading {h:.3}, inclination {i:.3}) vs ground truth over {} samples", r.scored);
+    }
+    let g = &r.golden;
+    if g.is_exact() {
+        println!(
+            "replay: golden: all {} recorded output messages reproduced byte for byte",
+            g.recorded
+        );
+    } else {
+        println!(
+            "replay: golden: {} of {} recorded output messages identical ({} replayed){}",
+            g.identical,
+            g.recorded,
+            g.replayed,
+            g.first_difference
+                .as_ref()
+                .map_or(String::new(), |(i, t)| format!(
+                    "; first difference at message {i} ({t})"
+                ))
+        );
+        if verify {
+            bail!("--verify: the replay differs from the recording");
+        }
+    }
+    if let Some(out) = record {
+        println!("replay: recorded {}", out.display());
+    }
+    Ok(())
+}
+
+fn cmd_info(bag: PathBuf) -> Result<()> {
+    let i = trifuse::replay::info(&bag).with_context(|| format!("reading {}", bag.display()))?;
+    println!("file:     {}", i.file.display());
+    println!("duration: {:.3} s", i.duration_s);
+    println!("start:    {:.9} s (unix)", i.start_ns as f64 * 1e-9);
+    println!(
+        "params:   {}",
+        if i.has_params {
+            "stored (replay uses them)"
+        } else {
+            "not stored"
+        }
+    );
+    println!("topics:");
+    for (t, ty, n, rate) in &i.topics {
+        println!("  {t:<28} {ty:<36} {n:>8} msgs {rate:>9.2} Hz");
+    }
+    if let Some(d) = i.decoder {
+        println!(
+            "frames:   {} ok, {} lost, {} CRC errors, {} framing errors, {} out of order, {} bytes skipped of {}",
+            d.frames_ok, d.lost_frames, d.crc_errors, d.framing_errors, d.out_of_order, d.skipped_bytes, d.bytes_in
+        );
+    }
+    Ok(())
+}
+
 fn main() {
     let cli = Cli::parse();
     let r = match cli.cmd {
@@ -275,7 +448,8 @@ fn main() {
             out,
             speed,
             seed,
-        } => cmd_sim(scenario, duration, list, pty, out, speed, seed),
+            corrupt,
+        } => cmd_sim(scenario, duration, list, pty, out, speed, seed, corrupt),
         Cmd::Demo {
             duration,
             record,
@@ -283,14 +457,35 @@ fn main() {
             speed,
             all_interfaces,
             params_file,
-        } => cmd_demo(
+            no_publish,
+            seed,
+            corrupt,
+        } => cmd_demo(DemoArgs {
             duration,
             record,
             scenario,
             speed,
             all_interfaces,
             params_file,
-        ),
+            no_publish,
+            seed,
+            corrupt,
+        }),
+        Cmd::Replay {
+            bag,
+            rate,
+            max: _,
+            publish,
+            record,
+            params_file,
+            verify,
+        } => cmd_replay(bag, rate, publish, record, params_file, verify),
+        Cmd::Info { bag } => cmd_info(bag),
+        Cmd::Bag {
+            cmd: BagCmd::Recover { input, output },
+        } => trifuse::bag_read::recover(&input, &output)
+            .map(|n| println!("recover: {n} messages saved to {}", output.display()))
+            .with_context(|| format!("recovering {}", input.display())),
     };
     if let Err(e) = r {
         eprintln!("trifuse: error: {e:#}");

@@ -140,6 +140,12 @@ pub fn specs() -> Vec<Spec> {
             "complementary filter: time constant of the heading correction, s"),
         d("magnetic_declination_rad", -std::f64::consts::PI, std::f64::consts::PI, 0.0,
             "magnetic declination, east positive, rad (0: heading relative to magnetic north)"),
+        d("mag_norm_tolerance", 0.0, 10.0, 0.1,
+            "magnetic disturbance gate: largest relative change of the field norm (0 = off)"),
+        d("mag_dip_tolerance_deg", 0.0, 180.0, 5.0,
+            "magnetic disturbance gate: largest change of the dip angle, deg (0 = off)"),
+        d("mag_reject_timeout_s", 0.001, 3600.0, 30.0,
+            "after this long rejecting every field sample, the field is taken as the new reference, s"),
         d("angular_velocity_stddev", 0.0, 10.0, 0.0105, "gyro noise for angular_velocity_covariance, rad/s (0.6 deg/s)"),
         d("linear_acceleration_stddev", 0.0, 100.0, 0.343, "accelerometer noise for linear_acceleration_covariance, m/s^2 (35 mg)"),
         d("magnetic_field_stddev", 0.0, 1e-3, 2e-8, "magnetometer noise for magnetic_field_covariance, T"),
@@ -388,6 +394,30 @@ impl Params {
         Ok(())
     }
 
+    /// A parameter file (`trifuse: ros__parameters:`) holding every value, exactly
+    /// (floats are written in shortest round-trip form). Stored in bags for replay.
+    pub fn to_yaml(&self) -> String {
+        use serde_yaml::{Mapping, Value as Y};
+        let mut m = Mapping::new();
+        for (k, v) in &self.values {
+            let y = match v {
+                Value::Bool(b) => Y::Bool(*b),
+                Value::Int(i) => Y::Number((*i).into()),
+                Value::Double(x) => Y::Number((*x).into()),
+                Value::Str(s) => Y::String(s.clone()),
+                Value::DoubleArray(xs) => {
+                    Y::Sequence(xs.iter().map(|x| Y::Number((*x).into())).collect())
+                }
+            };
+            m.insert(Y::String((*k).into()), y);
+        }
+        let mut inner = Mapping::new();
+        inner.insert(Y::String("ros__parameters".into()), Y::Mapping(m));
+        let mut top = Mapping::new();
+        top.insert(Y::String("trifuse".into()), Y::Mapping(inner));
+        serde_yaml::to_string(&Y::Mapping(top)).unwrap_or_default()
+    }
+
     fn f(&self, name: &str) -> f64 {
         self.values.get(name).map_or(f64::NAN, as_f64)
     }
@@ -451,6 +481,9 @@ impl Params {
                 tilt_tau_s: self.f("complementary_tilt_tau_s"),
                 heading_tau_s: self.f("complementary_heading_tau_s"),
                 declination_rad: self.f("magnetic_declination_rad"),
+                mag_norm_tolerance: self.f("mag_norm_tolerance"),
+                mag_dip_tolerance_rad: self.f("mag_dip_tolerance_deg").to_radians(),
+                mag_reject_timeout_s: self.f("mag_reject_timeout_s"),
             },
             timestamp_source: if self.str("timestamp_source") == "receive" {
                 TimestampSource::Receive
@@ -529,6 +562,20 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("no section for this node"), "{e}");
+    }
+
+    #[test]
+    fn yaml_roundtrip_is_exact() {
+        let mut p = Params::default();
+        p.set("complementary_tilt_tau_s", &Value::Double(0.1 + 0.2))
+            .unwrap();
+        p.set(
+            "gyro_offset_rad_s",
+            &Value::DoubleArray(vec![1e-3 / 3.0, -2.0e-7, 0.0]),
+        )
+        .unwrap();
+        let q = load(&p.to_yaml()).unwrap();
+        assert_eq!(p, q);
     }
 
     #[test]

@@ -90,7 +90,14 @@ pub struct PipelineStats {
     pub mag_samples: u64,
     /// Standstill windows refused because the board moved.
     pub offset_windows_moved: u64,
+    /// Filter restarts after a gap in the data longer than [`MAX_GAP_S`].
+    pub gap_restarts: u64,
 }
+
+/// Longest gap (device time) the filter bridges by integrating the gyro. After a longer
+/// one (an outage, a reconnect) the gyro history is missing, so the filter restarts from
+/// the absolute sensors: a stated rule, cheaper than carrying an unknown error.
+pub const MAX_GAP_S: f64 = 0.1;
 
 pub struct Pipeline {
     cfg: PipelineConfig,
@@ -243,7 +250,11 @@ impl Pipeline {
         };
         let mut orientation = None;
         if phase == Phase::Running {
-            let dt = time.dt_s.clamp(0.0, 0.1);
+            if time.dt_s > MAX_GAP_S {
+                self.filter.reset();
+                self.stats.gap_restarts += 1;
+            }
+            let dt = time.dt_s.clamp(0.0, MAX_GAP_S);
             self.filter.update_imu(&imu.gyr_rad_s, &imu.acc_m_s2, dt);
             if let Some(m) = &mag {
                 let dt_mag = (time.device_s - self.last_mag_device_s).clamp(0.0, 1.0);
@@ -278,15 +289,14 @@ mod tests {
     use crate::sim::{scenario, SensorModel, VirtualBoard};
     use crate::wire::encode_frame;
 
-    #[test]
-    fn seed_tilt_scenario_beats_the_seed() {
+    fn run_scenario(name: &str, cfg: PipelineConfig) -> (f64, u64, Pipeline) {
         let mut vb = VirtualBoard::new(
-            scenario::by_name("seed_tilt").unwrap(),
+            scenario::by_name(name).unwrap(),
             SensorModel::default(),
             BoardModel::default(),
             42,
         );
-        let mut p = Pipeline::new(PipelineConfig::default());
+        let mut p = Pipeline::new(cfg);
         let mut rmse = Rmse::default();
         let n = VirtualBoard::frames_for(vb.trajectory().duration_s());
         for _ in 0..n {
@@ -298,10 +308,39 @@ mod tests {
                 }
             });
         }
-        let (total, _, _) = rmse.degrees().unwrap();
         assert!(rmse.count() > n - 3000);
+        (rmse.degrees().unwrap().0, n, p)
+    }
+
+    #[test]
+    fn seed_tilt_scenario_beats_the_seed() {
+        let (total, n, p) = run_scenario("seed_tilt", PipelineConfig::default());
         eprintln!("seed_tilt complementary RMSE {total:.3} deg");
         assert!(total < 2.0, "RMSE {total} deg");
         assert_eq!(p.stats().decoder.frames_ok, n);
+    }
+
+    #[test]
+    fn iron_is_removed_by_the_calibration_parameters() {
+        let (uncal, _, _) = run_scenario("iron", PipelineConfig::default());
+        let iron = scenario::IRON;
+        let soft = nalgebra::Matrix3::from_row_slice(&iron.soft);
+        let cfg = PipelineConfig {
+            mag_cal: MagCalibration {
+                hard_iron_t: Vector3::from(iron.hard_t),
+                soft_iron: soft.try_inverse().unwrap(),
+            },
+            ..PipelineConfig::default()
+        };
+        let (cal, _, _) = run_scenario("iron", cfg);
+        let (clean, _, _) = run_scenario("seed_tilt", PipelineConfig::default());
+        eprintln!(
+            "iron: uncalibrated {uncal:.2} deg, calibrated {cal:.2} deg, no iron {clean:.2} deg"
+        );
+        assert!(uncal > 3.0 * clean, "iron should hurt: {uncal} vs {clean}");
+        assert!(
+            (cal - clean).abs() < 0.05,
+            "calibrated {cal} vs clean {clean}"
+        );
     }
 }

@@ -2,8 +2,11 @@
 //! sources, the ground truth. One writer, topics fixed at creation.
 
 use crate::bag::{BagError, BagWriter};
+use crate::params::Params;
+use crate::pipeline::PipelineStats;
 use crate::ros::convert::Messages;
 use crate::ros::msgs::{Header, Imu, MagneticField, QuaternionStamped, SerialChunk, Time};
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Bag topic names (absolute, in the node's namespace for the published ones).
@@ -35,9 +38,31 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    pub fn create(path: &Path, namespace: &str, with_truth: bool) -> Result<Self, BagError> {
+    /// Metadata record holding the parameters a session ran with (`params_yaml`).
+    pub const SESSION_RECORD: &'static str = "trifuse";
+    /// Metadata record holding the decoder and pipeline counters at the end.
+    pub const STATS_RECORD: &'static str = "trifuse_stats";
+
+    pub fn create(
+        path: &Path,
+        namespace: &str,
+        with_truth: bool,
+        params: &Params,
+        source: &str,
+    ) -> Result<Self, BagError> {
         let topics = Topics::new(namespace);
         let mut bag = BagWriter::create(path)?;
+        bag.write_metadata(
+            Self::SESSION_RECORD,
+            BTreeMap::from([
+                ("params_yaml".to_string(), params.to_yaml()),
+                ("source".to_string(), source.to_string()),
+                (
+                    "trifuse_version".to_string(),
+                    env!("CARGO_PKG_VERSION").to_string(),
+                ),
+            ]),
+        )?;
         bag.add_topic::<Imu>(&topics.imu_raw)?;
         bag.add_topic::<Imu>(&topics.imu)?;
         bag.add_topic::<MagneticField>(&topics.mag)?;
@@ -48,13 +73,8 @@ impl Recorder {
         Ok(Recorder { bag, topics })
     }
 
-    pub fn serial_chunk(
-        &mut self,
-        port: &str,
-        data: &[u8],
-        receive_s: f64,
-    ) -> Result<(), BagError> {
-        let stamp = Time::from_secs_f64(receive_s);
+    /// `stamp` is the receive time exactly as the pipeline was given it (`as_secs_f64`).
+    pub fn serial_chunk(&mut self, port: &str, data: &[u8], stamp: Time) -> Result<(), BagError> {
         let msg = SerialChunk {
             header: Header {
                 stamp,
@@ -91,7 +111,34 @@ impl Recorder {
             .write(&self.topics.truth, msg, log, msg.header.stamp.as_nanos())
     }
 
-    pub fn finish(&mut self) -> Result<(), BagError> {
+    /// Writes the final counters and closes the bag.
+    pub fn finish(&mut self, stats: &PipelineStats) -> Result<(), BagError> {
+        let d = stats.decoder;
+        let entries = [
+            ("bytes_in", d.bytes_in),
+            ("frames_ok", d.frames_ok),
+            ("crc_errors", d.crc_errors),
+            ("framing_errors", d.framing_errors),
+            ("version_errors", d.version_errors),
+            ("lost_frames", d.lost_frames),
+            ("out_of_order", d.out_of_order),
+            ("skipped_bytes", d.skipped_bytes),
+            ("stale_frames", stats.stale_frames),
+            ("restarts", stats.restarts),
+            ("mag_samples", stats.mag_samples),
+        ];
+        self.bag.write_metadata(
+            Self::STATS_RECORD,
+            entries
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect(),
+        )?;
+        self.bag.finish()
+    }
+
+    /// Closes the bag without counters (an error path).
+    pub fn abandon(&mut self) -> Result<(), BagError> {
         self.bag.finish()
     }
 

@@ -79,7 +79,7 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
     let mut rec = cfg
         .record
         .as_ref()
-        .map(|p| Recorder::create(p, &namespace, cfg.truth.is_some()))
+        .map(|p| Recorder::create(p, &namespace, cfg.truth.is_some(), &cfg.params, &cfg.port))
         .transpose()?;
     let mut truth_q: VecDeque<TruthSample> = VecDeque::new();
     let mut rmse = Rmse::default();
@@ -107,10 +107,12 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
             continue;
         }
         last_data = Instant::now();
-        let recv = now_s();
+        // The pipeline sees exactly what the bag stores, so replay reproduces it.
+        let recv_stamp = Time::from_secs_f64(now_s());
+        let recv = recv_stamp.as_secs_f64();
         let chunk = &buf[..n];
         if let Some(r) = rec.as_mut() {
-            if let Err(e) = r.serial_chunk(&cfg.port, chunk, recv) {
+            if let Err(e) = r.serial_chunk(&cfg.port, chunk, recv_stamp) {
                 result = Err(e.into());
                 break;
             }
@@ -158,7 +160,11 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
     }
     // Finish the bag whatever happened: recorded data is never left without a summary.
     if let Some(r) = rec.as_mut() {
-        let fin = r.finish();
+        let fin = if result.is_ok() {
+            r.finish(&pipeline.stats())
+        } else {
+            r.abandon()
+        };
         if result.is_ok() {
             result = fin.map_err(SessionError::from);
         }

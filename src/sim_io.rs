@@ -3,11 +3,67 @@
 
 use crate::session::TruthSample;
 use crate::signals;
+use crate::sim::Rng;
 use crate::sim::VirtualBoard;
 use crate::wire::{encode_frame, NOMINAL_FRAME_RATE_HZ};
 use std::io::Write;
 use std::sync::mpsc::Sender;
 use std::time::{Duration, Instant};
+
+/// Faults of a bad link, applied to the byte stream after the board encoded it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkFaults {
+    /// Probability per byte of one flipped bit.
+    pub bit_error_rate: f64,
+    /// Probability per byte that it is lost.
+    pub drop_rate: f64,
+    /// Every this many seconds, a burst of 30 random bytes (line noise). 0 = none.
+    pub noise_burst_every_s: f64,
+    /// Link outages (as in a cable pulled and plugged back): (start s, length s).
+    pub outages: [(f64, f64); 2],
+    pub seed: u64,
+}
+
+impl LinkFaults {
+    /// The corrupted-link preset: 1e-4 bit errors and drops per byte, a noise burst every
+    /// 2 s, and two outages of 0.5 s.
+    pub fn corrupted() -> Self {
+        LinkFaults {
+            bit_error_rate: 1e-4,
+            drop_rate: 1e-4,
+            noise_burst_every_s: 2.0,
+            outages: [(4.0, 0.5), (8.0, 0.5)],
+            seed: 77,
+        }
+    }
+
+    fn apply(&self, rng: &mut Rng, t_s: f64, dt_s: f64, bytes: &[u8], out: &mut Vec<u8>) {
+        if self
+            .outages
+            .iter()
+            .any(|(a, l)| *l > 0.0 && t_s >= *a && t_s < a + l)
+        {
+            return;
+        }
+        if self.noise_burst_every_s > 0.0
+            && (t_s / self.noise_burst_every_s).floor()
+                != ((t_s - dt_s) / self.noise_burst_every_s).floor()
+            && t_s > dt_s
+        {
+            out.extend((0..30).map(|_| rng.next_u64() as u8));
+        }
+        for &b in bytes {
+            if rng.uniform() < self.drop_rate {
+                continue;
+            }
+            if rng.uniform() < self.bit_error_rate {
+                out.push(b ^ (1 << (rng.next_u64() % 8)));
+            } else {
+                out.push(b);
+            }
+        }
+    }
+}
 
 /// Writes `frames` frames. `speed` 1.0 = real time, 0 = as fast as the sink takes them.
 /// Returns the number of frames written.
@@ -17,7 +73,9 @@ pub fn stream(
     speed: f64,
     out: &mut impl Write,
     truth: Option<&Sender<TruthSample>>,
+    faults: Option<LinkFaults>,
 ) -> std::io::Result<u64> {
+    let mut rng = Rng::new(faults.map_or(0, |f| f.seed));
     let start = Instant::now();
     // Write in batches of about 5 ms so the sleep granularity does not matter.
     let batch = 4u64;
@@ -35,7 +93,17 @@ pub fn stream(
                     q_body_to_world: sf.truth,
                 });
             }
-            buf.extend_from_slice(&encode_frame(&sf.frame));
+            let wire = encode_frame(&sf.frame);
+            match &faults {
+                Some(f) => f.apply(
+                    &mut rng,
+                    sf.t_s,
+                    1.0 / NOMINAL_FRAME_RATE_HZ,
+                    &wire,
+                    &mut buf,
+                ),
+                None => buf.extend_from_slice(&wire),
+            }
         }
         if speed > 0.0 {
             let due = Duration::from_secs_f64(sent as f64 / NOMINAL_FRAME_RATE_HZ / speed);

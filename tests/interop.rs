@@ -68,3 +68,29 @@ fn cyclone_dds_peer_and_mcap_reader_agree_with_the_demo() {
     eprintln!("{}", String::from_utf8_lossy(&check.stdout));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Every bag of the library, read by Python `mcap` + `mcap-ros2-support` and by `rosbags`.
+#[test]
+#[ignore = "needs the interop venv: scripts/test.sh runs it"]
+fn library_bags_open_in_third_party_readers() {
+    let bags = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("bags");
+    let mut dirs: Vec<_> = std::fs::read_dir(&bags)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir())
+        .collect();
+    dirs.sort();
+    assert_eq!(dirs.len(), 7, "bags/ holds {} bag directories", dirs.len());
+    let out = Command::new(common::python())
+        .arg(common::peers_dir().join("check_library.py"))
+        .args(&dirs)
+        .output()
+        .expect("run check_library.py");
+    assert!(
+        out.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprintln!("{}", String::from_utf8_lossy(&out.stdout));
+}

@@ -24,7 +24,8 @@ fn virtual_board_through_a_pty_arrives_intact() {
     let mut port = SerialPort::open(&path, BAUD_RATE).expect("open pty slave as a serial port");
     let writer = std::thread::spawn(move || {
         let mut vb = make();
-        let n = trifuse::sim_io::stream(&mut vb, frames, 0.0, &mut master, None).expect("write");
+        let n =
+            trifuse::sim_io::stream(&mut vb, frames, 0.0, &mut master, None, None).expect("write");
         (n, master)
     });
     let mut d = Decoder::new();

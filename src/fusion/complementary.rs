@@ -5,6 +5,11 @@
 //! depends on the sample rate; it is derived from a time constant: `k = dt / (tau + dt)`.
 //! Gyro rates are turned into Euler-angle rates with the ZYX kinematics, so the filter is
 //! right at tilts of 45 deg (it is singular at pitch +-90 deg, as Euler angles are).
+//!
+//! Start-up: right after a (re)start from a single sample, the gain is `max(k, 1/n)` for
+//! the n-th correction, so the first corrections average the absolute angles with equal
+//! weights instead of trusting one noisy sample (no extra parameter: it hands over to
+//! `k` by itself once `1/n < k`).
 
 use super::absolute::{heading_rad, tilt_rad, wrap_pi};
 use nalgebra::{UnitQuaternion, Vector3};
@@ -21,6 +26,16 @@ pub struct ComplementaryParams {
     pub heading_tau_s: f64,
     /// Magnetic declination (east positive), rad. Range [-pi, pi]. Default 0.
     pub declination_rad: f64,
+    /// Magnetic disturbance gate (not in the seed): a field whose norm differs from the
+    /// reference by more than this fraction is not used for heading. Range [0, 10];
+    /// 0 disables the gate. Default 0.1.
+    pub mag_norm_tolerance: f64,
+    /// Gate on the dip angle: largest difference from the reference, rad. Range [0, pi];
+    /// 0 disables. Default 0.0873 (5 deg).
+    pub mag_dip_tolerance_rad: f64,
+    /// After this long with every sample rejected, the field is taken as the new
+    /// reference (the board moved to another place), s. Range (0, 3600]. Default 30.
+    pub mag_reject_timeout_s: f64,
 }
 
 impl Default for ComplementaryParams {
@@ -29,6 +44,9 @@ impl Default for ComplementaryParams {
             tilt_tau_s: 2.0,
             heading_tau_s: 4.0,
             declination_rad: 0.0,
+            mag_norm_tolerance: 0.1,
+            mag_dip_tolerance_rad: 5f64.to_radians(),
+            mag_reject_timeout_s: 30.0,
         }
     }
 }
@@ -42,6 +60,14 @@ pub struct Complementary {
     yaw: f64,
     initialised: bool,
     have_heading: bool,
+    /// Corrections since the tilt / heading were (re)started from one sample.
+    tilt_n: u32,
+    heading_n: u32,
+    /// Reference field norm (T or any unit) and dip angle (rad), from the first heading.
+    mag_ref: Option<(f64, f64)>,
+    /// Time since the last accepted magnetometer sample while rejecting, s.
+    rejecting_s: f64,
+    rejected: u64,
 }
 
 impl Complementary {
@@ -53,11 +79,36 @@ impl Complementary {
             yaw: 0.0,
             initialised: false,
             have_heading: false,
+            tilt_n: u32::MAX,
+            heading_n: u32::MAX,
+            mag_ref: None,
+            rejecting_s: 0.0,
+            rejected: 0,
         }
     }
 
+    /// Back to uninitialised. The magnetic reference is kept: the place did not change.
     pub fn reset(&mut self) {
+        let (mag_ref, rejected) = (self.mag_ref, self.rejected);
         *self = Self::new(self.params);
+        self.mag_ref = mag_ref;
+        self.rejected = rejected;
+    }
+
+    /// Norm and dip angle of a field at the current tilt.
+    fn norm_dip(&self, mag: &Vector3<f64>) -> (f64, f64) {
+        let level = nalgebra::Rotation3::from_euler_angles(self.roll, self.pitch, 0.0) * mag;
+        (mag.norm(), (-level.z).atan2(level.xy().norm()))
+    }
+
+    /// Magnetometer samples rejected as disturbed so far.
+    pub fn mag_rejected(&self) -> u64 {
+        self.rejected
+    }
+
+    /// True while the last magnetometer sample was rejected.
+    pub fn mag_disturbed(&self) -> bool {
+        self.rejecting_s > 0.0
     }
 
     /// Starts from averaged absolute vectors (e.g. over the standstill window), which
@@ -68,6 +119,7 @@ impl Complementary {
         if let Some(m) = mag {
             self.yaw = heading_rad(m, self.roll, self.pitch, self.params.declination_rad);
             self.have_heading = true;
+            self.mag_ref = Some(self.norm_dip(m));
         }
     }
 
@@ -77,6 +129,7 @@ impl Complementary {
         if !self.initialised {
             (self.roll, self.pitch) = (ar, ap);
             self.initialised = true;
+            self.tilt_n = 1;
             return;
         }
         let (sr, cr) = self.roll.sin_cos();
@@ -90,7 +143,8 @@ impl Complementary {
         self.roll += (p + (sr * q + cr * r) * sp / cp) * dt_s;
         self.pitch += (cr * q - sr * r) * dt_s;
         self.yaw += (sr * q + cr * r) / cp * dt_s;
-        let k = dt_s / (self.params.tilt_tau_s + dt_s);
+        self.tilt_n = self.tilt_n.saturating_add(1);
+        let k = (dt_s / (self.params.tilt_tau_s + dt_s)).max(1.0 / f64::from(self.tilt_n));
         self.roll -= k * wrap_pi(self.roll - ar);
         self.pitch -= k * (self.pitch - ap);
         self.roll = wrap_pi(self.roll);
@@ -102,13 +156,35 @@ impl Complementary {
         if !self.initialised {
             return;
         }
+        let (norm, dip) = self.norm_dip(mag);
+        let p = self.params;
+        if let Some((rn, rd)) = self.mag_ref {
+            let bad_norm =
+                p.mag_norm_tolerance > 0.0 && (norm / rn - 1.0).abs() > p.mag_norm_tolerance;
+            let bad_dip =
+                p.mag_dip_tolerance_rad > 0.0 && (dip - rd).abs() > p.mag_dip_tolerance_rad;
+            if bad_norm || bad_dip {
+                self.rejecting_s += dt_s.max(1e-6);
+                if self.rejecting_s < p.mag_reject_timeout_s {
+                    self.rejected += 1;
+                    return;
+                }
+                // Rejected for too long: this is the field here now.
+                self.mag_ref = Some((norm, dip));
+            }
+        } else {
+            self.mag_ref = Some((norm, dip));
+        }
+        self.rejecting_s = 0.0;
         let h = heading_rad(mag, self.roll, self.pitch, self.params.declination_rad);
         if !self.have_heading {
             self.yaw = h;
             self.have_heading = true;
+            self.heading_n = 1;
             return;
         }
-        let k = dt_s / (self.params.heading_tau_s + dt_s);
+        self.heading_n = self.heading_n.saturating_add(1);
+        let k = (dt_s / (self.params.heading_tau_s + dt_s)).max(1.0 / f64::from(self.heading_n));
         self.yaw = wrap_pi(self.yaw - k * wrap_pi(self.yaw - h));
     }
 
@@ -134,7 +210,11 @@ mod tests {
         let q = UnitQuaternion::from_euler_angles(r, p, y);
         let acc = q.inverse() * Vector3::new(0.0, 0.0, 9.81);
         let mag = q.inverse() * Vector3::new(0.0, 20e-6, -44e-6);
-        let mut f = Complementary::new(ComplementaryParams::default());
+        let mut f = Complementary::new(ComplementaryParams {
+            mag_norm_tolerance: 0.0,
+            mag_dip_tolerance_rad: 0.0,
+            ..Default::default()
+        });
         // Start wrong: first sample seen is level, then the true one.
         f.update_imu(&Vector3::zeros(), &Vector3::new(0.0, 0.0, 9.81), 0.01);
         f.update_mag(&Vector3::new(0.0, 20e-6, -44e-6), 0.04);
@@ -148,5 +228,31 @@ mod tests {
             .angle()
             .to_degrees();
         assert!(err < 0.01, "error {err} deg");
+    }
+
+    #[test]
+    fn disturbed_field_is_rejected_then_adopted_after_timeout() {
+        let field = Vector3::new(0.0, 20e-6, -44e-6);
+        let g = Vector3::new(0.0, 0.0, 9.81);
+        let mut f = Complementary::new(ComplementaryParams {
+            mag_reject_timeout_s: 5.0,
+            ..Default::default()
+        });
+        f.initialise(&g, Some(&field));
+        let magnet = field + Vector3::new(25e-6, 0.0, 0.0);
+        for _ in 0..100 {
+            f.update_imu(&Vector3::zeros(), &g, 0.01);
+            f.update_mag(&magnet, 0.04);
+        }
+        // 4 s of a magnet: every sample rejected, heading untouched.
+        assert_eq!(f.mag_rejected(), 100);
+        let (_, _, yaw) = f.orientation().unwrap().euler_angles();
+        assert!(yaw.abs() < 1e-9, "heading moved: {yaw}");
+        assert!(f.mag_disturbed());
+        for _ in 0..100 {
+            f.update_mag(&magnet, 0.04);
+        }
+        // After the 5 s time-out the new field is adopted.
+        assert!(f.mag_rejected() < 200 && !f.mag_disturbed());
     }
 }

@@ -34,6 +34,11 @@ impl Time {
             nanosec: ns as u32,
         }
     }
+    /// Seconds as f64; replay uses the same expression, so a stored stamp maps back to
+    /// the very value the live pipeline saw.
+    pub fn as_secs_f64(&self) -> f64 {
+        f64::from(self.sec) + f64::from(self.nanosec) * 1e-9
+    }
     pub fn as_nanos(&self) -> u64 {
         (self.sec.max(0) as u64) * 1_000_000_000 + u64::from(self.nanosec)
     }

@@ -47,7 +47,11 @@ pub struct VirtualBoard {
 }
 
 impl VirtualBoard {
-    pub fn new(scenario: Scenario, model: SensorModel, board: BoardModel, seed: u64) -> Self {
+    pub fn new(scenario: Scenario, mut model: SensorModel, board: BoardModel, seed: u64) -> Self {
+        if let Some(iron) = scenario.iron {
+            model.hard_iron_t = Vector3::from(iron.hard_t);
+            model.soft_iron = nalgebra::Matrix3::from_row_slice(&iron.soft);
+        }
         VirtualBoard {
             trajectory: Trajectory::new(scenario),
             model,

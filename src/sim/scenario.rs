@@ -46,6 +46,14 @@ pub struct TempProfile {
     pub tau_s: f64,
 }
 
+/// Iron on the board itself (moves with it): `m = soft * b + hard`, sensor frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Iron {
+    pub hard_t: [f64; 3],
+    /// Row-major 3x3.
+    pub soft: [f64; 9],
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
     pub name: &'static str,
@@ -54,6 +62,8 @@ pub struct Scenario {
     pub shakes: Vec<Shake>,
     pub mag_disturbances: Vec<MagDisturbance>,
     pub temperature: TempProfile,
+    /// Overrides the sensor model's hard/soft iron when set.
+    pub iron: Option<Iron>,
 }
 
 /// True state at one instant.
@@ -221,6 +231,29 @@ fn seed_tilt() -> Scenario {
         shakes: vec![],
         mag_disturbances: vec![],
         temperature: ROOM,
+        iron: None,
+    }
+}
+
+/// The seed's test compressed in time (14.1 s, tilt rates up to about 240 deg/s), so a
+/// bag of all eight azimuths stays under 2 MiB.
+fn seed_tilt_quick() -> Scenario {
+    let mut moves = vec![hold([0.0; 3], 0.0, 2.5)];
+    for k in 0..8 {
+        let az = 45.0 * k as f64;
+        moves.push(hold([az, 0.0, 0.0], 0.4, 0.0));
+        for (p, r) in [(45.0, 0.0), (0.0, -45.0), (0.0, 0.0)] {
+            moves.push(hold([az, p, r], 0.3, 0.05));
+        }
+    }
+    Scenario {
+        name: "seed_tilt_quick",
+        description: "the seed's test in 14.1 s: tilt to 45 deg at 8 azimuths, fast",
+        moves,
+        shakes: vec![],
+        mag_disturbances: vec![],
+        temperature: ROOM,
+        iron: None,
     }
 }
 
@@ -236,6 +269,7 @@ fn standstill() -> Scenario {
             rise_c: 0.0,
             tau_s: 1.0,
         },
+        iron: None,
     }
 }
 
@@ -254,16 +288,17 @@ fn fast_rotation() -> Scenario {
         shakes: vec![],
         mag_disturbances: vec![],
         temperature: ROOM,
+        iron: None,
     }
 }
 
 fn shaking() -> Scenario {
     let mut sc = seed_tilt();
     sc.name = "shaking";
-    sc.description = "the seed's test with 3 m/s^2, 2 Hz shaking from 10 s to 40 s";
+    sc.description = "the seed's test with 3 m/s^2, 2 Hz shaking from 4 s to 12 s";
     sc.shakes = vec![Shake {
-        start_s: 10.0,
-        end_s: 40.0,
+        start_s: 4.0,
+        end_s: 12.0,
         amplitude_m_s2: [3.0, 3.0, 1.5],
         frequency_hz: 2.0,
     }];
@@ -273,10 +308,10 @@ fn shaking() -> Scenario {
 fn mag_disturbance() -> Scenario {
     let mut sc = seed_tilt();
     sc.name = "mag_disturbance";
-    sc.description = "the seed's test with a 30 uT magnet nearby from 12 s to 20 s";
+    sc.description = "the seed's test with a 30 uT magnet nearby from 6 s to 11 s";
     sc.mag_disturbances = vec![MagDisturbance {
-        start_s: 12.0,
-        end_s: 20.0,
+        start_s: 6.0,
+        end_s: 11.0,
         field_t: [25e-6, -10e-6, 12e-6],
     }];
     sc
@@ -285,27 +320,44 @@ fn mag_disturbance() -> Scenario {
 fn temperature_ramp() -> Scenario {
     Scenario {
         name: "temperature_ramp",
-        description: "still, board warming from 15 to 45 degC",
+        description: "still, board warming from 15 to 45 degC (time-compressed: tau 6 s)",
         moves: vec![hold([0.0; 3], 0.0, 600.0)],
         shakes: vec![],
         mag_disturbances: vec![],
         temperature: TempProfile {
             start_c: 15.0,
             rise_c: 30.0,
-            tau_s: 200.0,
+            tau_s: 6.0,
         },
+        iron: None,
     }
+}
+
+/// The iron of the `iron` scenario (a steel screw near the sensor, say).
+pub const IRON: Iron = Iron {
+    hard_t: [6e-6, -4e-6, 9e-6],
+    soft: [1.06, 0.03, 0.0, 0.03, 0.95, 0.02, 0.0, 0.02, 1.01],
+};
+
+fn iron() -> Scenario {
+    let mut sc = seed_tilt();
+    sc.name = "iron";
+    sc.description = "the seed's test on a board with hard and soft iron (scenario::IRON)";
+    sc.iron = Some(IRON);
+    sc
 }
 
 /// Every built-in scenario, the default first.
 pub fn all() -> Vec<Scenario> {
     vec![
         seed_tilt(),
+        seed_tilt_quick(),
         standstill(),
         fast_rotation(),
         shaking(),
         mag_disturbance(),
         temperature_ramp(),
+        iron(),
     ]
 }
 

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Regenerates the bag library in bags/ from the virtual board, through the real serial
+# path: virtual board -> pseudo-terminal -> trifuse's serial edge -> pipeline -> bag
+# (`trifuse demo --no-publish`, so no DDS participant is opened). Seeded: the sensor data
+# is the same on every run; only the host receive times differ.
+# Usage: scripts/make_bags.sh   (about 2 minutes: the board runs in real time)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release --quiet
+bin=target/release/trifuse
+
+# name            scenario          seconds seed  extra
+bags=(
+  "standstill       standstill        15      11"
+  "seed_tilt        seed_tilt_quick   14.1    12"
+  "fast_rotation    fast_rotation     13      13"
+  "shaking          shaking           14      14"
+  "mag_disturbance  mag_disturbance   13      15"
+  "temperature_ramp temperature_ramp  14      16"
+  "corrupted_link   seed_tilt_quick   12      17    --corrupt"
+)
+for spec in "${bags[@]}"; do
+  read -r name scenario secs seed extra <<<"$spec"
+  rm -rf "bags/$name"
+  # shellcheck disable=SC2086
+  "$bin" demo --no-publish --scenario "$scenario" --duration "$secs" --seed "$seed" $extra --record "bags/$name" | sed "s/^/$name: /"
+  size=$(du -b "bags/$name"/*.mcap | cut -f1)
+  if [ "$size" -gt $((2 * 1024 * 1024)) ]; then
+    echo "bags/$name is $size bytes, over the 2 MiB budget" >&2
+    exit 1
+  fi
+done
+du -h bags/*/

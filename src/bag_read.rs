@@ -1,0 +1,286 @@
+//! Reading trifuse bags back (replay, info, recover), with errors that name the file and
+//! say what is wrong: not MCAP, wrong profile, truncated, unknown schema.
+
+use mcap::read::Options;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum BagReadError {
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        file: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{file}: not an MCAP file (no MCAP magic at the start)")]
+    NotMcap { file: PathBuf },
+    #[error("{file}: bag directory without a .mcap file")]
+    NoMcapInDir { file: PathBuf },
+    #[error("{file}: MCAP profile {profile:?}, expected \"ros2\" (a rosbag2 bag)")]
+    WrongProfile { file: PathBuf, profile: String },
+    #[error("{file}: truncated ({detail}); `trifuse bag recover` salvages its complete chunks")]
+    Truncated { file: PathBuf, detail: String },
+    #[error("{file}: topic {topic}: schema {schema:?} ({encoding}) is not one trifuse reads")]
+    UnknownSchema {
+        file: PathBuf,
+        topic: String,
+        schema: String,
+        encoding: String,
+    },
+    #[error("{file}: no topic of type {type_name}")]
+    MissingTopic { file: PathBuf, type_name: String },
+    #[error("{file}: corrupt: {source}")]
+    Corrupt {
+        file: PathBuf,
+        source: mcap::McapError,
+    },
+    #[error("{file}: topic {topic}: message does not decode: {reason}")]
+    BadMessage {
+        file: PathBuf,
+        topic: String,
+        reason: String,
+    },
+}
+
+/// One message as stored.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StoredMessage {
+    pub topic: String,
+    pub type_name: String,
+    pub log_time_ns: u64,
+    pub publish_time_ns: u64,
+    pub data: Vec<u8>,
+}
+
+/// Schema and metadata of one channel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelInfo {
+    pub type_name: String,
+    /// The schema text (`ros2msg`).
+    pub schema: Vec<u8>,
+    pub metadata: BTreeMap<String, String>,
+}
+
+/// A bag read into memory (trifuse bags are small; a long one still fits easily).
+pub struct BagReader {
+    file: PathBuf,
+    data: Vec<u8>,
+}
+
+/// Finds the .mcap file of a path that is a file or a rosbag2 bag directory.
+pub fn mcap_file(path: &Path) -> Result<PathBuf, BagReadError> {
+    if !path.is_dir() {
+        return Ok(path.to_path_buf());
+    }
+    let rd = std::fs::read_dir(path).map_err(|source| BagReadError::Io {
+        file: path.into(),
+        source,
+    })?;
+    let mut files: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+        .collect();
+    files.sort();
+    files
+        .into_iter()
+        .next()
+        .ok_or_else(|| BagReadError::NoMcapInDir { file: path.into() })
+}
+
+impl BagReader {
+    /// Opens and checks the start of the file (magic, profile). Truncation is found
+    /// by [`BagReader::check_complete`] or while iterating.
+    pub fn open(path: &Path) -> Result<Self, BagReadError> {
+        let file = mcap_file(path)?;
+        let data = std::fs::read(&file).map_err(|source| BagReadError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        if data.len() < mcap::MAGIC.len() || data[..mcap::MAGIC.len()] != *mcap::MAGIC {
+            return Err(BagReadError::NotMcap { file });
+        }
+        let r = BagReader { file, data };
+        let profile = r.profile()?;
+        if profile != "ros2" {
+            return Err(BagReadError::WrongProfile {
+                file: r.file,
+                profile,
+            });
+        }
+        Ok(r)
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.file
+    }
+
+    fn corrupt(&self, source: mcap::McapError) -> BagReadError {
+        BagReadError::Corrupt {
+            file: self.file.clone(),
+            source,
+        }
+    }
+
+    fn profile(&self) -> Result<String, BagReadError> {
+        let mut lr =
+            mcap::read::LinearReader::new_with_options(&self.data, Options::IgnoreEndMagic.into())
+                .map_err(|e| self.corrupt(e))?;
+        match lr.next() {
+            Some(Ok(mcap::records::Record::Header(h))) => Ok(h.profile),
+            Some(Err(e)) => Err(self.corrupt(e)),
+            _ => Err(BagReadError::Truncated {
+                file: self.file.clone(),
+                detail: "no header record".into(),
+            }),
+        }
+    }
+
+    /// Errors unless the file ends properly (footer, summary).
+    pub fn check_complete(&self) -> Result<(), BagReadError> {
+        let n = self.data.len();
+        if n < 16 || self.data[n - mcap::MAGIC.len()..] != *mcap::MAGIC {
+            return Err(BagReadError::Truncated {
+                file: self.file.clone(),
+                detail: "no end magic".into(),
+            });
+        }
+        match mcap::Summary::read(&self.data) {
+            Ok(Some(_)) => Ok(()),
+            Ok(None) => Err(BagReadError::Truncated {
+                file: self.file.clone(),
+                detail: "no summary section".into(),
+            }),
+            Err(e) => Err(BagReadError::Truncated {
+                file: self.file.clone(),
+                detail: e.to_string(),
+            }),
+        }
+    }
+
+    /// Metadata records by name.
+    pub fn metadata(&self) -> Result<BTreeMap<String, BTreeMap<String, String>>, BagReadError> {
+        let mut out = BTreeMap::new();
+        let lr =
+            mcap::read::LinearReader::new_with_options(&self.data, Options::IgnoreEndMagic.into())
+                .map_err(|e| self.corrupt(e))?;
+        for rec in lr {
+            match rec {
+                Ok(mcap::records::Record::Metadata(m)) => {
+                    out.insert(m.name, m.metadata);
+                }
+                Ok(_) => {}
+                Err(_) => break, // a truncated tail: what came before stands
+            }
+        }
+        Ok(out)
+    }
+
+    /// Every message in file order. `lenient`: stop quietly at a truncated tail (recover);
+    /// otherwise a damaged or missing end is an error.
+    pub fn messages(&self, lenient: bool) -> Result<Vec<StoredMessage>, BagReadError> {
+        if !lenient {
+            self.check_complete()?;
+        }
+        let opts = if lenient {
+            Options::IgnoreEndMagic.into()
+        } else {
+            enumset::EnumSet::empty()
+        };
+        let stream =
+            mcap::MessageStream::new_with_options(&self.data, opts).map_err(|e| self.corrupt(e))?;
+        let mut out = Vec::new();
+        for m in stream {
+            let m = match m {
+                Ok(m) => m,
+                Err(_) if lenient => break,
+                Err(e) => return Err(self.corrupt(e)),
+            };
+            let (type_name, encoding) = m
+                .channel
+                .schema
+                .as_ref()
+                .map_or((String::new(), String::new()), |s| {
+                    (s.name.clone(), s.encoding.clone())
+                });
+            if encoding != "ros2msg" || m.channel.message_encoding != "cdr" {
+                return Err(BagReadError::UnknownSchema {
+                    file: self.file.clone(),
+                    topic: m.channel.topic.clone(),
+                    schema: type_name,
+                    encoding: format!("schema {encoding}, messages {}", m.channel.message_encoding),
+                });
+            }
+            out.push(StoredMessage {
+                topic: m.channel.topic.clone(),
+                type_name,
+                log_time_ns: m.log_time,
+                publish_time_ns: m.publish_time,
+                data: m.data.into_owned(),
+            });
+        }
+        Ok(out)
+    }
+
+    /// Schemas and metadata of every channel: topic -> (type, schema text, channel metadata).
+    pub fn channels(&self, lenient: bool) -> Result<BTreeMap<String, ChannelInfo>, BagReadError> {
+        let opts = if lenient {
+            Options::IgnoreEndMagic.into()
+        } else {
+            enumset::EnumSet::empty()
+        };
+        let stream =
+            mcap::MessageStream::new_with_options(&self.data, opts).map_err(|e| self.corrupt(e))?;
+        let mut out = BTreeMap::new();
+        for m in stream {
+            let Ok(m) = m else { break };
+            if out.contains_key(&m.channel.topic) {
+                continue;
+            }
+            let (name, data) = m
+                .channel
+                .schema
+                .as_ref()
+                .map_or((String::new(), Vec::new()), |s| {
+                    (s.name.clone(), s.data.to_vec())
+                });
+            out.insert(
+                m.channel.topic.clone(),
+                ChannelInfo {
+                    type_name: name,
+                    schema: data,
+                    metadata: m.channel.metadata.clone(),
+                },
+            );
+        }
+        Ok(out)
+    }
+}
+
+/// Copies every message of complete chunks of `input` (which may end anywhere) into a
+/// new, finished bag at `output`. Returns the number of messages saved.
+pub fn recover(input: &Path, output: &Path) -> Result<u64, RecoverError> {
+    let r = BagReader::open(input)?;
+    let channels = r.channels(true)?;
+    let msgs = r.messages(true)?;
+    let mut w = crate::bag::BagWriter::create(output)?;
+    for (topic, c) in &channels {
+        w.add_topic_raw(topic, &c.type_name, "ros2msg", &c.schema, &c.metadata)?;
+    }
+    for (name, entries) in r.metadata()? {
+        w.write_metadata(&name, entries)?;
+    }
+    for m in &msgs {
+        w.write_cdr(&m.topic, &m.data, m.log_time_ns, m.publish_time_ns)?;
+    }
+    w.finish()?;
+    Ok(msgs.len() as u64)
+}
+
+#[derive(Debug, Error)]
+pub enum RecoverError {
+    #[error(transparent)]
+    Read(#[from] BagReadError),
+    #[error(transparent)]
+    Write(#[from] crate::bag::BagError),
+}

@@ -1,0 +1,322 @@
+//! Replay: the serial bytes recorded in a bag go through the same pipeline as a live
+//! port. With the parameters stored in the bag the outputs are byte-for-byte the
+//! recorded ones (golden replay); with other parameters the data is re-fused.
+
+use crate::bag::BagError;
+use crate::bag_read::{BagReadError, BagReader, StoredMessage};
+use crate::metrics::{errors, Rmse};
+use crate::params::{ParamError, Params};
+use crate::pipeline::{Pipeline, PipelineStats};
+use crate::recorder::Recorder;
+use crate::ros::convert::{messages, MessageConfig};
+use crate::ros::msgs::{
+    from_cdr, to_cdr, Imu, MagneticField, QuaternionStamped, RosType, SerialChunk, Time,
+};
+use crate::ros::node::{RosConfig, RosError, RosNode};
+use crate::signals;
+use crate::wire::{Decoder, DecoderStats};
+use nalgebra::{Quaternion, UnitQuaternion};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum ReplayError {
+    #[error(transparent)]
+    Read(#[from] BagReadError),
+    #[error("{file}: stored parameters: {source}")]
+    StoredParams { file: PathBuf, source: ParamError },
+    #[error(transparent)]
+    Ros(#[from] RosError),
+    #[error("recording the replay: {0}")]
+    Record(#[from] BagError),
+}
+
+/// Where the parameters of a replay came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParamsSource {
+    Bag,
+    Given,
+    Defaults,
+}
+
+pub struct ReplayOptions {
+    /// Parameters to re-fuse with; `None` = those stored in the bag.
+    pub params: Option<Params>,
+    /// Playback rate (1 = original timing); `None` = as fast as possible.
+    pub rate: Option<f64>,
+    pub publish: Option<RosConfig>,
+    pub record: Option<PathBuf>,
+}
+
+/// Comparison of the replayed outputs with the recorded ones.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Golden {
+    pub recorded: u64,
+    pub replayed: u64,
+    pub identical: u64,
+    /// First differing message: (index, topic).
+    pub first_difference: Option<(u64, String)>,
+}
+
+impl Golden {
+    pub fn is_exact(&self) -> bool {
+        self.recorded == self.replayed
+            && self.identical == self.recorded
+            && self.first_difference.is_none()
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct ReplayReport {
+    pub params_source: ParamsSource,
+    pub stats: PipelineStats,
+    pub samples: u64,
+    pub golden: Golden,
+    /// (total, heading, inclination) RMSE, degrees, when the bag holds ground truth.
+    pub rmse_deg: Option<(f64, f64, f64)>,
+    pub scored: u64,
+    /// Counters the recording session stored at its end, if any.
+    pub recorded_stats: Option<std::collections::BTreeMap<String, String>>,
+    /// Gyro offset the pipeline ended with, rad/s.
+    pub gyro_offset_rad_s: Option<nalgebra::Vector3<f64>>,
+}
+
+fn is_output(t: &StoredMessage) -> bool {
+    t.type_name == Imu::type_name() || t.type_name == MagneticField::type_name()
+}
+
+fn bad(file: &Path, topic: &str, e: impl std::fmt::Display) -> BagReadError {
+    BagReadError::BadMessage {
+        file: file.into(),
+        topic: topic.into(),
+        reason: e.to_string(),
+    }
+}
+
+/// The serial chunks of a bag with their receive times (s).
+pub fn serial_chunks(
+    r: &BagReader,
+    msgs: &[StoredMessage],
+) -> Result<Vec<(Time, Vec<u8>, String)>, BagReadError> {
+    let chunks: Vec<_> = msgs
+        .iter()
+        .filter(|m| m.type_name == SerialChunk::type_name())
+        .map(|m| {
+            let c: SerialChunk = from_cdr(&m.data).map_err(|e| bad(r.path(), &m.topic, e))?;
+            Ok((c.header.stamp, c.data, m.topic.clone()))
+        })
+        .collect::<Result<_, BagReadError>>()?;
+    if chunks.is_empty() {
+        return Err(BagReadError::MissingTopic {
+            file: r.path().into(),
+            type_name: SerialChunk::type_name(),
+        });
+    }
+    Ok(chunks)
+}
+
+pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayError> {
+    let reader = BagReader::open(bag)?;
+    let msgs = reader.messages(false)?;
+    let meta = reader.metadata()?;
+    let (params, params_source) = match opts.params {
+        Some(p) => (p, ParamsSource::Given),
+        None => match meta
+            .get(Recorder::SESSION_RECORD)
+            .and_then(|m| m.get("params_yaml"))
+        {
+            Some(yaml) => {
+                let mut p = Params::default();
+                p.load_str(yaml, reader.path(), "trifuse", "/")
+                    .map_err(|source| ReplayError::StoredParams {
+                        file: reader.path().into(),
+                        source,
+                    })?;
+                (p, ParamsSource::Bag)
+            }
+            None => (Params::default(), ParamsSource::Defaults),
+        },
+    };
+    let chunks = serial_chunks(&reader, &msgs)?;
+    let namespace = chunks[0].2.trim_end_matches("/trifuse/serial").to_string();
+    let namespace = if namespace.is_empty() {
+        "/".to_string()
+    } else {
+        namespace
+    };
+    let truth: Vec<UnitQuaternion<f64>> = msgs
+        .iter()
+        .filter(|m| m.type_name == QuaternionStamped::type_name())
+        .map(|m| {
+            let q: QuaternionStamped =
+                from_cdr(&m.data).map_err(|e| bad(reader.path(), &m.topic, e))?;
+            let q = q.quaternion;
+            Ok(UnitQuaternion::new_normalize(Quaternion::new(
+                q.w, q.x, q.y, q.z,
+            )))
+        })
+        .collect::<Result<_, BagReadError>>()?;
+    let recorded: Vec<&StoredMessage> = msgs.iter().filter(|m| is_output(m)).collect();
+
+    let node = opts.publish.as_ref().map(RosNode::new).transpose()?;
+    let mut rec = match &opts.record {
+        Some(p) => Some(Recorder::create(
+            p,
+            &namespace,
+            !truth.is_empty(),
+            &params,
+            &format!("replay of {}", bag.display()),
+        )?),
+        None => None,
+    };
+    let mut pipeline = Pipeline::new(params.pipeline_config());
+    let msg_cfg = MessageConfig::from_params(&params);
+    let mut golden = Golden {
+        recorded: recorded.len() as u64,
+        ..Golden::default()
+    };
+    let mut rmse = Rmse::default();
+    let mut samples = 0u64;
+    let mut rec_err = None;
+    let start = Instant::now();
+    let t0 = chunks[0].0.as_secs_f64();
+    for (stamp, data, port) in &chunks {
+        let recv = &stamp.as_secs_f64();
+        if signals::stop_requested() {
+            break;
+        }
+        if let Some(rate) = opts.rate.filter(|r| *r > 0.0) {
+            let due = Duration::from_secs_f64(((recv - t0) / rate).max(0.0));
+            if let Some(wait) = due.checked_sub(start.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+        if let Some(r) = rec.as_mut() {
+            if let Err(e) = r.serial_chunk(port, data, *stamp) {
+                rec_err.get_or_insert(e);
+            }
+        }
+        pipeline.push_bytes(data, *recv, &mut |o| {
+            let m = messages(o, &msg_cfg);
+            let mut check = |topic_suffix: &str, bytes: Vec<u8>| {
+                let i = golden.replayed as usize;
+                golden.replayed += 1;
+                match recorded.get(i) {
+                    Some(r) if r.data == bytes => golden.identical += 1,
+                    _ => {
+                        golden
+                            .first_difference
+                            .get_or_insert((i as u64, topic_suffix.to_string()));
+                    }
+                }
+            };
+            // Same order as the recorder writes: data_raw, data, mag.
+            check("imu/data_raw", to_cdr(&m.imu_raw).unwrap_or_default());
+            if let Some(i) = &m.imu {
+                check("imu/data", to_cdr(i).unwrap_or_default());
+            }
+            if let Some(mg) = &m.mag {
+                check("imu/mag", to_cdr(mg).unwrap_or_default());
+            }
+            if let (Some(q), Some(t)) = (o.orientation, truth.get(samples as usize)) {
+                rmse.push(errors(&q, t));
+            }
+            if let Some(node) = &node {
+                node.publish(&m);
+            }
+            if let Some(r) = rec.as_mut() {
+                if let Err(e) = r.messages(&m, *recv) {
+                    rec_err.get_or_insert(e);
+                }
+                if let Some(t) = truth.get(samples as usize) {
+                    let msg = QuaternionStamped {
+                        header: crate::ros::msgs::Header {
+                            stamp: m.imu_raw.header.stamp,
+                            frame_id: "world".into(),
+                        },
+                        quaternion: (*t).into(),
+                    };
+                    if let Err(e) = r.truth(&msg, *recv) {
+                        rec_err.get_or_insert(e);
+                    }
+                }
+            }
+            samples += 1;
+        });
+        if rec_err.is_some() {
+            break;
+        }
+    }
+    if let Some(r) = rec.as_mut() {
+        let fin = r.finish(&pipeline.stats());
+        if let Some(e) = rec_err.take() {
+            return Err(e.into());
+        }
+        fin?;
+    }
+    Ok(ReplayReport {
+        params_source,
+        stats: pipeline.stats(),
+        samples,
+        golden,
+        rmse_deg: rmse.degrees(),
+        scored: rmse.count(),
+        recorded_stats: meta.get(Recorder::STATS_RECORD).cloned(),
+        gyro_offset_rad_s: pipeline.gyro_offset(),
+    })
+}
+
+/// What `trifuse info` prints.
+#[derive(Debug, Clone)]
+pub struct BagInfo {
+    pub file: PathBuf,
+    pub start_ns: u64,
+    pub duration_s: f64,
+    /// (topic, type, count, rate Hz).
+    pub topics: Vec<(String, String, u64, f64)>,
+    /// Decoder counters over the recorded serial bytes.
+    pub decoder: Option<DecoderStats>,
+    pub has_params: bool,
+}
+
+pub fn info(bag: &Path) -> Result<BagInfo, BagReadError> {
+    let reader = BagReader::open(bag)?;
+    let msgs = reader.messages(false)?;
+    let start = msgs.iter().map(|m| m.log_time_ns).min().unwrap_or(0);
+    let end = msgs.iter().map(|m| m.log_time_ns).max().unwrap_or(0);
+    let duration_s = (end - start) as f64 * 1e-9;
+    let mut topics: std::collections::BTreeMap<String, (String, u64)> = Default::default();
+    for m in &msgs {
+        topics
+            .entry(m.topic.clone())
+            .or_insert((m.type_name.clone(), 0))
+            .1 += 1;
+    }
+    let decoder = serial_chunks(&reader, &msgs).ok().map(|chunks| {
+        let mut d = Decoder::new();
+        for (_, data, _) in &chunks {
+            d.push(data).for_each(drop);
+        }
+        d.stats()
+    });
+    let has_params = reader.metadata()?.contains_key(Recorder::SESSION_RECORD);
+    Ok(BagInfo {
+        file: reader.path().into(),
+        start_ns: start,
+        duration_s,
+        topics: topics
+            .into_iter()
+            .map(|(t, (ty, n))| {
+                let rate = if duration_s > 0.0 {
+                    n as f64 / duration_s
+                } else {
+                    0.0
+                };
+                (t, ty, n, rate)
+            })
+            .collect(),
+        decoder,
+        has_params,
+    })
+}

@@ -1,0 +1,167 @@
+//! The bag library (bags/) drives these tests: accuracy against ground truth per bag,
+//! golden replay, decoder counters on the corrupted link, calibration from the standstill
+//! and temperature-ramp bags, and re-fusing with other parameters. No DDS here.
+
+use std::path::PathBuf;
+use trifuse::bag_read::BagReader;
+use trifuse::board::BoardModel;
+use trifuse::params::{Params, Value};
+use trifuse::replay::{replay, serial_chunks, ParamsSource, ReplayOptions, ReplayReport};
+use trifuse::sim::SensorModel;
+use trifuse::wire::Decoder;
+
+fn bag(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("bags")
+        .join(name)
+}
+
+fn run(name: &str, params: Option<Params>) -> ReplayReport {
+    replay(
+        &bag(name),
+        ReplayOptions {
+            params,
+            rate: None,
+            publish: None,
+            record: None,
+        },
+    )
+    .unwrap_or_else(|e| panic!("replay of {name}: {e}"))
+}
+
+/// Measured RMSE (deg) of the complementary filter on each bag, plus a margin; see bags/README.md.
+const LIBRARY: &[(&str, f64)] = &[
+    ("standstill", 0.6),
+    ("seed_tilt", 0.4),
+    ("fast_rotation", 0.5),
+    ("shaking", 1.6),
+    ("mag_disturbance", 0.4),
+    ("temperature_ramp", 0.5),
+    ("corrupted_link", 1.8),
+];
+
+#[test]
+fn every_bag_replays_golden_and_within_its_accuracy() {
+    for (name, max_deg) in LIBRARY {
+        let r = run(name, None);
+        assert_eq!(
+            r.params_source,
+            ParamsSource::Bag,
+            "{name}: parameters stored in the bag"
+        );
+        assert!(
+            r.golden.is_exact(),
+            "{name}: golden replay differs: {:?}",
+            r.golden
+        );
+        assert!(
+            r.golden.recorded > 10_000,
+            "{name}: only {} outputs",
+            r.golden.recorded
+        );
+        let (total, _, _) = r
+            .rmse_deg
+            .unwrap_or_else(|| panic!("{name}: no ground truth"));
+        eprintln!("{name}: RMSE {total:.3} deg (limit {max_deg})");
+        assert!(
+            total <= *max_deg,
+            "{name}: RMSE {total:.3} deg above {max_deg}"
+        );
+        // The counters the live session stored equal the replay's.
+        let rec = r
+            .recorded_stats
+            .as_ref()
+            .unwrap_or_else(|| panic!("{name}: no stored stats"));
+        let d = r.stats.decoder;
+        for (k, v) in [
+            ("frames_ok", d.frames_ok),
+            ("crc_errors", d.crc_errors),
+            ("lost_frames", d.lost_frames),
+            ("skipped_bytes", d.skipped_bytes),
+        ] {
+            assert_eq!(
+                rec.get(k).map(String::as_str),
+                Some(v.to_string().as_str()),
+                "{name}: {k}"
+            );
+        }
+    }
+}
+
+#[test]
+fn corrupted_link_bag_shows_every_kind_of_damage() {
+    let r = run("corrupted_link", None);
+    let d = r.stats.decoder;
+    assert!(
+        d.crc_errors > 0 && d.lost_frames > 400 && d.skipped_bytes > 0 && d.framing_errors > 0,
+        "{d:?}"
+    );
+    // Two 0.5 s outages: the filter restarted after each, by the stated rule.
+    assert_eq!(r.stats.gap_restarts, 2);
+    // Frames are lost, none invented: ok + lost = the frame span of the session.
+    let clean = run("seed_tilt", None).stats.decoder;
+    assert!(d.frames_ok + d.lost_frames <= clean.frames_ok + clean.lost_frames + 1);
+}
+
+#[test]
+fn standstill_bag_gives_the_gyro_offset() {
+    let r = run("standstill", None);
+    let off = r.gyro_offset_rad_s.expect("offset measured");
+    let truth = SensorModel::default().gyr_bias_rad_s;
+    let err_dps = (off - truth).abs().max().to_degrees();
+    eprintln!("gyro offset error {err_dps:.4} deg/s");
+    // Standard error of a 2 s mean of 0.6 deg/s noise: 0.015 deg/s; plus the bias walk.
+    assert!(err_dps < 0.05, "offset off by {err_dps} deg/s");
+}
+
+#[test]
+fn temperature_ramp_bag_gives_the_coefficients() {
+    let reader = BagReader::open(&bag("temperature_ramp")).unwrap();
+    let msgs = reader.messages(false).unwrap();
+    let board = BoardModel::default();
+    let mut d = Decoder::new();
+    let mut samples = Vec::new();
+    for (_, data, _) in serial_chunks(&reader, &msgs).unwrap() {
+        for f in d.push(&data) {
+            let s = board.imu(&f.frame);
+            samples.push((s.temp_c, s.gyr_rad_s, s.acc_m_s2));
+        }
+    }
+    let fit = trifuse::calib::temperature::fit(&samples).expect("ramp spans enough degrees");
+    let truth = SensorModel::default();
+    let rel = |a: nalgebra::Vector3<f64>, b: nalgebra::Vector3<f64>| (a - b).norm() / b.norm();
+    let eg = rel(
+        fit.coefficients.gyr_rad_s_per_c,
+        truth.gyr_temp_coeff_rad_s_per_c,
+    );
+    let ea = rel(
+        fit.coefficients.acc_m_s2_per_c,
+        truth.acc_temp_coeff_m_s2_per_c,
+    );
+    eprintln!(
+        "temperature fit over {:?} degC: gyro {eg:.3}, accel {ea:.3} relative error",
+        fit.span_c
+    );
+    assert!(eg < 0.1 && ea < 0.25, "gyro {eg}, accel {ea}");
+}
+
+#[test]
+fn other_parameters_re_fuse_the_data() {
+    let mut p = Params::default();
+    p.set("complementary_tilt_tau_s", &Value::Double(0.2))
+        .unwrap();
+    let r = run("shaking", Some(p));
+    assert_eq!(r.params_source, ParamsSource::Given);
+    assert!(
+        !r.golden.is_exact(),
+        "other parameters must change the outputs"
+    );
+    assert_eq!(
+        r.golden.replayed, r.golden.recorded,
+        "same samples, other values"
+    );
+    let base = run("shaking", None).rmse_deg.unwrap().0;
+    let fast = r.rmse_deg.unwrap().0;
+    // A 0.2 s time constant trusts the shaken accelerometer: worse than the default.
+    assert!(fast > base, "tau 0.2 s: {fast} vs default {base}");
+}
