@@ -8,6 +8,7 @@ pub mod bag_read;
 pub mod board;
 pub mod calib;
 pub mod clock;
+pub mod diagnostics;
 pub mod fusion;
 pub mod metrics;
 pub mod params;

@@ -62,7 +62,7 @@ pub enum Phase {
 }
 
 /// One processed sample.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Output {
     /// Unwrapped frame counter.
     pub seq: u64,
@@ -76,6 +76,12 @@ pub struct Output {
     /// Body-to-ENU orientation, once running.
     pub orientation: Option<UnitQuaternion<f64>>,
     pub phase: Phase,
+    /// Gyro offset in use, rad/s, once known.
+    pub gyro_offset_rad_s: Option<Vector3<f64>>,
+    /// The filter is rejecting the magnetometer as disturbed.
+    pub mag_disturbed: bool,
+    /// A diagnostics report, once per second of sample time.
+    pub report: Option<crate::diagnostics::Report>,
 }
 
 /// Counters beyond the decoder's.
@@ -111,6 +117,7 @@ pub struct Pipeline {
     /// Sums of accelerometer and field over the standstill window, for the initial attitude.
     init_acc: Vector3<f64>,
     init_mag: (Vector3<f64>, u32),
+    diagnostics: crate::diagnostics::Diagnostics,
     stats: PipelineStats,
 }
 
@@ -140,6 +147,7 @@ impl Pipeline {
             last_mag_device_s: 0.0,
             init_acc: Vector3::zeros(),
             init_mag: (Vector3::zeros(), 0),
+            diagnostics: crate::diagnostics::Diagnostics::new(),
             stats: PipelineStats::default(),
             cfg,
         }
@@ -265,7 +273,7 @@ impl Pipeline {
         if mag.is_some() {
             self.last_mag_device_s = time.device_s;
         }
-        Output {
+        let mut out = Output {
             seq,
             time,
             frame: *frame,
@@ -273,7 +281,13 @@ impl Pipeline {
             mag,
             orientation,
             phase,
-        }
+            gyro_offset_rad_s: self.gyro_offset,
+            mag_disturbed: self.filter.mag_disturbed(),
+            report: None,
+        };
+        let stats = self.stats();
+        out.report = self.diagnostics.push(&out, &stats);
+        out
     }
 
     /// Restart the filter (the gyro offset is kept).

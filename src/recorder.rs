@@ -5,7 +5,9 @@ use crate::bag::{BagError, BagWriter};
 use crate::params::Params;
 use crate::pipeline::PipelineStats;
 use crate::ros::convert::Messages;
-use crate::ros::msgs::{Header, Imu, MagneticField, QuaternionStamped, SerialChunk, Time};
+use crate::ros::msgs::{
+    DiagnosticArray, Header, Imu, MagneticField, QuaternionStamped, SerialChunk, Time,
+};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -17,6 +19,7 @@ pub struct Topics {
     pub mag: String,
     pub serial: String,
     pub truth: String,
+    pub diagnostics: String,
 }
 
 impl Topics {
@@ -28,6 +31,8 @@ impl Topics {
             mag: format!("{ns}/imu/mag"),
             serial: format!("{ns}/trifuse/serial"),
             truth: format!("{ns}/trifuse/ground_truth"),
+            // /diagnostics is global by ROS convention (the aggregator listens there).
+            diagnostics: "/diagnostics".to_string(),
         }
     }
 }
@@ -67,6 +72,7 @@ impl Recorder {
         bag.add_topic::<Imu>(&topics.imu)?;
         bag.add_topic::<MagneticField>(&topics.mag)?;
         bag.add_topic::<SerialChunk>(&topics.serial)?;
+        bag.add_topic::<DiagnosticArray>(&topics.diagnostics)?;
         if with_truth {
             bag.add_topic::<QuaternionStamped>(&topics.truth)?;
         }
@@ -101,6 +107,14 @@ impl Recorder {
         if let Some(mg) = &m.mag {
             self.bag
                 .write(&self.topics.mag, mg, log, mg.header.stamp.as_nanos())?;
+        }
+        if let Some(dg) = &m.diagnostics {
+            self.bag.write(
+                &self.topics.diagnostics,
+                dg,
+                log,
+                dg.header.stamp.as_nanos(),
+            )?;
         }
         Ok(())
     }

@@ -10,7 +10,8 @@ use crate::pipeline::{Pipeline, PipelineStats};
 use crate::recorder::Recorder;
 use crate::ros::convert::{messages, MessageConfig};
 use crate::ros::msgs::{
-    from_cdr, to_cdr, Imu, MagneticField, QuaternionStamped, RosType, SerialChunk, Time,
+    from_cdr, to_cdr, DiagnosticArray, Imu, MagneticField, QuaternionStamped, RosType, SerialChunk,
+    Time,
 };
 use crate::ros::node::{RosConfig, RosError, RosNode};
 use crate::signals;
@@ -83,7 +84,9 @@ pub struct ReplayReport {
 }
 
 fn is_output(t: &StoredMessage) -> bool {
-    t.type_name == Imu::type_name() || t.type_name == MagneticField::type_name()
+    t.type_name == Imu::type_name()
+        || t.type_name == MagneticField::type_name()
+        || t.type_name == DiagnosticArray::type_name()
 }
 
 fn bad(file: &Path, topic: &str, e: impl std::fmt::Display) -> BagReadError {
@@ -94,17 +97,31 @@ fn bad(file: &Path, topic: &str, e: impl std::fmt::Display) -> BagReadError {
     }
 }
 
-/// The serial chunks of a bag with their receive times (s).
-pub fn serial_chunks(
-    r: &BagReader,
-    msgs: &[StoredMessage],
-) -> Result<Vec<(Time, Vec<u8>, String)>, BagReadError> {
+/// One recorded serial read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chunk {
+    /// Receive time, exactly as the live pipeline saw it.
+    pub stamp: Time,
+    pub data: Vec<u8>,
+    /// Bag topic it came from.
+    pub topic: String,
+    /// Serial port it was read from.
+    pub port: String,
+}
+
+/// The serial chunks of a bag, in order.
+pub fn serial_chunks(r: &BagReader, msgs: &[StoredMessage]) -> Result<Vec<Chunk>, BagReadError> {
     let chunks: Vec<_> = msgs
         .iter()
         .filter(|m| m.type_name == SerialChunk::type_name())
         .map(|m| {
             let c: SerialChunk = from_cdr(&m.data).map_err(|e| bad(r.path(), &m.topic, e))?;
-            Ok((c.header.stamp, c.data, m.topic.clone()))
+            Ok(Chunk {
+                stamp: c.header.stamp,
+                data: c.data,
+                topic: m.topic.clone(),
+                port: c.header.frame_id,
+            })
         })
         .collect::<Result<_, BagReadError>>()?;
     if chunks.is_empty() {
@@ -139,7 +156,10 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
         },
     };
     let chunks = serial_chunks(&reader, &msgs)?;
-    let namespace = chunks[0].2.trim_end_matches("/trifuse/serial").to_string();
+    let namespace = chunks[0]
+        .topic
+        .trim_end_matches("/trifuse/serial")
+        .to_string();
     let namespace = if namespace.is_empty() {
         "/".to_string()
     } else {
@@ -171,7 +191,10 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
         None => None,
     };
     let mut pipeline = Pipeline::new(params.pipeline_config());
-    let msg_cfg = MessageConfig::from_params(&params);
+    let msg_cfg = MessageConfig {
+        hardware_id: chunks[0].port.clone(),
+        ..MessageConfig::from_params(&params)
+    };
     let mut golden = Golden {
         recorded: recorded.len() as u64,
         ..Golden::default()
@@ -180,8 +203,11 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
     let mut samples = 0u64;
     let mut rec_err = None;
     let start = Instant::now();
-    let t0 = chunks[0].0.as_secs_f64();
-    for (stamp, data, port) in &chunks {
+    let t0 = chunks[0].stamp.as_secs_f64();
+    for Chunk {
+        stamp, data, port, ..
+    } in &chunks
+    {
         let recv = &stamp.as_secs_f64();
         if signals::stop_requested() {
             break;
@@ -218,6 +244,9 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
             }
             if let Some(mg) = &m.mag {
                 check("imu/mag", to_cdr(mg).unwrap_or_default());
+            }
+            if let Some(dg) = &m.diagnostics {
+                check("diagnostics", to_cdr(dg).unwrap_or_default());
             }
             if let (Some(q), Some(t)) = (o.orientation, truth.get(samples as usize)) {
                 rmse.push(errors(&q, t));
@@ -295,8 +324,8 @@ pub fn info(bag: &Path) -> Result<BagInfo, BagReadError> {
     }
     let decoder = serial_chunks(&reader, &msgs).ok().map(|chunks| {
         let mut d = Decoder::new();
-        for (_, data, _) in &chunks {
-            d.push(data).for_each(drop);
+        for c in &chunks {
+            d.push(&c.data).for_each(drop);
         }
         d.stats()
     });

@@ -70,7 +70,10 @@ fn now_s() -> f64 {
 pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
     let mut port = SerialPort::open(&cfg.port, cfg.baud)?;
     let mut pipeline = Pipeline::new(cfg.params.pipeline_config());
-    let msg_cfg = MessageConfig::from_params(&cfg.params);
+    let msg_cfg = MessageConfig {
+        hardware_id: cfg.port.clone(),
+        ..MessageConfig::from_params(&cfg.params)
+    };
     let namespace = cfg
         .ros
         .as_ref()

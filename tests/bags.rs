@@ -121,8 +121,8 @@ fn temperature_ramp_bag_gives_the_coefficients() {
     let board = BoardModel::default();
     let mut d = Decoder::new();
     let mut samples = Vec::new();
-    for (_, data, _) in serial_chunks(&reader, &msgs).unwrap() {
-        for f in d.push(&data) {
+    for c in serial_chunks(&reader, &msgs).unwrap() {
+        for f in d.push(&c.data) {
             let s = board.imu(&f.frame);
             samples.push((s.temp_c, s.gyr_rad_s, s.acc_m_s2));
         }
@@ -164,4 +164,62 @@ fn other_parameters_re_fuse_the_data() {
     let fast = r.rmse_deg.unwrap().0;
     // A 0.2 s time constant trusts the shaken accelerometer: worse than the default.
     assert!(fast > base, "tau 0.2 s: {fast} vs default {base}");
+}
+
+fn diagnostics(name: &str) -> Vec<trifuse::ros::msgs::DiagnosticArray> {
+    let reader = BagReader::open(&bag(name)).unwrap();
+    reader
+        .messages(false)
+        .unwrap()
+        .iter()
+        .filter(|m| m.topic == "/diagnostics")
+        .map(|m| trifuse::ros::msgs::from_cdr(&m.data).unwrap())
+        .collect()
+}
+
+fn value<'a>(d: &'a trifuse::ros::msgs::DiagnosticArray, key: &str) -> &'a str {
+    &d.status[0]
+        .values
+        .iter()
+        .find(|kv| kv.key == key)
+        .unwrap_or_else(|| panic!("no {key}"))
+        .value
+}
+
+#[test]
+fn diagnostics_reflect_link_faults_calibration_and_disturbance() {
+    // Clean link: one report per second; OK once the gyro offset is known.
+    let clean = diagnostics("seed_tilt");
+    assert!(
+        (12..=15).contains(&clean.len()),
+        "{} reports in 14 s",
+        clean.len()
+    );
+    assert_eq!(
+        clean[0].status[0].level, 1,
+        "first report: still calibrating"
+    );
+    assert!(clean[0].status[0].message.contains("gyro offset"));
+    assert!(
+        clean[3..].iter().all(|d| d.status[0].level == 0),
+        "clean link must report OK"
+    );
+    let rate: f64 = value(&clean[5], "frame_rate_hz").parse().unwrap();
+    assert!((rate - 819.2).abs() < 2.0, "frame rate {rate}");
+    let jitter: f64 = value(&clean[5], "stamp_jitter_us").parse().unwrap();
+    assert!(jitter < 50.0, "stamp jitter {jitter} us");
+    // Corrupted link: warnings naming link errors, counters rising.
+    let bad = diagnostics("corrupted_link");
+    assert!(bad
+        .iter()
+        .any(|d| d.status[0].level == 1 && d.status[0].message.contains("link errors")));
+    let last = bad.last().unwrap();
+    assert!(value(last, "crc_errors").parse::<u64>().unwrap() > 0);
+    assert!(value(last, "lost_frames").parse::<u64>().unwrap() > 400);
+    // Magnet: the disturbance flag is raised during it.
+    let mag = diagnostics("mag_disturbance");
+    assert!(mag
+        .iter()
+        .any(|d| value(d, "magnetic_disturbance") == "true"));
+    assert_eq!(value(mag.last().unwrap(), "magnetic_disturbance"), "false");
 }

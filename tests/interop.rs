@@ -94,3 +94,63 @@ fn library_bags_open_in_third_party_readers() {
     );
     eprintln!("{}", String::from_utf8_lossy(&out.stdout));
 }
+
+/// `trifuse replay --publish` republishes a library bag on ROS 2; a Cyclone DDS peer
+/// receives it and every message equals the recorded one (stamps included).
+#[test]
+#[ignore = "needs the interop venv and unshare: scripts/test.sh runs it"]
+fn replay_publishes_the_recorded_messages() {
+    if !common::enter_private_netns("replay_publishes_the_recorded_messages") {
+        return;
+    }
+    let dir = common::tmp_dir("replay-publish");
+    let peer_out = dir.join("peer.jsonl");
+    let py = common::python();
+    let mut sub = Command::new(&py)
+        .arg(common::peers_dir().join("cyclone_sub.py"))
+        .arg(&peer_out)
+        .arg("11")
+        .current_dir(common::peers_dir())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("start the Cyclone DDS subscriber");
+    let mut line = String::new();
+    BufReader::new(sub.stdout.as_mut().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    assert_eq!(line.trim(), "ready");
+    let bag = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("bags/seed_tilt");
+    let start = std::time::Instant::now();
+    let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args(["replay", "--rate", "2", "--publish", "--verify"])
+        .arg(&bag)
+        .output()
+        .expect("run trifuse replay");
+    let took = start.elapsed().as_secs_f64();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // 14.1 s of data at rate 2 takes about 7 s: the original timing, scaled.
+    assert!(
+        (6.0..9.5).contains(&took),
+        "replay at rate 2 took {took:.2} s"
+    );
+    assert!(sub.wait().unwrap().success());
+    let mcap = trifuse::bag_read::mcap_file(&bag).unwrap();
+    let check = Command::new(&py)
+        .arg(common::peers_dir().join("check_bag.py"))
+        .arg(&mcap)
+        .arg(&peer_out)
+        .output()
+        .unwrap();
+    assert!(
+        check.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&check.stdout),
+        String::from_utf8_lossy(&check.stderr)
+    );
+    eprintln!("{}", String::from_utf8_lossy(&check.stdout));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -2,11 +2,32 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 11997064591
+    nanoseconds: 11996770144
   starting_time:
-    nanoseconds_since_epoch: 1797190380765421867
-  message_count: 27730
+    nanoseconds_since_epoch: 1797190693001666307
+  message_count: 27741
   topics_with_message_count:
+  - topic_metadata:
+      name: /diagnostics
+      type: diagnostic_msgs/msg/DiagnosticArray
+      serialization_format: cdr
+      offered_qos_profiles: |
+        - history: 1
+          depth: 5
+          reliability: 2
+          durability: 2
+          deadline:
+            sec: 2147483647
+            nsec: 4294967295
+          lifespan:
+            sec: 2147483647
+            nsec: 4294967295
+          liveliness: 1
+          liveliness_lease_duration:
+            sec: 2147483647
+            nsec: 4294967295
+          avoid_ros_namespace_conventions: false
+    message_count: 11
   - topic_metadata:
       name: /imu/data
       type: sensor_msgs/msg/Imu
@@ -119,7 +140,7 @@ rosbag2_bagfile_information:
   files:
   - path: corrupted_link_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797190380765421867
+      nanoseconds_since_epoch: 1797190693001666307
     duration:
-      nanoseconds: 11997064591
-    message_count: 27730
+      nanoseconds: 11996770144
+    message_count: 27741

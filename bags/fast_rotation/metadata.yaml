@@ -2,11 +2,32 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 12997783422
+    nanoseconds: 12997746706
   starting_time:
-    nanoseconds_since_epoch: 1797190325526823521
-  message_count: 33298
+    nanoseconds_since_epoch: 1797190637762042522
+  message_count: 33310
   topics_with_message_count:
+  - topic_metadata:
+      name: /diagnostics
+      type: diagnostic_msgs/msg/DiagnosticArray
+      serialization_format: cdr
+      offered_qos_profiles: |
+        - history: 1
+          depth: 5
+          reliability: 2
+          durability: 2
+          deadline:
+            sec: 2147483647
+            nsec: 4294967295
+          lifespan:
+            sec: 2147483647
+            nsec: 4294967295
+          liveliness: 1
+          liveliness_lease_duration:
+            sec: 2147483647
+            nsec: 4294967295
+          avoid_ros_namespace_conventions: false
+    message_count: 12
   - topic_metadata:
       name: /imu/data
       type: sensor_msgs/msg/Imu
@@ -119,7 +140,7 @@ rosbag2_bagfile_information:
   files:
   - path: fast_rotation_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797190325526823521
+      nanoseconds_since_epoch: 1797190637762042522
     duration:
-      nanoseconds: 12997783422
-    message_count: 33298
+      nanoseconds: 12997746706
+    message_count: 33310

@@ -2,11 +2,32 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 13998733043
+    nanoseconds: 13998771190
   starting_time:
-    nanoseconds_since_epoch: 1797190366454922438
-  message_count: 35985
+    nanoseconds_since_epoch: 1797190678691657782
+  message_count: 35998
   topics_with_message_count:
+  - topic_metadata:
+      name: /diagnostics
+      type: diagnostic_msgs/msg/DiagnosticArray
+      serialization_format: cdr
+      offered_qos_profiles: |
+        - history: 1
+          depth: 5
+          reliability: 2
+          durability: 2
+          deadline:
+            sec: 2147483647
+            nsec: 4294967295
+          lifespan:
+            sec: 2147483647
+            nsec: 4294967295
+          liveliness: 1
+          liveliness_lease_duration:
+            sec: 2147483647
+            nsec: 4294967295
+          avoid_ros_namespace_conventions: false
+    message_count: 13
   - topic_metadata:
       name: /imu/data
       type: sensor_msgs/msg/Imu
@@ -119,7 +140,7 @@ rosbag2_bagfile_information:
   files:
   - path: temperature_ramp_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797190366454922438
+      nanoseconds_since_epoch: 1797190678691657782
     duration:
-      nanoseconds: 13998733043
-    message_count: 35985
+      nanoseconds: 13998771190
+    message_count: 35998

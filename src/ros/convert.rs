@@ -1,6 +1,9 @@
 //! Pipeline output -> ROS messages (REP-145 conventions).
 
-use super::msgs::{Header, Imu, MagneticField, Quaternion, Time, Vector3};
+use super::msgs::{
+    DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, MagneticField, Quaternion, Time,
+    Vector3,
+};
 use crate::params::Params;
 use crate::pipeline::Output;
 
@@ -12,6 +15,8 @@ pub struct MessageConfig {
     pub linear_acceleration_stddev: f64,
     pub magnetic_field_stddev: f64,
     pub orientation_stddev: f64,
+    /// diagnostic_msgs hardware_id: the serial port.
+    pub hardware_id: String,
 }
 
 impl MessageConfig {
@@ -22,6 +27,7 @@ impl MessageConfig {
             linear_acceleration_stddev: p.double("linear_acceleration_stddev"),
             magnetic_field_stddev: p.double("magnetic_field_stddev"),
             orientation_stddev: p.double("orientation_stddev"),
+            hardware_id: String::new(),
         }
     }
 }
@@ -37,6 +43,7 @@ pub struct Messages {
     pub imu_raw: Imu,
     pub imu: Option<Imu>,
     pub mag: Option<MagneticField>,
+    pub diagnostics: Option<DiagnosticArray>,
 }
 
 pub fn messages(o: &Output, c: &MessageConfig) -> Messages {
@@ -70,5 +77,30 @@ pub fn messages(o: &Output, c: &MessageConfig) -> Messages {
         magnetic_field: Vector3::from(m.mag_t),
         magnetic_field_covariance: diag(c.magnetic_field_stddev),
     });
-    Messages { imu_raw, imu, mag }
+    let diagnostics = o.report.as_ref().map(|r| DiagnosticArray {
+        header: Header {
+            stamp: Time::from_secs_f64(r.stamp_s),
+            frame_id: String::new(),
+        },
+        status: vec![DiagnosticStatus {
+            level: r.level as u8,
+            name: "trifuse: board".into(),
+            message: r.message.clone(),
+            hardware_id: c.hardware_id.clone(),
+            values: r
+                .values
+                .iter()
+                .map(|(k, v)| KeyValue {
+                    key: k.clone(),
+                    value: v.clone(),
+                })
+                .collect(),
+        }],
+    });
+    Messages {
+        imu_raw,
+        imu,
+        mag,
+        diagnostics,
+    }
 }

@@ -126,6 +126,29 @@ pub struct SerialChunk {
     pub data: Vec<u8>,
 }
 
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct KeyValue {
+    pub key: String,
+    pub value: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct DiagnosticStatus {
+    /// 0 OK, 1 WARN, 2 ERROR, 3 STALE.
+    pub level: u8,
+    pub name: String,
+    pub message: String,
+    pub hardware_id: String,
+    pub values: Vec<KeyValue>,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct DiagnosticArray {
+    pub header: Header,
+    pub status: Vec<DiagnosticStatus>,
+}
+
+impl ros2_client::Message for DiagnosticArray {}
 impl ros2_client::Message for Imu {}
 impl ros2_client::Message for MagneticField {}
 impl ros2_client::Message for QuaternionStamped {}
@@ -194,6 +217,27 @@ impl RosType for SerialChunk {
     const NAME: (&'static str, &'static str) = ("trifuse_msgs", "SerialChunk");
     fn schema() -> String {
         schema(msg_text!("trifuse_msgs", "SerialChunk"), &[HEADER, TIME])
+    }
+}
+
+impl RosType for DiagnosticArray {
+    const NAME: (&'static str, &'static str) = ("diagnostic_msgs", "DiagnosticArray");
+    fn schema() -> String {
+        schema(
+            msg_text!("diagnostic_msgs", "DiagnosticArray"),
+            &[
+                HEADER,
+                TIME,
+                (
+                    "diagnostic_msgs/DiagnosticStatus",
+                    msg_text!("diagnostic_msgs", "DiagnosticStatus"),
+                ),
+                (
+                    "diagnostic_msgs/KeyValue",
+                    msg_text!("diagnostic_msgs", "KeyValue"),
+                ),
+            ],
+        )
     }
 }
 

@@ -2,7 +2,7 @@
 //! namespace (a relative name in a root-namespace node becomes `rt//imu/data`).
 
 use super::convert::Messages;
-use super::msgs::{Imu, MagneticField, RosType};
+use super::msgs::{DiagnosticArray, Imu, MagneticField, RosType};
 use ros2_client::{
     qos::{Durability, History},
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
@@ -70,6 +70,7 @@ pub struct RosNode {
     imu_raw: Publisher<Imu>,
     imu: Publisher<Imu>,
     mag: Publisher<MagneticField>,
+    diagnostics: Publisher<DiagnosticArray>,
     _node: Node,
     _context: Context,
 }
@@ -128,6 +129,19 @@ impl RosNode {
         let t_raw = topic("imu/data_raw", Imu::NAME)?;
         let t_imu = topic("imu/data", Imu::NAME)?;
         let t_mag = topic("imu/mag", MagneticField::NAME)?;
+        // /diagnostics: global, reliable, keep last 10 (as diagnostic_updater publishes it).
+        let diag_qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
+        let t_diag = create(
+            "/diagnostics",
+            node.create_topic(
+                &Name::new("/", "diagnostics").map_err(|e| RosError::Name {
+                    name: "/diagnostics".into(),
+                    reason: format!("{e:?}"),
+                })?,
+                MessageTypeName::new(DiagnosticArray::NAME.0, DiagnosticArray::NAME.1),
+                &diag_qos,
+            ),
+        )?;
         Ok(RosNode {
             imu_raw: create(
                 "imu/data_raw publisher",
@@ -135,6 +149,10 @@ impl RosNode {
             )?,
             imu: create("imu/data publisher", node.create_publisher(&t_imu, None))?,
             mag: create("imu/mag publisher", node.create_publisher(&t_mag, None))?,
+            diagnostics: create(
+                "/diagnostics publisher",
+                node.create_publisher(&t_diag, None),
+            )?,
             _node: node,
             _context: context,
         })
@@ -149,6 +167,9 @@ impl RosNode {
         }
         if let Some(mg) = &m.mag {
             failures += usize::from(self.mag.publish(mg.clone()).is_err());
+        }
+        if let Some(d) = &m.diagnostics {
+            failures += usize::from(self.diagnostics.publish(d.clone()).is_err());
         }
         failures
     }

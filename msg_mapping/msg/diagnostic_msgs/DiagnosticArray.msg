@@ -1,0 +1,3 @@
+# Diagnostics of one or more components.
+std_msgs/Header header
+diagnostic_msgs/DiagnosticStatus[] status

@@ -1,0 +1,3 @@
+# A named value.
+string key
+string value
