@@ -13,6 +13,10 @@
     # Stamp source (string): device = board sample clock mapped to host time (jitter
     # filtered); receive = host time at the read.
     timestamp_source: device
+    # Keep retrying (bool) when the serial port is missing at start or lost (unplugged):
+    # backoff from 0.1 s doubling to reconnect_max_backoff_s (0.05..60 s).
+    reconnect: true
+    reconnect_max_backoff_s: 2.0
     # ADIS16350 gyro range, deg/s (int: 75, 150, 300). Must match the firmware's SENS_AVG.
     gyro_range_dps: 300
     # Start-up gyro offset: standstill averaging time, s (double, 0.1..3600). The seed

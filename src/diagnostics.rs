@@ -82,6 +82,25 @@ impl Diagnostics {
             level = level.max(Level::Warn);
             msgs.push("magnetic disturbance: heading from the gyro only".to_string());
         }
+        let p2 = &self.last_stats;
+        let new_bad_data = stats.implausible_samples + stats.implausible_mag + stats.filter_faults
+            - p2.implausible_samples
+            - p2.implausible_mag
+            - p2.filter_faults;
+        let new_jumps =
+            stats.clock_jumps + stats.host_clock_jumps - p2.clock_jumps - p2.host_clock_jumps;
+        if new_bad_data > 0 {
+            level = level.max(Level::Warn);
+            msgs.push(format!(
+                "{new_bad_data} implausible samples dropped in the last period"
+            ));
+        }
+        if new_jumps > 0 {
+            level = level.max(Level::Warn);
+            msgs.push(format!(
+                "{new_jumps} clock jumps absorbed in the last period"
+            ));
+        }
         if o.imu.saturated || o.imu.alarm {
             level = level.max(Level::Warn);
             msgs.push("sensor saturated or alarm".to_string());
@@ -137,6 +156,12 @@ impl Diagnostics {
                 .to_string(),
             ),
             ("filter_restarts", stats.gap_restarts.to_string()),
+            ("filter_faults", stats.filter_faults.to_string()),
+            ("implausible_samples", stats.implausible_samples.to_string()),
+            ("implausible_mag", stats.implausible_mag.to_string()),
+            ("device_clock_jumps", stats.clock_jumps.to_string()),
+            ("host_clock_jumps", stats.host_clock_jumps.to_string()),
+            ("saturated", o.imu.saturated.to_string()),
         ];
         self.period_start_s = Some(o.time.device_s);
         self.frames = 0;

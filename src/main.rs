@@ -40,9 +40,12 @@ enum Cmd {
         /// ROS 2 parameter file (default: built-in defaults, as in config/trifuse.yaml).
         #[arg(long)]
         params_file: Option<PathBuf>,
-        /// Record an MCAP bag (rosbag2 layout) to this file.
+        /// Record a bag: a .mcap file, or else a rosbag2 directory.
         #[arg(long)]
         record: Option<PathBuf>,
+        /// Record only: open no DDS participant.
+        #[arg(long)]
+        no_publish: bool,
     },
     /// The virtual board: write the byte stream a board would send.
     Sim {
@@ -70,6 +73,13 @@ enum Cmd {
         /// Corrupt the link: bit errors, dropped bytes, noise bursts, outages.
         #[arg(long)]
         corrupt: bool,
+        /// Write the firmware-in-the-loop stimulus instead: one line per sample with the
+        /// ADIS16350 words (gyro xyz, accel xyz, temp, diag) and the SET and RESET codes.
+        #[arg(long, conflicts_with_all = ["pty", "out"])]
+        stimulus: Option<PathBuf>,
+        /// Frames per second of the board (819.2; the 460800-baud line carries 1123.9).
+        #[arg(long, default_value_t = trifuse::wire::NOMINAL_FRAME_RATE_HZ)]
+        frame_rate: f64,
     },
     /// Virtual board on a pseudo-terminal, the node reading it as a real port, topics
     /// published (loopback only), a bag recorded, accuracy printed.
@@ -164,6 +174,7 @@ fn cmd_run(
     baud: u32,
     params_file: Option<PathBuf>,
     record: Option<PathBuf>,
+    no_publish: bool,
 ) -> Result<()> {
     let params = load_params(params_file.as_ref())?;
     let ros = RosConfig::from_env(NODE_NAME)?;
@@ -176,7 +187,7 @@ fn cmd_run(
         port: port.clone(),
         baud,
         params,
-        ros: Some(ros),
+        ros: (!no_publish).then_some(ros),
         record,
         truth: None,
         source_done: None,
@@ -185,8 +196,8 @@ fn cmd_run(
     .with_context(|| format!("session on {port}"))?;
     let d = s.stats.decoder;
     eprintln!(
-        "trifuse: {} frames, {} lost, {} CRC errors, {} bytes skipped",
-        d.frames_ok, d.lost_frames, d.crc_errors, d.skipped_bytes
+        "trifuse: {} frames, {} lost, {} CRC errors, {} bytes skipped, {} reconnects",
+        d.frames_ok, d.lost_frames, d.crc_errors, d.skipped_bytes, s.reconnects
     );
     Ok(())
 }
@@ -201,8 +212,13 @@ fn cmd_sim(
     speed: Option<f64>,
     seed: u64,
     corrupt: bool,
+    frame_rate: f64,
+    stimulus: Option<PathBuf>,
 ) -> Result<()> {
     let faults = corrupt.then(trifuse::sim_io::LinkFaults::corrupted);
+    if !(1.0..=5000.0).contains(&frame_rate) {
+        bail!("--frame-rate {frame_rate}: must be within 1..5000 frames/s");
+    }
     if list {
         for s in scenario::all() {
             println!("{:<18} {}", s.name, s.description);
@@ -210,9 +226,53 @@ fn cmd_sim(
         return Ok(());
     }
     let sc = find_scenario(&scenario)?;
-    let mut vb = VirtualBoard::new(sc, SensorModel::default(), BoardModel::default(), seed);
-    let frames = VirtualBoard::frames_for(duration.unwrap_or(vb.trajectory().duration_s()));
+    let mut vb = VirtualBoard::new(sc, SensorModel::default(), BoardModel::default(), seed)
+        .with_frame_rate(frame_rate);
+    let frames = (duration.unwrap_or(vb.trajectory().duration_s()) * frame_rate).round() as u64;
     trifuse::signals::install();
+    if let Some(path) = stimulus {
+        use std::io::Write;
+        let f =
+            std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+        let mut w = std::io::BufWriter::new(f);
+        let all: Vec<_> = (0..frames).map(|_| vb.next_frame().frame).collect();
+        // Before the board's first magnetometer sample the model still needs a field.
+        let first_mag = all
+            .iter()
+            .find(|f| f.status.has(trifuse::wire::StatusFlags::MAG_VALID))
+            .map(|f| f.mag);
+        for f in &all {
+            let mut f = *f;
+            if !f.status.has(trifuse::wire::StatusFlags::MAG_VALID) {
+                f.mag = first_mag.unwrap_or_default();
+            }
+            let words = [
+                f.gyro_words[0],
+                f.gyro_words[1],
+                f.gyro_words[2],
+                f.accel_words[0],
+                f.accel_words[1],
+                f.accel_words[2],
+                f.temp_word,
+                f.diag_stat,
+                f.mag.set[0],
+                f.mag.set[1],
+                f.mag.set[2],
+                f.mag.reset[0],
+                f.mag.reset[1],
+                f.mag.reset[2],
+            ];
+            let line: Vec<String> = words.iter().map(|v| v.to_string()).collect();
+            writeln!(w, "{}", line.join(" "))
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+        w.flush()?;
+        eprintln!(
+            "sim: {frames} samples of stimulus written to {}",
+            path.display()
+        );
+        return Ok(());
+    }
     if let Some(path) = out {
         let f =
             std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
@@ -439,7 +499,8 @@ fn main() {
             baud,
             params_file,
             record,
-        } => cmd_run(port, baud, params_file, record),
+            no_publish,
+        } => cmd_run(port, baud, params_file, record, no_publish),
         Cmd::Sim {
             scenario,
             duration,
@@ -449,7 +510,11 @@ fn main() {
             speed,
             seed,
             corrupt,
-        } => cmd_sim(scenario, duration, list, pty, out, speed, seed, corrupt),
+            frame_rate,
+            stimulus,
+        } => cmd_sim(
+            scenario, duration, list, pty, out, speed, seed, corrupt, frame_rate, stimulus,
+        ),
         Cmd::Demo {
             duration,
             record,

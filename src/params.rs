@@ -112,6 +112,9 @@ pub fn specs() -> Vec<Spec> {
             description: "orientation filter: complementary (the seed's, Fig. 9)" },
         Spec { name: "timestamp_source", kind: Kind::Str { allowed: &["device", "receive"] }, default: Value::Str("device".into()),
             description: "stamps from the board's sample clock mapped to host time (device) or the host receive time (receive)" },
+        Spec { name: "reconnect", kind: Kind::Bool, default: Value::Bool(true),
+            description: "keep retrying when the port is missing at start or is lost (unplugged)" },
+        d("reconnect_max_backoff_s", 0.05, 60.0, 2.0, "longest wait between reconnect attempts, s (starts at 0.1 s, doubling)"),
         Spec { name: "gyro_range_dps", kind: Kind::Int { min: 75, max: 300, allowed: &[75, 150, 300] }, default: Value::Int(300),
             description: "ADIS16350 gyro range set in SENS_AVG, deg/s: 75, 150 or 300" },
         d("gyro_offset_window_s", 0.1, 3600.0, 2.0,
@@ -433,6 +436,9 @@ impl Params {
             _ => "",
         }
     }
+    pub fn bool(&self, name: &str) -> bool {
+        matches!(self.values.get(name), Some(Value::Bool(true)))
+    }
     pub fn double(&self, name: &str) -> f64 {
         self.f(name)
     }
@@ -485,6 +491,7 @@ impl Params {
                 mag_dip_tolerance_rad: self.f("mag_dip_tolerance_deg").to_radians(),
                 mag_reject_timeout_s: self.f("mag_reject_timeout_s"),
             },
+            line_byte_time_s: 10.0 / f64::from(crate::wire::BAUD_RATE),
             timestamp_source: if self.str("timestamp_source") == "receive" {
                 TimestampSource::Receive
             } else {

@@ -31,6 +31,8 @@ pub struct PipelineConfig {
     pub gyro_offset: GyroOffsetMode,
     pub complementary: ComplementaryParams,
     pub timestamp_source: TimestampSource,
+    /// Time one byte takes on the line, s (10 bits at the baud rate).
+    pub line_byte_time_s: f64,
 }
 
 impl Default for PipelineConfig {
@@ -48,6 +50,7 @@ impl Default for PipelineConfig {
             },
             complementary: ComplementaryParams::default(),
             timestamp_source: TimestampSource::Device,
+            line_byte_time_s: 10.0 / f64::from(crate::wire::BAUD_RATE),
         }
     }
 }
@@ -98,7 +101,21 @@ pub struct PipelineStats {
     pub offset_windows_moved: u64,
     /// Filter restarts after a gap in the data longer than [`MAX_GAP_S`].
     pub gap_restarts: u64,
+    /// Samples dropped because a value was not finite after scaling.
+    pub implausible_samples: u64,
+    /// Magnetometer samples dropped: zero, huge or not finite.
+    pub implausible_mag: u64,
+    /// Filter restarts because its state was not finite.
+    pub filter_faults: u64,
+    /// Device clock steps that disagreed with the frame counter.
+    pub clock_jumps: u64,
+    /// Host clock steps of more than 1 s.
+    pub host_clock_jumps: u64,
 }
+
+/// Plausible magnetometer norms, T (Earth: 22..67 uT).
+pub const MAG_MIN_T: f64 = 1e-6;
+pub const MAG_MAX_T: f64 = 1e-3;
 
 /// Longest gap (device time) the filter bridges by integrating the gyro. After a longer
 /// one (an outage, a reconnect) the gyro history is missing, so the filter restarts from
@@ -118,6 +135,7 @@ pub struct Pipeline {
     init_acc: Vector3<f64>,
     init_mag: (Vector3<f64>, u32),
     diagnostics: crate::diagnostics::Diagnostics,
+    last_seq: Option<u64>,
     stats: PipelineStats,
 }
 
@@ -148,6 +166,7 @@ impl Pipeline {
             init_acc: Vector3::zeros(),
             init_mag: (Vector3::zeros(), 0),
             diagnostics: crate::diagnostics::Diagnostics::new(),
+            last_seq: None,
             stats: PipelineStats::default(),
             cfg,
         }
@@ -160,6 +179,8 @@ impl Pipeline {
     pub fn stats(&self) -> PipelineStats {
         PipelineStats {
             decoder: self.decoder.stats(),
+            clock_jumps: self.clock.clock_jumps(),
+            host_clock_jumps: self.clock.host_jumps(),
             ..self.stats
         }
     }
@@ -172,7 +193,11 @@ impl Pipeline {
     /// Feeds bytes read at host time `receive_s`; calls `out` for each new sample.
     pub fn push_bytes(&mut self, bytes: &[u8], receive_s: f64, out: &mut impl FnMut(&Output)) {
         // Decoded frames borrow the decoder; collect them first (at most a few per read).
-        let mut frames: [Option<crate::wire::Decoded>; 64] = [None; 64];
+        // Each frame's last byte arrived before the read returned, by the line time of
+        // the bytes behind it in this read: its receive time is corrected by that, so a
+        // burst of frames in one read does not collapse onto one stamp.
+        let byte_s = self.cfg.line_byte_time_s;
+        let mut frames: [Option<(crate::wire::Decoded, usize)>; 64] = [None; 64];
         let mut rest = bytes;
         while !rest.is_empty() {
             // Feed in slices that cannot complete more than 64 frames.
@@ -180,47 +205,75 @@ impl Pipeline {
             let (now, later) = rest.split_at(take);
             rest = later;
             let mut n = 0;
-            for d in self.decoder.push(now) {
-                frames[n] = Some(d);
+            let mut it = self.decoder.push(now);
+            while let Some(d) = it.next() {
+                frames[n] = Some((d, it.remaining() + later.len()));
                 n += 1;
             }
-            for d in frames.iter_mut().take(n) {
-                if let Some(d) = d.take() {
-                    match d.order {
-                        Order::Stale => self.stats.stale_frames += 1,
-                        Order::Restart => {
-                            self.stats.restarts += 1;
-                            self.clock.reset();
-                            self.last_mag_counter = None;
-                            out(&self.process(d.seq, &d.frame, receive_s));
-                        }
-                        _ => out(&self.process(d.seq, &d.frame, receive_s)),
+            drop(it);
+            for slot in frames.iter_mut().take(n) {
+                let Some((d, behind)) = slot.take() else {
+                    continue;
+                };
+                let recv = receive_s - behind as f64 * byte_s;
+                match d.order {
+                    Order::Stale => {
+                        self.stats.stale_frames += 1;
+                        continue;
                     }
+                    Order::Restart => {
+                        self.stats.restarts += 1;
+                        self.clock.reset();
+                        self.last_mag_counter = None;
+                    }
+                    _ => {}
+                }
+                if let Some(o) = self.process(d.seq, &d.frame, recv) {
+                    out(&o);
                 }
             }
         }
     }
 
-    /// One in-order frame.
-    pub fn process(&mut self, seq: u64, frame: &Frame, receive_s: f64) -> Output {
-        let time = self.clock.map(frame.sample_clock, receive_s);
+    /// One in-order frame. `None` when the sample is implausible after scaling (not
+    /// finite): it is counted and nothing is published for it.
+    pub fn process(&mut self, seq: u64, frame: &Frame, receive_s: f64) -> Option<Output> {
+        let advanced = self.last_seq.map_or(0, |l| seq.saturating_sub(l));
+        self.last_seq = Some(seq);
+        let time = self.clock.map(frame.sample_clock, advanced, receive_s);
         let raw = self.cfg.board.imu(frame);
         let (gyr, acc) = self
             .cfg
             .temp
             .apply(&raw.gyr_rad_s, &raw.acc_m_s2, raw.temp_c);
+        if !(gyr.iter().chain(acc.iter()).all(|v| v.is_finite()) && raw.temp_c.is_finite()) {
+            self.stats.implausible_samples += 1;
+            return None;
+        }
 
         let new_mag = frame.status.has(StatusFlags::MAG_VALID)
             && self.last_mag_counter != Some(frame.mag_counter);
-        let mag = new_mag.then(|| {
-            self.last_mag_counter = Some(frame.mag_counter);
-            self.stats.mag_samples += 1;
-            let m = self.cfg.board.mag(frame);
-            MagSample {
-                mag_t: self.cfg.mag_cal.apply(&m.mag_t),
-                ..m
-            }
-        });
+        let mag = new_mag
+            .then(|| {
+                self.last_mag_counter = Some(frame.mag_counter);
+                let m = self.cfg.board.mag(frame);
+                MagSample {
+                    mag_t: self.cfg.mag_cal.apply(&m.mag_t),
+                    ..m
+                }
+            })
+            .filter(|m| {
+                // Earth's field is 22..67 uT; outside 1 uT..1 mT the reading is broken
+                // (zero field: a dead bridge or ADC; huge or not finite: bad scaling).
+                let n = m.mag_t.norm();
+                let ok = n.is_finite() && (MAG_MIN_T..=MAG_MAX_T).contains(&n);
+                if ok {
+                    self.stats.mag_samples += 1;
+                } else {
+                    self.stats.implausible_mag += 1;
+                }
+                ok
+            });
 
         if self.gyro_offset.is_none() {
             if let Some(est) = self.offset_est.as_mut() {
@@ -263,12 +316,23 @@ impl Pipeline {
                 self.stats.gap_restarts += 1;
             }
             let dt = time.dt_s.clamp(0.0, MAX_GAP_S);
-            self.filter.update_imu(&imu.gyr_rad_s, &imu.acc_m_s2, dt);
+            if imu.saturated {
+                // A clipped accelerometer or gyro: trust neither for the correction.
+                self.filter.propagate(&imu.gyr_rad_s, dt);
+            } else {
+                self.filter.update_imu(&imu.gyr_rad_s, &imu.acc_m_s2, dt);
+            }
             if let Some(m) = &mag {
                 let dt_mag = (time.device_s - self.last_mag_device_s).clamp(0.0, 1.0);
                 self.filter.update_mag(&m.mag_t, dt_mag);
             }
             orientation = self.filter.orientation();
+            if orientation.is_some_and(|q| !q.coords.iter().all(|v| v.is_finite())) {
+                // Never publish NaN: restart from the next good sample.
+                self.filter.reset();
+                self.stats.filter_faults += 1;
+                orientation = None;
+            }
         }
         if mag.is_some() {
             self.last_mag_device_s = time.device_s;
@@ -287,7 +351,12 @@ impl Pipeline {
         };
         let stats = self.stats();
         out.report = self.diagnostics.push(&out, &stats);
-        out
+        Some(out)
+    }
+
+    /// After a reconnect: drop the partial frame; counters and filter state stay.
+    pub fn reset_stream(&mut self) {
+        self.decoder.reset_stream();
     }
 
     /// Restart the filter (the gyro offset is kept).
@@ -332,6 +401,134 @@ mod tests {
         eprintln!("seed_tilt complementary RMSE {total:.3} deg");
         assert!(total < 2.0, "RMSE {total} deg");
         assert_eq!(p.stats().decoder.frames_ok, n);
+    }
+
+    /// Frames of the standstill scenario, with a hook to damage them.
+    fn frames(n: u64, mut damage: impl FnMut(u64, &mut Frame)) -> Vec<(u64, Frame)> {
+        let mut vb = VirtualBoard::new(
+            scenario::by_name("standstill").unwrap(),
+            SensorModel::default(),
+            BoardModel::default(),
+            9,
+        );
+        (0..n)
+            .map(|k| {
+                let mut f = vb.next_frame().frame;
+                damage(k, &mut f);
+                (k, f)
+            })
+            .collect()
+    }
+
+    fn run_frames(cfg: PipelineConfig, fs: &[(u64, Frame)]) -> (Pipeline, Vec<Output>) {
+        let mut p = Pipeline::new(cfg);
+        let outs = fs
+            .iter()
+            .filter_map(|(k, f)| p.process(*k, f, 100.0 + *k as f64 / 819.2))
+            .collect();
+        (p, outs)
+    }
+
+    fn all_finite(o: &Output) -> bool {
+        let m = crate::ros::convert::messages(
+            o,
+            &crate::ros::convert::MessageConfig::from_params(&crate::params::Params::default()),
+        );
+        let imu_ok = |i: &crate::ros::msgs::Imu| {
+            [
+                i.orientation.x,
+                i.orientation.y,
+                i.orientation.z,
+                i.orientation.w,
+                i.angular_velocity.x,
+                i.linear_acceleration.z,
+            ]
+            .iter()
+            .all(|v| v.is_finite())
+        };
+        imu_ok(&m.imu_raw)
+            && m.imu.as_ref().is_none_or(imu_ok)
+            && m.mag
+                .as_ref()
+                .is_none_or(|g| g.magnetic_field.x.is_finite())
+    }
+
+    #[test]
+    fn saturated_sensors_are_flagged_and_the_filter_holds() {
+        use crate::board::adis16350::WORD_ND;
+        // 2 s of clipped accelerometer z (a knock) after start-up.
+        let fs = frames(8000, |k, f| {
+            if (4000..5600).contains(&k) {
+                f.accel_words[2] = WORD_ND | 0x1FFF;
+            }
+        });
+        let (_, outs) = run_frames(PipelineConfig::default(), &fs);
+        assert!(outs[4500].imu.saturated && !outs[3000].imu.saturated);
+        assert!(outs.iter().all(all_finite));
+        let report = outs[4000..5700]
+            .iter()
+            .find_map(|o| o.report.clone())
+            .unwrap();
+        assert!(report
+            .values
+            .iter()
+            .any(|(k, v)| k == "saturated" && v == "true"));
+        // The tilt stayed put through the clipped samples (gyro only, no accel correction).
+        let truth = VirtualBoard::new(
+            scenario::by_name("standstill").unwrap(),
+            SensorModel::default(),
+            BoardModel::default(),
+            9,
+        )
+        .next_frame()
+        .truth;
+        let err = errors(&outs[5590].orientation.unwrap(), &truth)
+            .inclination_rad
+            .to_degrees();
+        assert!(err < 1.0, "inclination error {err} deg while saturated");
+    }
+
+    #[test]
+    fn non_finite_and_zero_fields_are_dropped_never_published() {
+        // A chain whose sensitivity is 0 makes every field infinite after scaling.
+        let mut cfg = PipelineConfig::default();
+        cfg.board.mag_chain.sensitivity_mv_per_v_per_gauss = 0.0;
+        let (p, outs) = run_frames(cfg, &frames(3000, |_, _| {}));
+        assert!(outs.iter().all(|o| o.mag.is_none()) && outs.iter().all(all_finite));
+        assert!(p.stats().implausible_mag > 80);
+        // A dead bridge: SET and RESET read the same, so the field is zero.
+        let (p, outs) = run_frames(
+            PipelineConfig::default(),
+            &frames(3000, |_, f| f.mag.reset = f.mag.set),
+        );
+        assert!(outs.iter().all(|o| o.mag.is_none()));
+        assert!(p.stats().implausible_mag > 80 && p.stats().mag_samples == 0);
+        assert!(
+            outs.last().unwrap().orientation.is_some(),
+            "tilt still estimated"
+        );
+        // Not finite after scaling: an absurd temperature coefficient overflows.
+        let mut cfg = PipelineConfig::default();
+        cfg.temp.gyr_rad_s_per_c.x = f64::MAX;
+        let (p, outs) = run_frames(cfg, &frames(100, |_, f| f.temp_word = 0x8000 | 0x7FF));
+        assert!(outs.is_empty() && p.stats().implausible_samples == 100);
+    }
+
+    #[test]
+    fn clock_jumps_keep_stamps_monotonic_and_the_filter_running() {
+        let fs = frames(6000, |k, f| {
+            if k >= 3000 {
+                f.sample_clock = f.sample_clock.wrapping_sub(80_000_000); // board clock jumps back 43 s
+            }
+        });
+        let (p, outs) = run_frames(PipelineConfig::default(), &fs);
+        assert_eq!(p.stats().clock_jumps, 1);
+        assert_eq!(p.stats().gap_restarts, 0, "a clock jump is not a data gap");
+        assert!(outs
+            .windows(2)
+            .all(|w| w[1].time.stamp_s > w[0].time.stamp_s));
+        assert!(outs.iter().all(|o| o.time.dt_s < 0.01));
+        assert!(outs.iter().all(all_finite));
     }
 
     #[test]

@@ -54,6 +54,7 @@ impl Recorder {
         with_truth: bool,
         params: &Params,
         source: &str,
+        baud: u32,
     ) -> Result<Self, BagError> {
         let topics = Topics::new(namespace);
         let mut bag = BagWriter::create(path)?;
@@ -62,6 +63,7 @@ impl Recorder {
             BTreeMap::from([
                 ("params_yaml".to_string(), params.to_yaml()),
                 ("source".to_string(), source.to_string()),
+                ("baud".to_string(), baud.to_string()),
                 (
                     "trifuse_version".to_string(),
                     env!("CARGO_PKG_VERSION").to_string(),
@@ -117,6 +119,17 @@ impl Recorder {
             )?;
         }
         Ok(())
+    }
+
+    /// A diagnostics message not tied to a sample (the link report).
+    pub fn diagnostics(&mut self, msg: &DiagnosticArray, receive_s: f64) -> Result<(), BagError> {
+        let log = Time::from_secs_f64(receive_s).as_nanos();
+        self.bag.write(
+            &self.topics.diagnostics,
+            msg,
+            log,
+            msg.header.stamp.as_nanos(),
+        )
     }
 
     pub fn truth(&mut self, msg: &QuaternionStamped, receive_s: f64) -> Result<(), BagError> {

@@ -177,8 +177,26 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
             )))
         })
         .collect::<Result<_, BagReadError>>()?;
-    let recorded: Vec<&StoredMessage> = msgs.iter().filter(|m| is_output(m)).collect();
+    // The link reports describe the live port, not the data: replay does not make them.
+    let is_link_report = |m: &StoredMessage| {
+        m.type_name == DiagnosticArray::type_name()
+            && from_cdr::<DiagnosticArray>(&m.data).is_ok_and(|d| {
+                d.status
+                    .first()
+                    .is_some_and(|s| s.name == crate::session::LINK_STATUS_NAME)
+            })
+    };
+    let recorded: Vec<&StoredMessage> = msgs
+        .iter()
+        .filter(|m| is_output(m) && !is_link_report(m))
+        .collect();
 
+    // The live session corrected receive times by the line time at its baud rate.
+    let baud = meta
+        .get(Recorder::SESSION_RECORD)
+        .and_then(|m| m.get("baud"))
+        .and_then(|b| b.parse::<u32>().ok())
+        .unwrap_or(crate::wire::BAUD_RATE);
     let node = opts.publish.as_ref().map(RosNode::new).transpose()?;
     let mut rec = match &opts.record {
         Some(p) => Some(Recorder::create(
@@ -187,10 +205,14 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
             !truth.is_empty(),
             &params,
             &format!("replay of {}", bag.display()),
+            baud,
         )?),
         None => None,
     };
-    let mut pipeline = Pipeline::new(params.pipeline_config());
+    let mut pipeline = Pipeline::new(crate::pipeline::PipelineConfig {
+        line_byte_time_s: 10.0 / f64::from(baud.max(1)),
+        ..params.pipeline_config()
+    });
     let msg_cfg = MessageConfig {
         hardware_id: chunks[0].port.clone(),
         ..MessageConfig::from_params(&params)

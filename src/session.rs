@@ -1,13 +1,22 @@
 //! A live session: serial port -> pipeline -> ROS topics and/or bag. Used by `run` and
 //! `demo` alike (replay feeds the same pipeline from a bag instead of a port).
+//!
+//! Reconnect rule: when the port cannot be opened or a read fails (unplugged), the
+//! session closes it, reports the link as disconnected, and retries with exponential
+//! backoff (0.1 s doubling to `reconnect_max_backoff_s`) while `reconnect` is true. The
+//! pipeline keeps its state: the gyro offset stays, the decoder drops the partial frame,
+//! and the data gap (> 0.1 s) restarts the filter from the absolute sensors.
 
 use crate::bag::BagError;
+use crate::link::{LinkMonitor, LinkReport, LinkState};
 use crate::metrics::{errors, Rmse};
 use crate::params::Params;
-use crate::pipeline::{Pipeline, PipelineStats};
+use crate::pipeline::{Pipeline, PipelineConfig, PipelineStats};
 use crate::recorder::Recorder;
-use crate::ros::convert::{messages, MessageConfig};
-use crate::ros::msgs::{Header, QuaternionStamped, Time};
+use crate::ros::convert::{messages, MessageConfig, Messages};
+use crate::ros::msgs::{
+    DiagnosticArray, DiagnosticStatus, Header, KeyValue, QuaternionStamped, Time,
+};
 use crate::ros::node::{RosConfig, RosError, RosNode};
 use crate::serial::{SerialError, SerialPort};
 use crate::signals;
@@ -59,6 +68,7 @@ pub struct Summary {
     /// (total, heading, inclination) RMSE in degrees against ground truth.
     pub rmse_deg: Option<(f64, f64, f64)>,
     pub scored: u64,
+    pub reconnects: u64,
 }
 
 fn now_s() -> f64 {
@@ -67,9 +77,56 @@ fn now_s() -> f64 {
         .map_or(0.0, |d| d.as_secs_f64())
 }
 
+/// Name of the link status in `/diagnostics`.
+pub const LINK_STATUS_NAME: &str = "trifuse: link";
+
+fn link_message(r: &LinkReport, port: &str, stamp: Time) -> DiagnosticArray {
+    let level = match r.state {
+        LinkState::Ok => 0,
+        LinkState::NoData => 1,
+        LinkState::NoValidFrames | LinkState::Disconnected => 2,
+    };
+    DiagnosticArray {
+        header: Header {
+            stamp,
+            frame_id: String::new(),
+        },
+        status: vec![DiagnosticStatus {
+            level,
+            name: LINK_STATUS_NAME.into(),
+            message: r.message.clone(),
+            hardware_id: port.into(),
+            values: r
+                .values
+                .iter()
+                .map(|(k, v)| KeyValue {
+                    key: k.clone(),
+                    value: v.clone(),
+                })
+                .collect(),
+        }],
+    }
+}
+
+fn log(msg: &str) {
+    eprintln!("trifuse: {msg}");
+}
+
 pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
-    let mut port = SerialPort::open(&cfg.port, cfg.baud)?;
-    let mut pipeline = Pipeline::new(cfg.params.pipeline_config());
+    let reconnect = cfg.params.bool("reconnect");
+    let max_backoff = Duration::from_secs_f64(cfg.params.double("reconnect_max_backoff_s"));
+    let mut port = match SerialPort::open(&cfg.port, cfg.baud) {
+        Ok(p) => Some(p),
+        Err(e) if reconnect => {
+            log(&format!("{e}; retrying (reconnect: true)"));
+            None
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let mut pipeline = Pipeline::new(PipelineConfig {
+        line_byte_time_s: 10.0 / f64::from(cfg.baud.max(1)),
+        ..cfg.params.pipeline_config()
+    });
     let msg_cfg = MessageConfig {
         hardware_id: cfg.port.clone(),
         ..MessageConfig::from_params(&cfg.params)
@@ -82,18 +139,92 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
     let mut rec = cfg
         .record
         .as_ref()
-        .map(|p| Recorder::create(p, &namespace, cfg.truth.is_some(), &cfg.params, &cfg.port))
+        .map(|p| {
+            Recorder::create(
+                p,
+                &namespace,
+                cfg.truth.is_some(),
+                &cfg.params,
+                &cfg.port,
+                cfg.baud,
+            )
+        })
         .transpose()?;
     let mut truth_q: VecDeque<TruthSample> = VecDeque::new();
     let mut rmse = Rmse::default();
     let mut summary = Summary::default();
     let mut buf = vec![0u8; 4096];
     let mut last_data = Instant::now();
+    let mut link = LinkMonitor::new();
+    if port.is_none() {
+        link.disconnected(now_s());
+    }
+    let mut next_link_report = Instant::now() + Duration::from_secs(1);
+    let mut backoff = Duration::from_millis(100);
+    let mut next_attempt = Instant::now() + backoff;
+    let mut last_link_state = LinkState::Ok;
     let mut result = Ok(());
 
     while !signals::stop_requested() {
-        let n = match port.read(&mut buf) {
+        // Once a second of host time: the link's own report.
+        if Instant::now() >= next_link_report {
+            next_link_report += Duration::from_secs(1);
+            let t = now_s();
+            let r = link.report(t, &pipeline.stats().decoder, cfg.baud, &cfg.port);
+            if r.state != last_link_state && r.state != LinkState::Ok {
+                log(&r.message);
+            }
+            last_link_state = r.state;
+            let m = Messages {
+                imu_raw: Default::default(),
+                imu: None,
+                mag: None,
+                diagnostics: Some(link_message(&r, &cfg.port, Time::from_secs_f64(t))),
+            };
+            if let Some(node) = &node {
+                node.publish_diagnostics(&m);
+            }
+            if let Some(rec) = rec.as_mut() {
+                if let Err(e) = rec.diagnostics(
+                    m.diagnostics
+                        .as_ref()
+                        .unwrap_or(&DiagnosticArray::default()),
+                    t,
+                ) {
+                    result = Err(e.into());
+                    break;
+                }
+            }
+        }
+        let Some(p) = port.as_mut() else {
+            if Instant::now() >= next_attempt {
+                match SerialPort::open(&cfg.port, cfg.baud) {
+                    Ok(p) => {
+                        log(&format!("{}: reconnected", cfg.port));
+                        link.connected();
+                        pipeline.reset_stream();
+                        backoff = Duration::from_millis(100);
+                        port = Some(p);
+                    }
+                    Err(_) => {
+                        backoff = (backoff * 2).min(max_backoff);
+                        next_attempt = Instant::now() + backoff;
+                    }
+                }
+            } else {
+                std::thread::sleep(Duration::from_millis(10).min(next_attempt - Instant::now()));
+            }
+            continue;
+        };
+        let n = match p.read(&mut buf) {
             Ok(n) => n,
+            Err(e) if reconnect => {
+                log(&format!("link lost: {e}; reconnecting"));
+                port = None;
+                link.disconnected(now_s());
+                next_attempt = Instant::now() + backoff;
+                continue;
+            }
             Err(e) => {
                 result = Err(e.into());
                 break;
@@ -161,7 +292,8 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
             break;
         }
     }
-    // Finish the bag whatever happened: recorded data is never left without a summary.
+    // Close the port before finishing the bag; finish the bag whatever happened.
+    drop(port);
     if let Some(r) = rec.as_mut() {
         let fin = if result.is_ok() {
             r.finish(&pipeline.stats())
@@ -177,5 +309,6 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
     summary.stats = pipeline.stats();
     summary.rmse_deg = rmse.degrees();
     summary.scored = rmse.count();
+    summary.reconnects = link.reconnects();
     Ok(summary)
 }

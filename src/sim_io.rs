@@ -106,7 +106,7 @@ pub fn stream(
             }
         }
         if speed > 0.0 {
-            let due = Duration::from_secs_f64(sent as f64 / NOMINAL_FRAME_RATE_HZ / speed);
+            let due = Duration::from_secs_f64(sent as f64 / board.frame_rate_hz() / speed);
             if let Some(wait) = due.checked_sub(start.elapsed()) {
                 std::thread::sleep(wait);
             }

@@ -173,7 +173,10 @@ fn diagnostics(name: &str) -> Vec<trifuse::ros::msgs::DiagnosticArray> {
         .unwrap()
         .iter()
         .filter(|m| m.topic == "/diagnostics")
-        .map(|m| trifuse::ros::msgs::from_cdr(&m.data).unwrap())
+        .map(|m| {
+            trifuse::ros::msgs::from_cdr::<trifuse::ros::msgs::DiagnosticArray>(&m.data).unwrap()
+        })
+        .filter(|d| d.status[0].name == "trifuse: board")
         .collect()
 }
 

@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 11996770144
+    nanoseconds: 12046936512
   starting_time:
-    nanoseconds_since_epoch: 1797190693001666307
-  message_count: 27741
+    nanoseconds_since_epoch: 1797191565711736202
+  message_count: 27753
   topics_with_message_count:
   - topic_metadata:
       name: /diagnostics
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
             sec: 2147483647
             nsec: 4294967295
           avoid_ros_namespace_conventions: false
-    message_count: 11
+    message_count: 23
   - topic_metadata:
       name: /imu/data
       type: sensor_msgs/msg/Imu
@@ -140,7 +140,7 @@ rosbag2_bagfile_information:
   files:
   - path: corrupted_link_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797190693001666307
+      nanoseconds_since_epoch: 1797191565711736202
     duration:
-      nanoseconds: 11996770144
-    message_count: 27741
+      nanoseconds: 12046936512
+    message_count: 27753

@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 12997746706
+    nanoseconds: 13047925234
   starting_time:
-    nanoseconds_since_epoch: 1797190637762042522
-  message_count: 33310
+    nanoseconds_since_epoch: 1797191510444263935
+  message_count: 33323
   topics_with_message_count:
   - topic_metadata:
       name: /diagnostics
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
             sec: 2147483647
             nsec: 4294967295
           avoid_ros_namespace_conventions: false
-    message_count: 12
+    message_count: 25
   - topic_metadata:
       name: /imu/data
       type: sensor_msgs/msg/Imu
@@ -140,7 +140,7 @@ rosbag2_bagfile_information:
   files:
   - path: fast_rotation_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797190637762042522
+      nanoseconds_since_epoch: 1797191510444263935
     duration:
-      nanoseconds: 12997746706
-    message_count: 33310
+      nanoseconds: 13047925234
+    message_count: 33323

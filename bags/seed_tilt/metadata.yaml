@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 14096351146
+    nanoseconds: 14096369743
   starting_time:
-    nanoseconds_since_epoch: 1797190623335990906
-  message_count: 36268
+    nanoseconds_since_epoch: 1797191496029215336
+  message_count: 36282
   topics_with_message_count:
   - topic_metadata:
       name: /diagnostics
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
             sec: 2147483647
             nsec: 4294967295
           avoid_ros_namespace_conventions: false
-    message_count: 14
+    message_count: 28
   - topic_metadata:
       name: /imu/data
       type: sensor_msgs/msg/Imu
@@ -140,7 +140,7 @@ rosbag2_bagfile_information:
   files:
   - path: seed_tilt_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797190623335990906
+      nanoseconds_since_epoch: 1797191496029215336
     duration:
-      nanoseconds: 14096351146
-    message_count: 36268
+      nanoseconds: 14096369743
+    message_count: 36282

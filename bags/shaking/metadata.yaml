@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 13998726606
+    nanoseconds: 14048860550
   starting_time:
-    nanoseconds_since_epoch: 1797190651071786404
-  message_count: 35998
+    nanoseconds_since_epoch: 1797191523786026239
+  message_count: 36012
   topics_with_message_count:
   - topic_metadata:
       name: /diagnostics
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
             sec: 2147483647
             nsec: 4294967295
           avoid_ros_namespace_conventions: false
-    message_count: 13
+    message_count: 27
   - topic_metadata:
       name: /imu/data
       type: sensor_msgs/msg/Imu
@@ -140,7 +140,7 @@ rosbag2_bagfile_information:
   files:
   - path: shaking_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797190651071786404
+      nanoseconds_since_epoch: 1797191523786026239
     duration:
-      nanoseconds: 13998726606
-    message_count: 35998
+      nanoseconds: 14048860550
+    message_count: 36012

@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 14995175600
+    nanoseconds: 15045322657
   starting_time:
-    nanoseconds_since_epoch: 1797190608029701710
-  message_count: 38685
+    nanoseconds_since_epoch: 1797191480722900867
+  message_count: 38700
   topics_with_message_count:
   - topic_metadata:
       name: /diagnostics
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
             sec: 2147483647
             nsec: 4294967295
           avoid_ros_namespace_conventions: false
-    message_count: 14
+    message_count: 29
   - topic_metadata:
       name: /imu/data
       type: sensor_msgs/msg/Imu
@@ -140,7 +140,7 @@ rosbag2_bagfile_information:
   files:
   - path: standstill_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797190608029701710
+      nanoseconds_since_epoch: 1797191480722900867
     duration:
-      nanoseconds: 14995175600
-    message_count: 38685
+      nanoseconds: 15045322657
+    message_count: 38700

@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 13998771190
+    nanoseconds: 14048898697
   starting_time:
-    nanoseconds_since_epoch: 1797190678691657782
-  message_count: 35998
+    nanoseconds_since_epoch: 1797191551402865410
+  message_count: 36012
   topics_with_message_count:
   - topic_metadata:
       name: /diagnostics
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
             sec: 2147483647
             nsec: 4294967295
           avoid_ros_namespace_conventions: false
-    message_count: 13
+    message_count: 27
   - topic_metadata:
       name: /imu/data
       type: sensor_msgs/msg/Imu
@@ -140,7 +140,7 @@ rosbag2_bagfile_information:
   files:
   - path: temperature_ramp_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797190678691657782
+      nanoseconds_since_epoch: 1797191551402865410
     duration:
-      nanoseconds: 13998771190
-    message_count: 35998
+      nanoseconds: 14048898697
+    message_count: 36012

@@ -123,13 +123,9 @@ impl Complementary {
         }
     }
 
-    /// Gyro + accelerometer step. `gyr_rad_s` bias-free body rate, `acc` specific force.
-    pub fn update_imu(&mut self, gyr_rad_s: &Vector3<f64>, acc: &Vector3<f64>, dt_s: f64) {
-        let (ar, ap) = tilt_rad(acc);
+    /// Gyro-only step (the accelerometer is not trusted for this sample).
+    pub fn propagate(&mut self, gyr_rad_s: &Vector3<f64>, dt_s: f64) {
         if !self.initialised {
-            (self.roll, self.pitch) = (ar, ap);
-            self.initialised = true;
-            self.tilt_n = 1;
             return;
         }
         let (sr, cr) = self.roll.sin_cos();
@@ -140,15 +136,25 @@ impl Complementary {
             cp
         };
         let (p, q, r) = (gyr_rad_s.x, gyr_rad_s.y, gyr_rad_s.z);
-        self.roll += (p + (sr * q + cr * r) * sp / cp) * dt_s;
+        self.roll = wrap_pi(self.roll + (p + (sr * q + cr * r) * sp / cp) * dt_s);
         self.pitch += (cr * q - sr * r) * dt_s;
-        self.yaw += (sr * q + cr * r) / cp * dt_s;
+        self.yaw = wrap_pi(self.yaw + (sr * q + cr * r) / cp * dt_s);
+    }
+
+    /// Gyro + accelerometer step. `gyr_rad_s` bias-free body rate, `acc` specific force.
+    pub fn update_imu(&mut self, gyr_rad_s: &Vector3<f64>, acc: &Vector3<f64>, dt_s: f64) {
+        let (ar, ap) = tilt_rad(acc);
+        if !self.initialised {
+            (self.roll, self.pitch) = (ar, ap);
+            self.initialised = true;
+            self.tilt_n = 1;
+            return;
+        }
+        self.propagate(gyr_rad_s, dt_s);
         self.tilt_n = self.tilt_n.saturating_add(1);
         let k = (dt_s / (self.params.tilt_tau_s + dt_s)).max(1.0 / f64::from(self.tilt_n));
-        self.roll -= k * wrap_pi(self.roll - ar);
+        self.roll = wrap_pi(self.roll - k * wrap_pi(self.roll - ar));
         self.pitch -= k * (self.pitch - ap);
-        self.roll = wrap_pi(self.roll);
-        self.yaw = wrap_pi(self.yaw);
     }
 
     /// Magnetometer step; `dt_s` is the time since the previous magnetometer sample.

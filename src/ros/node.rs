@@ -158,6 +158,13 @@ impl RosNode {
         })
     }
 
+    /// Publishes only the diagnostics of `m`.
+    pub fn publish_diagnostics(&self, m: &Messages) -> usize {
+        m.diagnostics.as_ref().map_or(0, |d| {
+            usize::from(self.diagnostics.publish(d.clone()).is_err())
+        })
+    }
+
     /// Publishes one sample's messages. Best-effort topics: a failed write is counted, not fatal.
     pub fn publish(&self, m: &Messages) -> usize {
         let mut failures = 0;

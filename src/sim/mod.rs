@@ -44,6 +44,7 @@ pub struct VirtualBoard {
     gyr_walk: Vector3<f64>,
     mag_counter: u8,
     mag: Option<MagPhases>,
+    frame_rate_hz: f64,
 }
 
 impl VirtualBoard {
@@ -61,7 +62,18 @@ impl VirtualBoard {
             gyr_walk: Vector3::zeros(),
             mag_counter: 0,
             mag: None,
+            frame_rate_hz: NOMINAL_FRAME_RATE_HZ,
         }
+    }
+
+    /// A board sending at another rate (e.g. the UART's limit of 1123.9 frames/s).
+    pub fn with_frame_rate(mut self, hz: f64) -> Self {
+        self.frame_rate_hz = hz;
+        self
+    }
+
+    pub fn frame_rate_hz(&self) -> f64 {
+        self.frame_rate_hz
     }
 
     pub fn trajectory(&self) -> &Trajectory {
@@ -79,7 +91,7 @@ impl VirtualBoard {
 
     /// Produces the next frame.
     pub fn next_frame(&mut self) -> SimFrame {
-        let dt = 1.0 / NOMINAL_FRAME_RATE_HZ;
+        let dt = 1.0 / self.frame_rate_hz;
         let k = self.index;
         let t = k as f64 * dt;
         let st = self.trajectory.state(t);

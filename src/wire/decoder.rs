@@ -198,6 +198,13 @@ pub struct Frames<'a> {
     input: &'a [u8],
 }
 
+impl Frames<'_> {
+    /// Bytes of this push not consumed yet (behind the frame last yielded).
+    pub fn remaining(&self) -> usize {
+        self.input.len()
+    }
+}
+
 impl Iterator for Frames<'_> {
     type Item = Decoded;
 

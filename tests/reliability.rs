@@ -1,0 +1,433 @@
+//! Faults a real installation sees, through the real binary and a pseudo-terminal
+//! (`trifuse run --no-publish`: no DDS participant):
+//! - the device unplugged and plugged back (the pty closed and a new one at the same
+//!   path): reconnect, log and diagnostics say so, frames and stamps resume;
+//! - the device missing at start (fails, or waits with `reconnect: true`), busy, or not
+//!   permitted;
+//! - the wrong baud rate (bytes but no valid frame), reported as such;
+//! - bad configuration: each refused with file, key and reason;
+//! - load: the board at full rate and at the line-rate limit, no frame lost;
+//! - a second signal forces the exit, completed chunks stay readable.
+
+mod common;
+
+use serialport::TTYPort;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use trifuse::bag_read::BagReader;
+use trifuse::board::BoardModel;
+use trifuse::ros::msgs::{from_cdr, DiagnosticArray, Imu};
+use trifuse::sim::{scenario, SensorModel, VirtualBoard};
+
+fn trifuse() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_trifuse"))
+}
+
+fn pty() -> (TTYPort, TTYPort, String) {
+    use std::os::fd::AsRawFd;
+    let (m, s) = TTYPort::pair().expect("pty");
+    // Children must not inherit the master, or closing it here would not hang up the port.
+    for fd in [m.as_raw_fd(), s.as_raw_fd()] {
+        // SAFETY: fcntl on descriptors we own.
+        unsafe { libc::fcntl(fd, libc::F_SETFD, libc::FD_CLOEXEC) };
+    }
+    let name = serialport::SerialPort::name(&s).unwrap();
+    (m, s, name)
+}
+
+/// Points `link` at `target` atomically (as udev's symlink of a replugged adapter).
+fn point(link: &Path, target: &str) {
+    let tmp = link.with_extension("new");
+    let _ = std::fs::remove_file(&tmp);
+    std::os::unix::fs::symlink(target, &tmp).unwrap();
+    std::fs::rename(&tmp, link).unwrap();
+}
+
+fn board() -> VirtualBoard {
+    VirtualBoard::new(
+        scenario::by_name("seed_tilt").unwrap(),
+        SensorModel::default(),
+        BoardModel::default(),
+        5,
+    )
+}
+
+fn params(dir: &Path, body: &str) -> PathBuf {
+    let p = dir.join("params.yaml");
+    std::fs::write(&p, format!("trifuse:\n  ros__parameters:\n{body}")).unwrap();
+    p
+}
+
+fn run_node(port: &Path, params: Option<&Path>, bag: Option<&Path>, stderr: &Path) -> Child {
+    let mut c = trifuse();
+    c.args(["run", "--no-publish", "--port"]).arg(port);
+    if let Some(p) = params {
+        c.arg("--params-file").arg(p);
+    }
+    if let Some(b) = bag {
+        c.arg("--record").arg(b);
+    }
+    c.stdout(Stdio::null())
+        .stderr(std::fs::File::create(stderr).unwrap())
+        .spawn()
+        .expect("start trifuse run")
+}
+
+fn stop(child: &mut Child) -> std::process::ExitStatus {
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    child.wait().unwrap()
+}
+
+fn wait_for(file: &Path, text: &str, limit: Duration) -> String {
+    let start = Instant::now();
+    loop {
+        let s = std::fs::read_to_string(file).unwrap_or_default();
+        if s.contains(text) || start.elapsed() > limit {
+            return s;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn unplug_and_replug_reconnects_and_frames_resume() {
+    let dir = common::tmp_dir("replug");
+    let link = dir.join("board");
+    let (mut m1, s1, n1) = pty();
+    point(&link, &n1);
+    let bag = dir.join("replug.mcap");
+    let log = dir.join("stderr.txt");
+    let mut node = run_node(&link, None, Some(&bag), &log);
+    let mut vb = board();
+    std::thread::sleep(Duration::from_millis(500));
+    let first = VirtualBoard::frames_for(3.0);
+    trifuse::sim_io::stream(&mut vb, first, 1.0, &mut m1, None, None).unwrap();
+    std::thread::sleep(Duration::from_millis(200));
+    drop(m1); // unplugged
+    drop(s1);
+    let text = wait_for(&log, "link lost", Duration::from_secs(5));
+    assert!(text.contains("link lost"), "{text}");
+    std::thread::sleep(Duration::from_millis(700)); // 0.7 s without the device
+    let (mut m2, _s2, n2) = pty();
+    point(&link, &n2); // plugged back: same path, new device
+    let text = wait_for(&log, "reconnected", Duration::from_secs(5));
+    assert!(text.contains("reconnected"), "{text}");
+    // The board kept counting while unplugged: 0.9 s of frames never arrive.
+    for _ in 0..VirtualBoard::frames_for(0.9) {
+        vb.next_frame();
+    }
+    let second = VirtualBoard::frames_for(3.0);
+    trifuse::sim_io::stream(&mut vb, second, 1.0, &mut m2, None, None).unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(stop(&mut node).success());
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.contains("1 reconnects"), "{text}");
+
+    let r = BagReader::open(&bag).unwrap();
+    let msgs = r.messages(false).unwrap();
+    let raw: Vec<Imu> = msgs
+        .iter()
+        .filter(|m| m.topic == "/imu/data_raw")
+        .map(|m| from_cdr(&m.data).unwrap())
+        .collect();
+    // Every frame sent while plugged in arrived (a partial frame at the unplug may not).
+    assert!(
+        raw.len() as u64 >= first + second - 1,
+        "{} of {} frames",
+        raw.len(),
+        first + second
+    );
+    let stamps: Vec<u64> = raw.iter().map(|i| i.header.stamp.as_nanos()).collect();
+    if let Some(i) = stamps.windows(2).position(|w| w[1] <= w[0]) {
+        let around: Vec<i64> = stamps[i.saturating_sub(3)..(i + 4).min(stamps.len())]
+            .iter()
+            .map(|s| (*s as i64) - stamps[0] as i64)
+            .collect();
+        panic!(
+            "stamps not monotonic across the reconnect at {i} of {}: {around:?}",
+            stamps.len()
+        );
+    }
+    // The stamps jump by the outage (about 0.9 s), not by the time the node was waiting.
+    let biggest = stamps.windows(2).map(|w| w[1] - w[0]).max().unwrap() as f64 * 1e-9;
+    assert!((0.8..1.6).contains(&biggest), "gap in stamps {biggest} s");
+    // The link diagnostics said so.
+    let link_reports: Vec<DiagnosticArray> = msgs
+        .iter()
+        .filter(|m| m.topic == "/diagnostics")
+        .map(|m| from_cdr::<DiagnosticArray>(&m.data).unwrap())
+        .filter(|d| d.status[0].name == trifuse::session::LINK_STATUS_NAME)
+        .collect();
+    assert!(link_reports
+        .iter()
+        .any(|d| d.status[0].level == 2 && d.status[0].message.contains("disconnected")));
+    assert_eq!(link_reports.last().unwrap().status[0].level, 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn missing_device_fails_clearly_or_waits_for_it() {
+    let dir = common::tmp_dir("missing");
+    let link = dir.join("ttyUSB9");
+    let p = params(&dir, "    reconnect: false\n");
+    let out = trifuse()
+        .args(["run", "--no-publish", "--port"])
+        .arg(&link)
+        .arg("--params-file")
+        .arg(&p)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("ttyUSB9") && err.contains("cannot open") && err.contains("No such file"),
+        "{err}"
+    );
+
+    // reconnect: true (the default): it waits, and reads the board once it appears.
+    let log = dir.join("stderr.txt");
+    let bag = dir.join("late.mcap");
+    let mut node = run_node(&link, None, Some(&bag), &log);
+    let text = wait_for(&log, "retrying", Duration::from_secs(5));
+    assert!(
+        text.contains("ttyUSB9") && text.contains("retrying"),
+        "{text}"
+    );
+    std::thread::sleep(Duration::from_millis(1500));
+    let (mut m, _s, n) = pty();
+    point(&link, &n);
+    wait_for(&log, "reconnected", Duration::from_secs(5));
+    let frames = VirtualBoard::frames_for(1.0);
+    trifuse::sim_io::stream(&mut board(), frames, 1.0, &mut m, None, None).unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(stop(&mut node).success());
+    let n_raw = BagReader::open(&bag)
+        .unwrap()
+        .messages(false)
+        .unwrap()
+        .iter()
+        .filter(|m| m.topic == "/imu/data_raw")
+        .count();
+    assert_eq!(n_raw as u64, frames);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn busy_and_forbidden_devices_are_named() {
+    let dir = common::tmp_dir("busy");
+    let p = params(&dir, "    reconnect: false\n");
+    let (_m, _s, name) = pty();
+    // Another program holds the port (serialport takes an exclusive lock).
+    let _holder = serialport::new(&name, 460_800).open_native().unwrap();
+    let out = trifuse()
+        .args(["run", "--no-publish", "--port", &name, "--params-file"])
+        .arg(&p)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains(&name) && err.contains("cannot open"), "{err}");
+    drop(_holder);
+
+    // Not permitted: a device node only root may open, opened as nobody.
+    let (_m2, _s2, name2) = pty();
+    std::fs::set_permissions(&name2, std::os::unix::fs::PermissionsExt::from_mode(0o600)).unwrap();
+    let is_root = unsafe { libc::geteuid() } == 0;
+    let mut cmd = if is_root {
+        let mut c = Command::new("setpriv");
+        c.args([
+            "--reuid=65534",
+            "--regid=65534",
+            "--clear-groups",
+            env!("CARGO_BIN_EXE_trifuse"),
+        ]);
+        c
+    } else {
+        trifuse()
+    };
+    // The parameter file must be readable by nobody too.
+    std::fs::set_permissions(&p, std::os::unix::fs::PermissionsExt::from_mode(0o644)).unwrap();
+    std::fs::set_permissions(&dir, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+    let out = cmd
+        .args(["run", "--no-publish", "--port", &name2, "--params-file"])
+        .arg(&p)
+        .output()
+        .expect("setpriv (util-linux)");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(&name2) && err.contains("ermission denied"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn wrong_baud_rate_is_reported_as_such() {
+    let dir = common::tmp_dir("baud");
+    let (mut m, _s, name) = pty();
+    let log = dir.join("stderr.txt");
+    let mut node = run_node(Path::new(&name), None, None, &log);
+    // What a 460800-baud stream looks like at another rate: bytes, never a valid frame.
+    let mut rng = trifuse::sim::Rng::new(3);
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_millis(2500) {
+        let chunk: Vec<u8> = (0..400).map(|_| rng.next_u64() as u8).collect();
+        m.write_all(&chunk).unwrap();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let text = wait_for(&log, "wrong baud rate", Duration::from_secs(3));
+    assert!(stop(&mut node).success());
+    assert!(
+        text.contains("wrong baud rate") && text.contains("460800"),
+        "{text}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_configuration_is_refused_with_file_key_and_reason() {
+    let dir = common::tmp_dir("config");
+    let cases: &[(&str, &[&str])] = &[
+        ("trifuse: [unclosed\n", &["not valid YAML"]),
+        (
+            "trifuse:\n  ros__parameters:\n    frame_idd: imu\n",
+            &["'frame_idd'", "unknown parameter"],
+        ),
+        (
+            "trifuse:\n  ros__parameters:\n    reconnect: yes please\n",
+            &["'reconnect'", "wrong type"],
+        ),
+        (
+            "trifuse:\n  ros__parameters:\n    complementary_tilt_tau_s: -1.0\n",
+            &["'complementary_tilt_tau_s'", "outside"],
+        ),
+        (
+            "trifuse:\n  ros__parameters:\n    mag_soft_iron: [1, 0, 0]\n",
+            &["'mag_soft_iron'", "expected 9"],
+        ),
+        (
+            "trifuse:\n  parameters:\n    frame_id: x\n",
+            &["no ros__parameters"],
+        ),
+        (
+            "other_node:\n  ros__parameters: {}\n",
+            &["no section for this node"],
+        ),
+    ];
+    for (i, (text, words)) in cases.iter().enumerate() {
+        let f = dir.join(format!("bad{i}.yaml"));
+        std::fs::write(&f, text).unwrap();
+        let out = trifuse()
+            .args([
+                "run",
+                "--no-publish",
+                "--port",
+                "/dev/null",
+                "--params-file",
+            ])
+            .arg(&f)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "case {i}: {err}");
+        assert!(
+            err.contains(&format!("bad{i}.yaml")),
+            "case {i} does not name the file: {err}"
+        );
+        for w in *words {
+            assert!(err.contains(w), "case {i} lacks {w:?}: {err}");
+        }
+    }
+    let out = trifuse()
+        .args([
+            "run",
+            "--no-publish",
+            "--port",
+            "/dev/null",
+            "--params-file",
+            "/nonexistent/p.yaml",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.code() == Some(1)
+            && err.contains("/nonexistent/p.yaml")
+            && err.contains("cannot read"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Streams `seconds` of data at `rate_hz` as fast as the node takes it; returns the node's
+/// decoder counters from the bag.
+fn load(rate_hz: f64, seconds: f64) -> (u64, trifuse::pipeline::PipelineStats) {
+    let dir = common::tmp_dir(&format!("load{rate_hz}"));
+    let (mut m, _s, name) = pty();
+    let bag = dir.join("load.mcap");
+    let log = dir.join("stderr.txt");
+    let mut node = run_node(Path::new(&name), None, Some(&bag), &log);
+    std::thread::sleep(Duration::from_millis(300));
+    let mut vb = board().with_frame_rate(rate_hz);
+    let frames = (seconds * rate_hz) as u64;
+    trifuse::sim_io::stream(&mut vb, frames, 0.0, &mut m, None, None).unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(stop(&mut node).success());
+    let r = trifuse::replay::replay(
+        &bag,
+        trifuse::replay::ReplayOptions {
+            params: None,
+            rate: None,
+            publish: None,
+            record: None,
+        },
+    )
+    .unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    (frames, r.stats)
+}
+
+#[test]
+fn full_rate_and_line_rate_lose_nothing() {
+    // CI's share: 60 s of data each (time-compressed); scripts/soak.sh runs 10 minutes.
+    for rate in [trifuse::wire::NOMINAL_FRAME_RATE_HZ, 460_800.0 / 410.0] {
+        let (sent, s) = load(rate, 60.0);
+        let d = s.decoder;
+        assert_eq!(d.frames_ok, sent, "rate {rate}: frames");
+        assert_eq!(
+            (d.lost_frames, d.crc_errors, d.skipped_bytes, s.clock_jumps),
+            (0, 0, 0, 0),
+            "rate {rate}"
+        );
+    }
+}
+
+#[test]
+fn a_second_signal_forces_the_exit_and_completed_chunks_survive() {
+    let dir = common::tmp_dir("twosignals");
+    let bag = dir.join("two.mcap");
+    let mut child = trifuse()
+        .args(["demo", "--no-publish", "--duration", "60", "--record"])
+        .arg(&bag)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(3000));
+    // SAFETY: kill(2) on our own child, twice in a row.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGINT);
+        libc::kill(child.id() as i32, libc::SIGINT);
+    }
+    let status = child.wait().unwrap();
+    // Either the first signal finished the bag in time (0) or the second forced 130.
+    assert!(matches!(status.code(), Some(0) | Some(130)), "{status:?}");
+    let r = BagReader::open(&bag).unwrap();
+    let n = r.messages(true).unwrap().len();
+    assert!(n > 1000, "{n} messages readable");
+    let _ = std::fs::remove_dir_all(&dir);
+}
