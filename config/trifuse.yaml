@@ -52,6 +52,10 @@
     complementary_heading_tau_s: 4.0
     # Magnetic declination, east positive, rad (-pi..pi). 0: yaw relative to magnetic north.
     magnetic_declination_rad: 0.0
+    # Age of a magnetometer sample when its frame arrives, s (0..0.5). The six AD7706
+    # conversions of one sample are spread over the ~40 ms cycle, so the field is that of
+    # mid-cycle: 16 frames. The heading is corrected against the attitude of that time.
+    mag_latency_s: 0.01953125
     # Magnetic disturbance gate (an addition to the seed's filter): a field sample whose
     # norm changes by more than this fraction (0..10, 0 = off) or whose dip angle changes
     # by more than mag_dip_tolerance_deg (0..180, 0 = off) from the reference taken at

@@ -13,6 +13,13 @@ need=()
 command -v unshare >/dev/null || need+=(util-linux)
 command -v ip >/dev/null || need+=(iproute2)
 command -v cc >/dev/null || need+=(gcc)   # zstd for the MCAP writer is built from C
+command -v make >/dev/null || need+=(make)
+# Firmware: AVR toolchain, and simavr for the firmware-in-the-loop test.
+command -v avr-gcc >/dev/null || need+=(gcc-avr)
+[ -f /usr/lib/avr/include/avr/io.h ] || need+=(avr-libc)
+command -v pkg-config >/dev/null || need+=(pkg-config)
+[ -f /usr/include/simavr/sim_avr.h ] || need+=(simavr libsimavr-dev)
+[ -f /usr/include/libelf.h ] || [ -f /usr/include/libelf/libelf.h ] || need+=(libelf-dev)
 if ((${#need[@]})); then
   log "installing ${need[*]}"
   if [ "$(id -u)" = 0 ]; then apt-get update -qq && apt-get install -y -qq "${need[@]}"
@@ -35,8 +42,11 @@ cargo clippy --release --all-targets -- -D warnings
 log "golden vectors are what scripts/gen_golden.py makes"
 python3 scripts/gen_golden.py | diff -u firmware/protocol/golden_v1.txt - \
   || { echo "firmware/protocol/golden_v1.txt is stale: regenerate it" >&2; exit 1; }
+log "firmware: build, budget, host tests, firmware in the loop (make -C firmware test)"
+make -C firmware test
 log "cargo test (unit, integration, and interop in private network namespaces)"
 # --all-targets: lib, bin and tests/ (no doc tests: the crate's docs hold no examples).
+# The firmware-in-the-loop test ran above, through make.
 out=$(mktemp)
 trap 'rm -f "$out"' EXIT
 cargo test --release --all-targets -- --include-ignored --skip firmware_in_simavr 2>&1 | tee "$out"

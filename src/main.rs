@@ -231,42 +231,10 @@ fn cmd_sim(
     let frames = (duration.unwrap_or(vb.trajectory().duration_s()) * frame_rate).round() as u64;
     trifuse::signals::install();
     if let Some(path) = stimulus {
-        use std::io::Write;
         let f =
             std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
-        let mut w = std::io::BufWriter::new(f);
-        let all: Vec<_> = (0..frames).map(|_| vb.next_frame().frame).collect();
-        // Before the board's first magnetometer sample the model still needs a field.
-        let first_mag = all
-            .iter()
-            .find(|f| f.status.has(trifuse::wire::StatusFlags::MAG_VALID))
-            .map(|f| f.mag);
-        for f in &all {
-            let mut f = *f;
-            if !f.status.has(trifuse::wire::StatusFlags::MAG_VALID) {
-                f.mag = first_mag.unwrap_or_default();
-            }
-            let words = [
-                f.gyro_words[0],
-                f.gyro_words[1],
-                f.gyro_words[2],
-                f.accel_words[0],
-                f.accel_words[1],
-                f.accel_words[2],
-                f.temp_word,
-                f.diag_stat,
-                f.mag.set[0],
-                f.mag.set[1],
-                f.mag.set[2],
-                f.mag.reset[0],
-                f.mag.reset[1],
-                f.mag.reset[2],
-            ];
-            let line: Vec<String> = words.iter().map(|v| v.to_string()).collect();
-            writeln!(w, "{}", line.join(" "))
-                .with_context(|| format!("writing {}", path.display()))?;
-        }
-        w.flush()?;
+        trifuse::sim_io::write_stimulus(&mut vb, frames, &mut std::io::BufWriter::new(f))
+            .with_context(|| format!("writing {}", path.display()))?;
         eprintln!(
             "sim: {frames} samples of stimulus written to {}",
             path.display()

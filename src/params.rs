@@ -143,6 +143,8 @@ pub fn specs() -> Vec<Spec> {
             "complementary filter: time constant of the heading correction, s"),
         d("magnetic_declination_rad", -std::f64::consts::PI, std::f64::consts::PI, 0.0,
             "magnetic declination, east positive, rad (0: heading relative to magnetic north)"),
+        d("mag_latency_s", 0.0, 0.5, crate::sim::MAG_LATENCY_FRAMES as f64 / crate::wire::NOMINAL_FRAME_RATE_HZ,
+            "age of a magnetometer sample when its frame arrives, s (the firmware's mid-cycle: 16 frames)"),
         d("mag_norm_tolerance", 0.0, 10.0, 0.1,
             "magnetic disturbance gate: largest relative change of the field norm (0 = off)"),
         d("mag_dip_tolerance_deg", 0.0, 180.0, 5.0,
@@ -492,6 +494,7 @@ impl Params {
                 mag_reject_timeout_s: self.f("mag_reject_timeout_s"),
             },
             line_byte_time_s: 10.0 / f64::from(crate::wire::BAUD_RATE),
+            mag_latency_s: self.f("mag_latency_s"),
             timestamp_source: if self.str("timestamp_source") == "receive" {
                 TimestampSource::Receive
             } else {

@@ -33,6 +33,8 @@ pub struct PipelineConfig {
     pub timestamp_source: TimestampSource,
     /// Time one byte takes on the line, s (10 bits at the baud rate).
     pub line_byte_time_s: f64,
+    /// Age of a magnetometer sample when its frame arrives, s (the acquisition latency).
+    pub mag_latency_s: f64,
 }
 
 impl Default for PipelineConfig {
@@ -51,6 +53,8 @@ impl Default for PipelineConfig {
             complementary: ComplementaryParams::default(),
             timestamp_source: TimestampSource::Device,
             line_byte_time_s: 10.0 / f64::from(crate::wire::BAUD_RATE),
+            mag_latency_s: crate::sim::MAG_LATENCY_FRAMES as f64
+                / crate::wire::NOMINAL_FRAME_RATE_HZ,
         }
     }
 }
@@ -324,8 +328,10 @@ impl Pipeline {
             }
             if let Some(m) = &mag {
                 let dt_mag = (time.device_s - self.last_mag_device_s).clamp(0.0, 1.0);
-                self.filter.update_mag(&m.mag_t, dt_mag);
+                self.filter
+                    .update_mag(&m.mag_t, dt_mag, self.cfg.mag_latency_s);
             }
+            self.filter.record(time.device_s);
             orientation = self.filter.orientation();
             if orientation.is_some_and(|q| !q.coords.iter().all(|v| v.is_finite())) {
                 // Never publish NaN: restart from the next good sample.

@@ -117,3 +117,39 @@ pub fn stream(
     out.flush()?;
     Ok(sent)
 }
+
+/// Firmware-in-the-loop stimulus: one line per sample with the ADIS16350 words (gyro xyz,
+/// accel xyz, temp, diag) and the bridges' SET and RESET codes for the field at that
+/// sample's time (instantaneous: the firmware's own acquisition adds its latency).
+pub fn write_stimulus(
+    board: &mut VirtualBoard,
+    frames: u64,
+    out: &mut impl Write,
+) -> std::io::Result<()> {
+    let mut field = board.reseeded(0x5EED_F1E1D);
+    for _ in 0..frames {
+        let sf = board.next_frame();
+        let f = sf.frame;
+        let temp = board.trajectory().state(sf.t_s).temp_c;
+        let m = field.mag_codes_at(sf.t_s, temp);
+        let words = [
+            f.gyro_words[0],
+            f.gyro_words[1],
+            f.gyro_words[2],
+            f.accel_words[0],
+            f.accel_words[1],
+            f.accel_words[2],
+            f.temp_word,
+            f.diag_stat,
+            m.set[0],
+            m.set[1],
+            m.set[2],
+            m.reset[0],
+            m.reset[1],
+            m.reset[2],
+        ];
+        let line: Vec<String> = words.iter().map(|v| v.to_string()).collect();
+        writeln!(out, "{}", line.join(" "))?;
+    }
+    out.flush()
+}

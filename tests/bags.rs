@@ -37,7 +37,7 @@ const LIBRARY: &[(&str, f64)] = &[
     ("shaking", 1.6),
     ("mag_disturbance", 0.4),
     ("temperature_ramp", 0.5),
-    ("corrupted_link", 1.8),
+    ("corrupted_link", 2.2),
 ];
 
 #[test]

@@ -172,6 +172,18 @@ fn firmware_in_simavr_sends_exactly_the_stimulus() {
         "frames received (harness: {report})"
     );
     let mut mag_samples = 0;
+    // The field codes the harness served: the stimulus file's last six columns.
+    let stim_mag: Vec<trifuse::wire::MagPhases> = std::fs::read_to_string(&stimulus)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let v: Vec<u16> = l.split(' ').map(|x| x.parse().unwrap()).collect();
+            trifuse::wire::MagPhases {
+                set: [v[8], v[9], v[10]],
+                reset: [v[11], v[12], v[13]],
+            }
+        })
+        .collect();
     for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
         assert_eq!(g.counter, i as u16);
         assert_eq!(
@@ -185,17 +197,17 @@ fn firmware_in_simavr_sends_exactly_the_stimulus() {
             g.status
         );
         if g.status.has(StatusFlags::MAG_VALID) {
-            // Each magnetometer sample is one the stimulus held (latched at its SET pulse).
-            let known = expected.iter().any(|e| e.mag == g.mag);
-            assert!(
-                known,
-                "frame {i}: magnetometer codes {:?} not from the stimulus (first: {:?})",
-                g.mag,
-                expected
-                    .iter()
-                    .find(|e| e.status.has(StatusFlags::MAG_VALID))
-                    .map(|e| e.mag)
-            );
+            // Each code is the one the stimulus held for that bridge and strap phase at
+            // some moment (the six conversions of a sample happen at different times).
+            for a in 0..3 {
+                let set_ok = stim_mag.iter().any(|m| m.set[a] == g.mag.set[a]);
+                let reset_ok = stim_mag.iter().any(|m| m.reset[a] == g.mag.reset[a]);
+                assert!(
+                    set_ok && reset_ok,
+                    "frame {i} axis {a}: magnetometer codes {:?} not from the stimulus",
+                    g.mag
+                );
+            }
             if i > 0 && got[i - 1].mag_counter != g.mag_counter {
                 mag_samples += 1;
             }

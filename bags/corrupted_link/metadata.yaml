@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 12046936512
+    nanoseconds: 12046959162
   starting_time:
-    nanoseconds_since_epoch: 1797191565711736202
+    nanoseconds_since_epoch: 1797192278286181450
   message_count: 27753
   topics_with_message_count:
   - topic_metadata:
@@ -140,7 +140,7 @@ rosbag2_bagfile_information:
   files:
   - path: corrupted_link_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797191565711736202
+      nanoseconds_since_epoch: 1797192278286181450
     duration:
-      nanoseconds: 12046936512
+      nanoseconds: 12046959162
     message_count: 27753

@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 13047925234
+    nanoseconds: 13047900677
   starting_time:
-    nanoseconds_since_epoch: 1797191510444263935
+    nanoseconds_since_epoch: 1797192223052452326
   message_count: 33323
   topics_with_message_count:
   - topic_metadata:
@@ -140,7 +140,7 @@ rosbag2_bagfile_information:
   files:
   - path: fast_rotation_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797191510444263935
+      nanoseconds_since_epoch: 1797192223052452326
     duration:
-      nanoseconds: 13047925234
+      nanoseconds: 13047900677
     message_count: 33323

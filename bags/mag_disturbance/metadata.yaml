@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 13047882319
+    nanoseconds: 13047879458
   starting_time:
-    nanoseconds_since_epoch: 1797191538095100164
+    nanoseconds_since_epoch: 1797192250670005798
   message_count: 33323
   topics_with_message_count:
   - topic_metadata:
@@ -140,7 +140,7 @@ rosbag2_bagfile_information:
   files:
   - path: mag_disturbance_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797191538095100164
+      nanoseconds_since_epoch: 1797192250670005798
     duration:
-      nanoseconds: 13047882319
+      nanoseconds: 13047879458
     message_count: 33323

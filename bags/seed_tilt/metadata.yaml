@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 14096369743
+    nanoseconds: 14096417903
   starting_time:
-    nanoseconds_since_epoch: 1797191496029215336
+    nanoseconds_since_epoch: 1797192208643809319
   message_count: 36282
   topics_with_message_count:
   - topic_metadata:
@@ -140,7 +140,7 @@ rosbag2_bagfile_information:
   files:
   - path: seed_tilt_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797191496029215336
+      nanoseconds_since_epoch: 1797192208643809319
     duration:
-      nanoseconds: 14096369743
+      nanoseconds: 14096417903
     message_count: 36282

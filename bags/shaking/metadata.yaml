@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 14048860550
+    nanoseconds: 14048883915
   starting_time:
-    nanoseconds_since_epoch: 1797191523786026239
+    nanoseconds_since_epoch: 1797192236361453772
   message_count: 36012
   topics_with_message_count:
   - topic_metadata:
@@ -140,7 +140,7 @@ rosbag2_bagfile_information:
   files:
   - path: shaking_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797191523786026239
+      nanoseconds_since_epoch: 1797192236361453772
     duration:
-      nanoseconds: 14048860550
+      nanoseconds: 14048883915
     message_count: 36012

@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 15045322657
+    nanoseconds: 15045399427
   starting_time:
-    nanoseconds_since_epoch: 1797191480722900867
+    nanoseconds_since_epoch: 1797192193313880444
   message_count: 38700
   topics_with_message_count:
   - topic_metadata:
@@ -140,7 +140,7 @@ rosbag2_bagfile_information:
   files:
   - path: standstill_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797191480722900867
+      nanoseconds_since_epoch: 1797192193313880444
     duration:
-      nanoseconds: 15045322657
+      nanoseconds: 15045399427
     message_count: 38700

@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 14048898697
+    nanoseconds: 14048821211
   starting_time:
-    nanoseconds_since_epoch: 1797191551402865410
+    nanoseconds_since_epoch: 1797192263977885723
   message_count: 36012
   topics_with_message_count:
   - topic_metadata:
@@ -140,7 +140,7 @@ rosbag2_bagfile_information:
   files:
   - path: temperature_ramp_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797191551402865410
+      nanoseconds_since_epoch: 1797192263977885723
     duration:
-      nanoseconds: 14048898697
+      nanoseconds: 14048821211
     message_count: 36012

@@ -7,9 +7,11 @@
  *              firmware enabled it in MSC_CTRL. Register values: one stimulus line per
  *              sample.
  *   AD7706     SPI on /CS = PB2: communication register, setup/clock writes, 16-bit
- *              data reads; /DRDY on PD3 low 2 ms (500 Hz) after a channel select or a read.
- *   HMC1043    SET pulse on PD4 latches the stimulus' magnetometer sample; the ADC then
- *              returns its SET codes, and its RESET codes after a RESET pulse on PD5.
+ *              data reads; /DRDY on PD3 goes low 6 ms after a channel select (settling,
+ *              3 update periods at 500 Hz) and 2 ms after a read.
+ *   HMC1043    after a SET pulse (PD4) the ADC reads each bridge's SET code of the
+ *              stimulus sample current at that conversion, after a RESET pulse (PD5) its
+ *              RESET code: the field is sampled when it is converted, as on the board.
  *   UART0      bytes to a pty master; the slave's path goes to stdout and, with -l, a
  *              symlink (so `trifuse run --port LINK` waits for it).
  *
@@ -36,6 +38,7 @@
 #define F_CPU 14745600
 #define CYCLES_PER_SAMPLE 18000 /* 14745600 / 819.2 */
 #define ADC_CONVERSION_CYCLES 29491 /* 2 ms at 500 Hz */
+#define ADC_SETTLING_CYCLES (3 * ADC_CONVERSION_CYCLES)
 
 struct sample { unsigned short w[14]; };
 
@@ -77,7 +80,6 @@ static int adc_state = ADC_COMM;
 static int adc_channel;
 static unsigned short adc_word;
 static int strap_set = 1;
-static struct sample mag_latch;
 
 static avr_cycle_count_t adc_ready(avr_t *a, avr_cycle_count_t when, void *p)
 {
@@ -86,11 +88,11 @@ static avr_cycle_count_t adc_ready(avr_t *a, avr_cycle_count_t when, void *p)
     return 0;
 }
 
-static void adc_start_conversion(void)
+static void adc_start_conversion(avr_cycle_count_t cycles)
 {
     avr_raise_irq(pin_drdy, 1);
     avr_cycle_timer_cancel(avr, adc_ready, NULL);
-    avr_cycle_timer_register(avr, ADC_CONVERSION_CYCLES, adc_ready, NULL);
+    avr_cycle_timer_register(avr, cycles, adc_ready, NULL);
 }
 
 static unsigned char adc_byte(unsigned char b)
@@ -106,15 +108,16 @@ static unsigned char adc_byte(unsigned char b)
             else if (rs == 2 && !rd) adc_state = ADC_CLOCK;
             else if (rs == 3 && rd) {
                 int axis = adc_channel == 3 ? 2 : adc_channel;
-                adc_word = strap_set ? mag_latch.w[8 + axis] : mag_latch.w[11 + axis];
+                const struct sample *now = &stim[sample_idx < 0 ? 0 : sample_idx % n_stim];
+                adc_word = strap_set ? now->w[8 + axis] : now->w[11 + axis];
                 adc_state = ADC_DATA_HI;
             }
         }
         break;
-    case ADC_SETUP: adc_state = ADC_COMM; adc_start_conversion(); break;
+    case ADC_SETUP: adc_state = ADC_COMM; adc_start_conversion(ADC_SETTLING_CYCLES); break;
     case ADC_CLOCK: adc_state = ADC_COMM; break;
     case ADC_DATA_HI: out = (unsigned char)(adc_word >> 8); adc_state = ADC_DATA_LO; break;
-    case ADC_DATA_LO: out = (unsigned char)adc_word; adc_state = ADC_COMM; adc_start_conversion(); break;
+    case ADC_DATA_LO: out = (unsigned char)adc_word; adc_state = ADC_COMM; adc_start_conversion(ADC_CONVERSION_CYCLES); break;
     }
     return out;
 }
@@ -188,12 +191,7 @@ static void strap(struct avr_irq_t *irq, uint32_t value, void *param)
 {
     (void)irq;
     if (!value) return;
-    if (param) { /* SET */
-        strap_set = 1;
-        mag_latch = stim[sample_idx < 0 ? 0 : sample_idx % n_stim];
-    } else {
-        strap_set = 0;
-    }
+    strap_set = param != NULL; /* PD4 = SET, PD5 = RESET */
 }
 
 static void uart_out(struct avr_irq_t *irq, uint32_t value, void *param)

@@ -38,8 +38,9 @@
 #define ADC_COMM_CLOCK_WRITE 0x20
 #define ADC_SETUP_NORMAL_GAIN1_BIPOLAR 0x00
 #define ADC_CLOCK_500HZ 0x0F /* CLKDIV 0, CLK 1 (2.4576 MHz), 500 Hz update */
-/* Readings per channel: the first after a channel change or a flip is discarded (settling). */
-#define ADC_READS_PER_CHANNEL 2
+/* Readings per channel and phase. /DRDY after a channel change comes only once the
+ * digital filter settled (3 update periods), so the first reading is good. */
+#define ADC_READS_PER_CHANNEL 1
 /* A conversion takes 2 ms at 500 Hz; give up on one after this many sample periods. */
 #define ADC_TIMEOUT_PERIODS 20
 

@@ -14,6 +14,9 @@
 use super::absolute::{heading_rad, tilt_rad, wrap_pi};
 use nalgebra::{UnitQuaternion, Vector3};
 
+/// Attitudes remembered for late magnetometer samples: 0.3 s at 819.2 Hz.
+const HISTORY_LEN: usize = 256;
+
 /// Parameters (independent of the sample rate).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ComplementaryParams {
@@ -63,6 +66,8 @@ pub struct Complementary {
     /// Corrections since the tilt / heading were (re)started from one sample.
     tilt_n: u32,
     heading_n: u32,
+    /// Recent attitudes: (device time s, roll, pitch, yaw).
+    history: std::collections::VecDeque<(f64, f64, f64, f64)>,
     /// Reference field norm (T or any unit) and dip angle (rad), from the first heading.
     mag_ref: Option<(f64, f64)>,
     /// Time since the last accepted magnetometer sample while rejecting, s.
@@ -81,6 +86,7 @@ impl Complementary {
             have_heading: false,
             tilt_n: u32::MAX,
             heading_n: u32::MAX,
+            history: std::collections::VecDeque::with_capacity(HISTORY_LEN),
             mag_ref: None,
             rejecting_s: 0.0,
             rejected: 0,
@@ -95,9 +101,9 @@ impl Complementary {
         self.rejected = rejected;
     }
 
-    /// Norm and dip angle of a field at the current tilt.
-    fn norm_dip(&self, mag: &Vector3<f64>) -> (f64, f64) {
-        let level = nalgebra::Rotation3::from_euler_angles(self.roll, self.pitch, 0.0) * mag;
+    /// Norm and dip angle of a field at the given tilt.
+    fn norm_dip(&self, mag: &Vector3<f64>, roll: f64, pitch: f64) -> (f64, f64) {
+        let level = nalgebra::Rotation3::from_euler_angles(roll, pitch, 0.0) * mag;
         (mag.norm(), (-level.z).atan2(level.xy().norm()))
     }
 
@@ -119,7 +125,7 @@ impl Complementary {
         if let Some(m) = mag {
             self.yaw = heading_rad(m, self.roll, self.pitch, self.params.declination_rad);
             self.have_heading = true;
-            self.mag_ref = Some(self.norm_dip(m));
+            self.mag_ref = Some(self.norm_dip(m, self.roll, self.pitch));
         }
     }
 
@@ -157,12 +163,39 @@ impl Complementary {
         self.pitch -= k * (self.pitch - ap);
     }
 
-    /// Magnetometer step; `dt_s` is the time since the previous magnetometer sample.
-    pub fn update_mag(&mut self, mag: &Vector3<f64>, dt_s: f64) {
+    /// Remembers the attitude at device time `t_s` (call once per sample), so a late
+    /// magnetometer sample can be compared with the attitude it was measured at.
+    pub fn record(&mut self, t_s: f64) {
+        if self.history.len() == HISTORY_LEN {
+            self.history.pop_front();
+        }
+        self.history
+            .push_back((t_s, self.roll, self.pitch, self.yaw));
+    }
+
+    /// Roll, pitch, yaw at `age_s` before the newest recorded sample (the current state
+    /// when the history does not reach back that far).
+    fn attitude_ago(&self, age_s: f64) -> (f64, f64, f64) {
+        let Some(&(now, ..)) = self.history.back() else {
+            return (self.roll, self.pitch, self.yaw);
+        };
+        let want = now - age_s;
+        match self.history.iter().rev().find(|h| h.0 <= want) {
+            Some(&(_, r, p, y)) if age_s > 0.0 => (r, p, y),
+            _ => (self.roll, self.pitch, self.yaw),
+        }
+    }
+
+    /// Magnetometer step; `dt_s` is the time since the previous magnetometer sample,
+    /// `age_s` how old the sample is (the board's acquisition latency). The heading
+    /// error is measured against the attitude of that time and corrected now, so a
+    /// late sample does not drag the heading while the board turns.
+    pub fn update_mag(&mut self, mag: &Vector3<f64>, dt_s: f64, age_s: f64) {
         if !self.initialised {
             return;
         }
-        let (norm, dip) = self.norm_dip(mag);
+        let (roll_then, pitch_then, yaw_then) = self.attitude_ago(age_s);
+        let (norm, dip) = self.norm_dip(mag, roll_then, pitch_then);
         let p = self.params;
         if let Some((rn, rd)) = self.mag_ref {
             let bad_norm =
@@ -182,16 +215,16 @@ impl Complementary {
             self.mag_ref = Some((norm, dip));
         }
         self.rejecting_s = 0.0;
-        let h = heading_rad(mag, self.roll, self.pitch, self.params.declination_rad);
+        let h = heading_rad(mag, roll_then, pitch_then, self.params.declination_rad);
         if !self.have_heading {
-            self.yaw = h;
+            self.yaw = wrap_pi(h + (self.yaw - yaw_then));
             self.have_heading = true;
             self.heading_n = 1;
             return;
         }
         self.heading_n = self.heading_n.saturating_add(1);
         let k = (dt_s / (self.params.heading_tau_s + dt_s)).max(1.0 / f64::from(self.heading_n));
-        self.yaw = wrap_pi(self.yaw - k * wrap_pi(self.yaw - h));
+        self.yaw = wrap_pi(self.yaw - k * wrap_pi(yaw_then - h));
     }
 
     /// Current body-to-ENU orientation, once initialised.
@@ -223,11 +256,11 @@ mod tests {
         });
         // Start wrong: first sample seen is level, then the true one.
         f.update_imu(&Vector3::zeros(), &Vector3::new(0.0, 0.0, 9.81), 0.01);
-        f.update_mag(&Vector3::new(0.0, 20e-6, -44e-6), 0.04);
+        f.update_mag(&Vector3::new(0.0, 20e-6, -44e-6), 0.04, 0.0);
         for k in 0..4000 {
             f.update_imu(&Vector3::zeros(), &acc, 0.01);
             if k % 4 == 0 {
-                f.update_mag(&mag, 0.04);
+                f.update_mag(&mag, 0.04, 0.0);
             }
         }
         let err = (f.orientation().unwrap().inverse() * q)
@@ -248,7 +281,7 @@ mod tests {
         let magnet = field + Vector3::new(25e-6, 0.0, 0.0);
         for _ in 0..100 {
             f.update_imu(&Vector3::zeros(), &g, 0.01);
-            f.update_mag(&magnet, 0.04);
+            f.update_mag(&magnet, 0.04, 0.0);
         }
         // 4 s of a magnet: every sample rejected, heading untouched.
         assert_eq!(f.mag_rejected(), 100);
@@ -256,7 +289,7 @@ mod tests {
         assert!(yaw.abs() < 1e-9, "heading moved: {yaw}");
         assert!(f.mag_disturbed());
         for _ in 0..100 {
-            f.update_mag(&magnet, 0.04);
+            f.update_mag(&magnet, 0.04, 0.0);
         }
         // After the 5 s time-out the new field is adopted.
         assert!(f.mag_rejected() < 200 && !f.mag_disturbed());

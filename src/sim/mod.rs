@@ -18,6 +18,10 @@ use nalgebra::{UnitQuaternion, Vector3};
 /// (board.md section 3), so the board completes one every 33 frames (24.8 Hz).
 pub const FRAMES_PER_MAG: u64 = 33;
 
+/// Age of a magnetometer sample when its frame is sent: the six conversions are spread
+/// over the cycle, so the field is effectively that of mid-cycle (16 frames, 19.5 ms).
+pub const MAG_LATENCY_FRAMES: u64 = FRAMES_PER_MAG / 2;
+
 /// Gravity vector in ENU, m/s^2.
 const GRAVITY_WORLD: Vector3<f64> = Vector3::new(0.0, 0.0, -adis16350::STANDARD_GRAVITY_M_S2);
 
@@ -89,6 +93,35 @@ impl VirtualBoard {
         Vector3::new(self.rng.normal(), self.rng.normal(), self.rng.normal()) * sigma
     }
 
+    /// A copy whose noise comes from another seed (for an independent field sampler).
+    pub fn reseeded(&self, seed: u64) -> Self {
+        VirtualBoard {
+            rng: Rng::new(seed),
+            ..self.clone()
+        }
+    }
+
+    /// AD7706 codes of the three bridges after SET and after RESET for the field at
+    /// time `t_s` (noise included): what the bridges read at that moment.
+    pub fn mag_codes_at(&mut self, t_s: f64, temp_c: f64) -> MagPhases {
+        let m = &self.model;
+        let chain = self.board.mag_chain;
+        let st = self.trajectory.state(t_s);
+        let to_mag = self.board.axes.mag_to_body.transpose();
+        let b_world = m.earth_field_world_t + st.mag_dist_world_t;
+        let b_sensor =
+            m.soft_iron * (to_mag * (st.q_body_to_world.inverse() * b_world)) + m.hard_iron_t;
+        let offset = m.mag_offset_v + m.mag_offset_temp_v_per_c * (temp_c - 25.0);
+        let noise = m.mag_noise_t;
+        let mut p = MagPhases::default();
+        for i in 0..3 {
+            let h = (b_sensor[i] + self.rng.normal() * noise) * chain.v_per_tesla();
+            p.set[i] = chain.code(offset[i] + h);
+            p.reset[i] = chain.code(offset[i] - h);
+        }
+        p
+    }
+
     /// Produces the next frame.
     pub fn next_frame(&mut self) -> SimFrame {
         let dt = 1.0 / self.frame_rate_hz;
@@ -100,7 +133,6 @@ impl VirtualBoard {
         let q = st.q_body_to_world;
         // Sensor axes from body axes: the inverse of the mapping the host applies.
         let to_imu = self.board.axes.imu_to_body.transpose();
-        let to_mag = self.board.axes.mag_to_body.transpose();
 
         let walk = self.noise3(m.gyr_bias_walk_rad_s_sqrt_s * dt.sqrt());
         self.gyr_walk += walk;
@@ -116,17 +148,8 @@ impl VirtualBoard {
             + self.noise3(m.acc_noise_m_s2);
 
         if k % FRAMES_PER_MAG == FRAMES_PER_MAG - 1 {
-            let chain = self.board.mag_chain;
-            let b_world = m.earth_field_world_t + st.mag_dist_world_t;
-            let b_sensor = m.soft_iron * (to_mag * (q.inverse() * b_world)) + m.hard_iron_t;
-            let offset = m.mag_offset_v + m.mag_offset_temp_v_per_c * dtemp;
-            let mut p = MagPhases::default();
-            for i in 0..3 {
-                let h = (b_sensor[i] + self.rng.normal() * m.mag_noise_t) * chain.v_per_tesla();
-                p.set[i] = chain.code(offset[i] + h);
-                p.reset[i] = chain.code(offset[i] - h);
-            }
-            self.mag = Some(p);
+            let then = (t - MAG_LATENCY_FRAMES as f64 * dt).max(0.0);
+            self.mag = Some(self.mag_codes_at(then, st.temp_c));
             self.mag_counter = self.mag_counter.wrapping_add(1);
         }
 
