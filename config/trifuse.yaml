@@ -13,6 +13,14 @@
     # Stamp source (string): device = board sample clock mapped to host time (jitter
     # filtered); receive = host time at the read.
     timestamp_source: device
+    # Take time from /clock (rosgraph_msgs/Clock, bool), as rclcpp's use_sim_time. Stamps
+    # then follow /clock; nothing is published or recorded before the first /clock.
+    # A /clock that jumps forward is followed; one that jumps back is held, so that stamps
+    # stay monotonic (counted as host_clock_jumps in /diagnostics).
+    use_sim_time: false
+    # Calibration file written by `trifuse calibrate gyro|temp` (string; empty: none).
+    # Its values (gyro offset, temperature coefficients, iron) replace the parameters.
+    calibration_file: ""
     # Keep retrying (bool) when the serial port is missing at start or lost (unplugged):
     # backoff from 0.1 s doubling to reconnect_max_backoff_s (0.05..60 s).
     reconnect: true

@@ -7,6 +7,7 @@ pub mod bag;
 pub mod bag_read;
 pub mod board;
 pub mod calib;
+pub mod calibrate;
 pub mod clock;
 pub mod diagnostics;
 pub mod fusion;

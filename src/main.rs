@@ -137,10 +137,36 @@ enum Cmd {
     },
     /// Topics, types, counts, duration, rates and frame errors of a bag.
     Info { bag: PathBuf },
+    /// Calibration from recorded bags, written to a calibration file the node reads.
+    Calibrate {
+        #[command(subcommand)]
+        cmd: CalibrateCmd,
+    },
     /// Bag maintenance.
     Bag {
         #[command(subcommand)]
         cmd: BagCmd,
+    },
+}
+
+#[derive(Subcommand)]
+enum CalibrateCmd {
+    /// Gyro offset from a standstill recording (seed section 2).
+    Gyro {
+        bag: PathBuf,
+        /// Calibration file to write (updated if it exists).
+        #[arg(long, default_value = "trifuse_calibration.yaml")]
+        out: PathBuf,
+        #[arg(long)]
+        params_file: Option<PathBuf>,
+    },
+    /// Temperature coefficients (seed eq. 1 and 3) from a still warm-up or cool-down.
+    Temp {
+        bag: PathBuf,
+        #[arg(long, default_value = "trifuse_calibration.yaml")]
+        out: PathBuf,
+        #[arg(long)]
+        params_file: Option<PathBuf>,
     },
 }
 
@@ -157,6 +183,18 @@ fn load_params(file: Option<&PathBuf>) -> Result<Params> {
             .context("loading parameters")?;
     }
     Ok(p)
+}
+
+/// The calibration file the parameters name, loaded and checked.
+fn load_calibration(p: &Params) -> Result<Option<(PathBuf, trifuse::calib::Calibration)>> {
+    let f = p.str("calibration_file");
+    if f.is_empty() {
+        return Ok(None);
+    }
+    let path = PathBuf::from(f);
+    let cal = trifuse::calib::Calibration::load(&path)
+        .context("loading the calibration (parameter calibration_file)")?;
+    Ok(Some((path, cal)))
 }
 
 fn find_scenario(name: &str) -> Result<scenario::Scenario> {
@@ -177,6 +215,7 @@ fn cmd_run(
     no_publish: bool,
 ) -> Result<()> {
     let params = load_params(params_file.as_ref())?;
+    let calibration = load_calibration(&params)?;
     let ros = RosConfig::from_env(NODE_NAME)?;
     trifuse::signals::install();
     eprintln!(
@@ -192,6 +231,7 @@ fn cmd_run(
         truth: None,
         source_done: None,
         quiet: Duration::from_millis(300),
+        calibration,
     })
     .with_context(|| format!("session on {port}"))?;
     let d = s.stats.decoder;
@@ -300,6 +340,7 @@ fn cmd_demo(a: DemoArgs) -> Result<()> {
     } = a;
     let faults = corrupt.then(trifuse::sim_io::LinkFaults::corrupted);
     let params = load_params(params_file.as_ref())?;
+    let calibration = load_calibration(&params)?;
     let sc = find_scenario(&scenario)?;
     let (mut master, slave) = serialport::TTYPort::pair().context("creating a pseudo-terminal")?;
     let port = serialport::SerialPort::name(&slave).context("pseudo-terminal has no name")?;
@@ -331,6 +372,7 @@ fn cmd_demo(a: DemoArgs) -> Result<()> {
         truth: Some(rx),
         source_done: Some(done),
         quiet: Duration::from_millis(300),
+        calibration,
     });
     let (sent, _, _) = sim
         .join()
@@ -459,6 +501,70 @@ fn cmd_info(bag: PathBuf) -> Result<()> {
     Ok(())
 }
 
+fn cmd_calibrate(cmd: CalibrateCmd) -> Result<()> {
+    use trifuse::calib::Calibration;
+    let (bag, out, params_file) = match &cmd {
+        CalibrateCmd::Gyro {
+            bag,
+            out,
+            params_file,
+        }
+        | CalibrateCmd::Temp {
+            bag,
+            out,
+            params_file,
+        } => (bag, out, params_file),
+    };
+    let params = load_params(params_file.as_ref())?;
+    let mut cal = if out.exists() {
+        Calibration::load(out).context("updating the calibration file")?
+    } else {
+        Calibration::new()
+    };
+    let v = |x: nalgebra::Vector3<f64>| vec![x.x, x.y, x.z];
+    match cmd {
+        CalibrateCmd::Gyro { .. } => {
+            let g = trifuse::calibrate::gyro_offset(bag, &params)
+                .with_context(|| format!("calibrating the gyro from {}", bag.display()))?;
+            println!(
+                "calibrate gyro: offset {:.5} {:.5} {:.5} deg/s (standard error {:.5} deg/s) from {} samples",
+                g.offset_rad_s.x.to_degrees(),
+                g.offset_rad_s.y.to_degrees(),
+                g.offset_rad_s.z.to_degrees(),
+                g.standard_error_rad_s.max().to_degrees(),
+                g.samples
+            );
+            cal.gyro_offset_rad_s = Some(v(g.offset_rad_s));
+        }
+        CalibrateCmd::Temp { .. } => {
+            let f = trifuse::calibrate::temperature(bag, &params).with_context(|| {
+                format!("fitting temperature coefficients from {}", bag.display())
+            })?;
+            let c = f.coefficients;
+            println!(
+                "calibrate temp: over {:.1}..{:.1} degC: gyro {:.5} {:.5} {:.5} deg/s/degC, accel {:.4} {:.4} {:.4} mg/degC; gyro fit residual {:.4} deg/s rms",
+                f.span_c.0,
+                f.span_c.1,
+                c.gyr_rad_s_per_c.x.to_degrees(),
+                c.gyr_rad_s_per_c.y.to_degrees(),
+                c.gyr_rad_s_per_c.z.to_degrees(),
+                c.acc_m_s2_per_c.x / 9.80665e-3,
+                c.acc_m_s2_per_c.y / 9.80665e-3,
+                c.acc_m_s2_per_c.z / 9.80665e-3,
+                f.gyr_residual_rms_rad_s.max().to_degrees()
+            );
+            cal.gyro_temp_coeff_rad_s_per_c = Some(v(c.gyr_rad_s_per_c));
+            cal.accel_temp_coeff_m_s2_per_c = Some(v(c.acc_m_s2_per_c));
+        }
+    }
+    cal.save(out).context("writing the calibration file")?;
+    println!(
+        "calibrate: wrote {} (set calibration_file to use it)",
+        out.display()
+    );
+    Ok(())
+}
+
 fn main() {
     let cli = Cli::parse();
     let r = match cli.cmd {
@@ -514,6 +620,7 @@ fn main() {
             verify,
         } => cmd_replay(bag, rate, publish, record, params_file, verify),
         Cmd::Info { bag } => cmd_info(bag),
+        Cmd::Calibrate { cmd } => cmd_calibrate(cmd),
         Cmd::Bag {
             cmd: BagCmd::Recover { input, output },
         } => trifuse::bag_read::recover(&input, &output)
@@ -521,7 +628,15 @@ fn main() {
             .with_context(|| format!("recovering {}", input.display())),
     };
     if let Err(e) = r {
-        eprintln!("trifuse: error: {e:#}");
+        // The chain, without the repeats of errors that already quote their source.
+        let mut parts: Vec<String> = Vec::new();
+        for cause in e.chain() {
+            let s = cause.to_string();
+            if !parts.last().is_some_and(|p| p.contains(&s)) {
+                parts.push(s);
+            }
+        }
+        eprintln!("trifuse: error: {}", parts.join(": "));
         std::process::exit(1);
     }
 }

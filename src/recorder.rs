@@ -121,6 +121,16 @@ impl Recorder {
         Ok(())
     }
 
+    /// Metadata record holding the calibration file applied (`calibration_yaml`).
+    pub const CALIBRATION_RECORD: &'static str = "trifuse_calibration";
+
+    pub fn calibration(&mut self, cal: &crate::calib::Calibration) -> Result<(), BagError> {
+        self.bag.write_metadata(
+            Self::CALIBRATION_RECORD,
+            BTreeMap::from([("calibration_yaml".to_string(), cal.to_yaml())]),
+        )
+    }
+
     /// A diagnostics message not tied to a sample (the link report).
     pub fn diagnostics(&mut self, msg: &DiagnosticArray, receive_s: f64) -> Result<(), BagError> {
         let log = Time::from_secs_f64(receive_s).as_nanos();

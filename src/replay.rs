@@ -31,6 +31,8 @@ pub enum ReplayError {
     Ros(#[from] RosError),
     #[error("recording the replay: {0}")]
     Record(#[from] BagError),
+    #[error(transparent)]
+    Calibration(crate::calib::CalibrationError),
 }
 
 /// Where the parameters of a replay came from.
@@ -209,10 +211,24 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
         )?),
         None => None,
     };
-    let mut pipeline = Pipeline::new(crate::pipeline::PipelineConfig {
+    let mut pcfg = crate::pipeline::PipelineConfig {
         line_byte_time_s: 10.0 / f64::from(baud.max(1)),
         ..params.pipeline_config()
-    });
+    };
+    // The calibration the session ran with (stored in the bag) applies again, unless
+    // other parameters were given.
+    if params_source == ParamsSource::Bag {
+        if let Some(yaml) = meta
+            .get(Recorder::CALIBRATION_RECORD)
+            .and_then(|m| m.get("calibration_yaml"))
+        {
+            let cal = crate::calib::Calibration::parse(yaml, reader.path())
+                .map_err(ReplayError::Calibration)?;
+            cal.apply(&mut pcfg, reader.path())
+                .map_err(ReplayError::Calibration)?;
+        }
+    }
+    let mut pipeline = Pipeline::new(pcfg);
     let msg_cfg = MessageConfig {
         hardware_id: chunks[0].port.clone(),
         ..MessageConfig::from_params(&params)

@@ -37,6 +37,10 @@ pub enum SessionError {
     Ros(#[from] RosError),
     #[error("recording: {0}")]
     Bag(#[from] BagError),
+    #[error(transparent)]
+    Calibration(crate::calib::CalibrationError),
+    #[error("use_sim_time needs /clock from DDS: it cannot be used with --no-publish")]
+    SimTimeWithoutRos,
 }
 
 /// True orientation of one simulated frame.
@@ -58,6 +62,8 @@ pub struct SessionConfig {
     /// once the port has been quiet for `quiet`.
     pub source_done: Option<Arc<AtomicBool>>,
     pub quiet: Duration,
+    /// A loaded calibration file (path, contents), applied over the parameters.
+    pub calibration: Option<(PathBuf, crate::calib::Calibration)>,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -114,6 +120,15 @@ fn log(msg: &str) {
 
 pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
     let reconnect = cfg.params.bool("reconnect");
+    let use_sim_time = cfg.params.bool("use_sim_time");
+    if use_sim_time {
+        match cfg.ros.as_mut() {
+            Some(r) => r.use_sim_time = true,
+            None => return Err(SessionError::SimTimeWithoutRos),
+        }
+    }
+    let mut sim_now: Option<Time> = None;
+    let mut waiting_logged = false;
     let max_backoff = Duration::from_secs_f64(cfg.params.double("reconnect_max_backoff_s"));
     let mut port = match SerialPort::open(&cfg.port, cfg.baud) {
         Ok(p) => Some(p),
@@ -123,10 +138,15 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
         }
         Err(e) => return Err(e.into()),
     };
-    let mut pipeline = Pipeline::new(PipelineConfig {
+    let mut pcfg = PipelineConfig {
         line_byte_time_s: 10.0 / f64::from(cfg.baud.max(1)),
         ..cfg.params.pipeline_config()
-    });
+    };
+    if let Some((file, cal)) = &cfg.calibration {
+        cal.apply(&mut pcfg, file)
+            .map_err(SessionError::Calibration)?;
+    }
+    let mut pipeline = Pipeline::new(pcfg);
     let msg_cfg = MessageConfig {
         hardware_id: cfg.port.clone(),
         ..MessageConfig::from_params(&cfg.params)
@@ -150,6 +170,10 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
             )
         })
         .transpose()?;
+    // The calibration travels in the bag, so that replay applies it again.
+    if let (Some(r), Some((_, cal))) = (rec.as_mut(), &cfg.calibration) {
+        r.calibration(cal)?;
+    }
     let mut truth_q: VecDeque<TruthSample> = VecDeque::new();
     let mut rmse = Rmse::default();
     let mut summary = Summary::default();
@@ -175,11 +199,16 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
                 log(&r.message);
             }
             last_link_state = r.state;
+            let stamp = if use_sim_time {
+                sim_now.unwrap_or_default()
+            } else {
+                Time::from_secs_f64(t)
+            };
             let m = Messages {
                 imu_raw: Default::default(),
                 imu: None,
                 mag: None,
-                diagnostics: Some(link_message(&r, &cfg.port, Time::from_secs_f64(t))),
+                diagnostics: Some(link_message(&r, &cfg.port, stamp)),
             };
             if let Some(node) = &node {
                 node.publish_diagnostics(&m);
@@ -241,8 +270,25 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
             continue;
         }
         last_data = Instant::now();
+        if let Some(t) = node.as_ref().and_then(|n| n.poll_clock()) {
+            sim_now = Some(t);
+        }
         // The pipeline sees exactly what the bag stores, so replay reproduces it.
-        let recv_stamp = Time::from_secs_f64(now_s());
+        let recv_stamp = if use_sim_time {
+            match sim_now {
+                Some(t) => t,
+                None => {
+                    // No time yet: nothing can be stamped, so nothing is published.
+                    if !waiting_logged {
+                        log("use_sim_time: waiting for /clock; data before it is not used");
+                        waiting_logged = true;
+                    }
+                    continue;
+                }
+            }
+        } else {
+            Time::from_secs_f64(now_s())
+        };
         let recv = recv_stamp.as_secs_f64();
         let chunk = &buf[..n];
         if let Some(r) = rec.as_mut() {

@@ -226,3 +226,107 @@ fn diagnostics_reflect_link_faults_calibration_and_disturbance() {
         .any(|d| value(d, "magnetic_disturbance") == "true"));
     assert_eq!(value(mag.last().unwrap(), "magnetic_disturbance"), "false");
 }
+
+fn trifuse_cmd() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_trifuse"))
+}
+
+#[test]
+fn calibrate_commands_write_a_file_the_node_uses() {
+    let dir = std::env::temp_dir().join(format!("trifuse-cal-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cal = dir.join("cal.yaml");
+    let out = trifuse_cmd()
+        .args(["calibrate", "gyro"])
+        .arg(bag("standstill"))
+        .arg("--out")
+        .arg(&cal)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = trifuse_cmd()
+        .args(["calibrate", "temp"])
+        .arg(bag("temperature_ramp"))
+        .arg("--out")
+        .arg(&cal)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let c = trifuse::calib::Calibration::load(&cal).unwrap();
+    let truth = SensorModel::default();
+    let g = c.gyro_offset_rad_s.as_ref().unwrap();
+    let off = nalgebra::Vector3::new(g[0], g[1], g[2]);
+    assert!((off - truth.gyr_bias_rad_s).abs().max().to_degrees() < 0.05);
+    let t = c.gyro_temp_coeff_rad_s_per_c.as_ref().unwrap();
+    let tc = nalgebra::Vector3::new(t[0], t[1], t[2]);
+    assert!(
+        (tc - truth.gyr_temp_coeff_rad_s_per_c).norm() / truth.gyr_temp_coeff_rad_s_per_c.norm()
+            < 0.1
+    );
+    // A moving bag is refused with the reason.
+    let out = trifuse_cmd()
+        .args(["calibrate", "gyro"])
+        .arg(bag("seed_tilt"))
+        .arg("--out")
+        .arg(dir.join("x.yaml"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.code() == Some(1) && err.contains("seed_tilt") && err.contains("moved"),
+        "{err}"
+    );
+
+    // The node uses the file: no start-up wait (imu/data from the first frame), and the
+    // calibration travels in the bag, so the golden replay still holds.
+    let params = dir.join("p.yaml");
+    std::fs::write(
+        &params,
+        format!(
+            "trifuse:\n  ros__parameters:\n    calibration_file: {}\n",
+            cal.display()
+        ),
+    )
+    .unwrap();
+    let rec = dir.join("calibrated.mcap");
+    let out = trifuse_cmd()
+        .args(["demo", "--no-publish", "--duration", "3", "--params-file"])
+        .arg(&params)
+        .arg("--record")
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = replay(
+        &rec,
+        ReplayOptions {
+            params: None,
+            rate: None,
+            publish: None,
+            record: None,
+        },
+    )
+    .unwrap();
+    assert!(r.golden.is_exact(), "{:?}", r.golden);
+    let reader = BagReader::open(&rec).unwrap();
+    let msgs = reader.messages(false).unwrap();
+    let raw = msgs.iter().filter(|m| m.topic == "/imu/data_raw").count();
+    let data = msgs.iter().filter(|m| m.topic == "/imu/data").count();
+    assert_eq!(
+        raw, data,
+        "with a stored offset every frame has an orientation"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

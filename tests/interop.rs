@@ -154,3 +154,99 @@ fn replay_publishes_the_recorded_messages() {
     eprintln!("{}", String::from_utf8_lossy(&check.stdout));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `use_sim_time`: stamps follow a real peer's `/clock`, stay monotonic when it jumps
+/// back, follow it when it jumps forward, and the jumps show in /diagnostics.
+#[test]
+#[ignore = "needs the interop venv and unshare: scripts/test.sh runs it"]
+fn sim_time_follows_clock_through_jumps() {
+    if !common::enter_private_netns("sim_time_follows_clock_through_jumps") {
+        return;
+    }
+    let dir = common::tmp_dir("simtime");
+    let params = dir.join("p.yaml");
+    std::fs::write(
+        &params,
+        "trifuse:\n  ros__parameters:\n    use_sim_time: true\n",
+    )
+    .unwrap();
+    let mut clock = Command::new(common::python())
+        .arg(common::peers_dir().join("clock_pub.py"))
+        .arg("12")
+        .current_dir(common::peers_dir())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("start the /clock publisher");
+    let mut line = String::new();
+    BufReader::new(clock.stdout.as_mut().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    assert_eq!(line.trim(), "ready");
+    let bag = dir.join("simtime.mcap");
+    let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args(["demo", "--duration", "10", "--params-file"])
+        .arg(&params)
+        .arg("--record")
+        .arg(&bag)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    clock.kill().ok();
+    clock.wait().ok();
+    let r = trifuse::bag_read::BagReader::open(&bag).unwrap();
+    let msgs = r.messages(false).unwrap();
+    let stamps: Vec<f64> = msgs
+        .iter()
+        .filter(|m| m.topic == "/imu/data_raw")
+        .map(|m| {
+            trifuse::ros::msgs::from_cdr::<trifuse::ros::msgs::Imu>(&m.data)
+                .unwrap()
+                .header
+                .stamp
+                .as_secs_f64()
+        })
+        .collect();
+    assert!(stamps.len() > 5000, "{} samples", stamps.len());
+    assert!(
+        stamps.windows(2).all(|w| w[1] > w[0]),
+        "stamps not monotonic"
+    );
+    // Sim time, not the system clock: 1000 s plus at most 12 s, with the net +400 s of
+    // the two jumps at the end (the 100 s step back is held, the 500 s step forward followed).
+    assert!(
+        stamps.iter().all(|t| (1000.0..1420.0).contains(t)),
+        "{:?} .. {:?}",
+        stamps.first(),
+        stamps.last()
+    );
+    assert!(
+        *stamps.last().unwrap() > 1400.0,
+        "forward jump not followed: {}",
+        stamps.last().unwrap()
+    );
+    let jumps: Vec<u64> = msgs
+        .iter()
+        .filter(|m| m.topic == "/diagnostics")
+        .map(|m| {
+            trifuse::ros::msgs::from_cdr::<trifuse::ros::msgs::DiagnosticArray>(&m.data).unwrap()
+        })
+        .filter(|d| d.status[0].name == "trifuse: board")
+        .filter_map(|d| {
+            d.status[0]
+                .values
+                .iter()
+                .find(|kv| kv.key == "host_clock_jumps")
+                .and_then(|kv| kv.value.parse().ok())
+        })
+        .collect();
+    assert_eq!(
+        jumps.last().copied(),
+        Some(2),
+        "jumps seen in /diagnostics: {jumps:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -148,6 +148,13 @@ pub struct DiagnosticArray {
     pub status: Vec<DiagnosticStatus>,
 }
 
+/// rosgraph_msgs/Clock: the time source under `use_sim_time`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct Clock {
+    pub clock: Time,
+}
+
+impl ros2_client::Message for Clock {}
 impl ros2_client::Message for DiagnosticArray {}
 impl ros2_client::Message for Imu {}
 impl ros2_client::Message for MagneticField {}

@@ -2,7 +2,7 @@
 //! namespace (a relative name in a root-namespace node becomes `rt//imu/data`).
 
 use super::convert::Messages;
-use super::msgs::{DiagnosticArray, Imu, MagneticField, RosType};
+use super::msgs::{Clock, DiagnosticArray, Imu, MagneticField, RosType, Time};
 use ros2_client::{
     qos::{Durability, History},
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
@@ -29,6 +29,8 @@ pub struct RosConfig {
     /// Absolute namespace, e.g. `/` or `/robot1`.
     pub namespace: String,
     pub node_name: String,
+    /// Take time from `/clock` (parameter use_sim_time).
+    pub use_sim_time: bool,
 }
 
 impl RosConfig {
@@ -53,6 +55,7 @@ impl RosConfig {
             localhost_only,
             namespace: "/".into(),
             node_name: node_name.into(),
+            use_sim_time: false,
         })
     }
 }
@@ -71,6 +74,7 @@ pub struct RosNode {
     imu: Publisher<Imu>,
     mag: Publisher<MagneticField>,
     diagnostics: Publisher<DiagnosticArray>,
+    clock: Option<ros2_client::Subscription<Clock>>,
     _node: Node,
     _context: Context,
 }
@@ -153,9 +157,38 @@ impl RosNode {
                 "/diagnostics publisher",
                 node.create_publisher(&t_diag, None),
             )?,
+            clock: if cfg.use_sim_time {
+                // Best effort keeps last 1 and matches reliable and best-effort /clock publishers.
+                let qos =
+                    QosProfile::subscription_default().history(History::KeepLast { depth: 1 });
+                let name = Name::new("/", "clock").map_err(|e| RosError::Name {
+                    name: "/clock".into(),
+                    reason: format!("{e:?}"),
+                })?;
+                let t = create(
+                    "/clock",
+                    node.create_topic(&name, MessageTypeName::new("rosgraph_msgs", "Clock"), &qos),
+                )?;
+                Some(create(
+                    "/clock subscription",
+                    node.create_subscription(&t, None),
+                )?)
+            } else {
+                None
+            },
             _node: node,
             _context: context,
         })
+    }
+
+    /// The newest `/clock` time received since the last call (use_sim_time).
+    pub fn poll_clock(&self) -> Option<Time> {
+        let sub = self.clock.as_ref()?;
+        let mut latest = None;
+        while let Ok(Some((c, _))) = sub.take() {
+            latest = Some(c.clock);
+        }
+        latest
     }
 
     /// Publishes only the diagnostics of `m`.

@@ -56,3 +56,9 @@ class MagneticField(IdlStruct, typename="sensor_msgs::msg::dds_::MagneticField_"
     header: Header
     magnetic_field: Vector3
     magnetic_field_covariance: array[float64, 9]
+
+
+@dataclass
+@annotate.final
+class Clock(IdlStruct, typename="rosgraph_msgs::msg::dds_::Clock_"):
+    clock: Time

@@ -1,0 +1,235 @@
+//! Calibration file: what `trifuse calibrate ...` writes and the node reads
+//! (parameter `calibration_file`). Values in it replace the parameter defaults.
+//!
+//! ```yaml
+//! trifuse_calibration: 1                     # format version
+//! gyro_offset_rad_s: [x, y, z]               # standstill offset (skips the start-up wait)
+//! gyro_temp_coeff_rad_s_per_c: [x, y, z]     # seed eq. 1
+//! accel_temp_coeff_m_s2_per_c: [x, y, z]     # seed eq. 3
+//! mag_hard_iron_t: [x, y, z]
+//! mag_soft_iron: [9 values, row-major]
+//! ```
+//! Every key but the version is optional; an unknown key, a wrong length or a value
+//! that is not finite is refused, naming the file and the key.
+
+use crate::pipeline::{GyroOffsetMode, PipelineConfig};
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// Format version this build reads and writes.
+pub const FORMAT_VERSION: u32 = 1;
+
+#[derive(Debug, Error)]
+pub enum CalibrationError {
+    #[error("calibration file {file}: cannot read: {source}")]
+    Read {
+        file: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("calibration file {file}: cannot write: {source}")]
+    Write {
+        file: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("calibration file {file}: {reason}")]
+    Format { file: PathBuf, reason: String },
+    #[error("calibration file {file}: key '{key}': {reason}")]
+    Key {
+        file: PathBuf,
+        key: &'static str,
+        reason: String,
+    },
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Calibration {
+    pub trifuse_calibration: u32,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gyro_offset_rad_s: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gyro_temp_coeff_rad_s_per_c: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accel_temp_coeff_m_s2_per_c: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mag_hard_iron_t: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mag_soft_iron: Option<Vec<f64>>,
+}
+
+fn vec3(
+    file: &Path,
+    key: &'static str,
+    v: &Option<Vec<f64>>,
+    limit: f64,
+) -> Result<Option<Vector3<f64>>, CalibrationError> {
+    let Some(v) = v else { return Ok(None) };
+    let err = |reason: String| CalibrationError::Key {
+        file: file.into(),
+        key,
+        reason,
+    };
+    if v.len() != 3 {
+        return Err(err(format!("has {} values, expected 3 (x y z)", v.len())));
+    }
+    if let Some(x) = v.iter().find(|x| !x.is_finite() || x.abs() > limit) {
+        return Err(err(format!("value {x} is not finite or beyond +-{limit}")));
+    }
+    Ok(Some(Vector3::new(v[0], v[1], v[2])))
+}
+
+impl Calibration {
+    pub fn new() -> Self {
+        Calibration {
+            trifuse_calibration: FORMAT_VERSION,
+            ..Default::default()
+        }
+    }
+
+    /// Parses and checks `text` (read from `file`).
+    pub fn parse(text: &str, file: &Path) -> Result<Self, CalibrationError> {
+        let c: Calibration = serde_yaml::from_str(text).map_err(|e| CalibrationError::Format {
+            file: file.into(),
+            reason: e.to_string(),
+        })?;
+        if c.trifuse_calibration != FORMAT_VERSION {
+            return Err(CalibrationError::Format {
+                file: file.into(),
+                reason: format!(
+                    "format version {}, this trifuse reads {FORMAT_VERSION}",
+                    c.trifuse_calibration
+                ),
+            });
+        }
+        // Validate now, so a bad file fails at start-up and not when applied.
+        c.apply(&mut PipelineConfig::default(), file)?;
+        Ok(c)
+    }
+
+    pub fn load(file: &Path) -> Result<Self, CalibrationError> {
+        let text = std::fs::read_to_string(file).map_err(|source| CalibrationError::Read {
+            file: file.into(),
+            source,
+        })?;
+        Self::parse(&text, file)
+    }
+
+    pub fn to_yaml(&self) -> String {
+        let body = serde_yaml::to_string(self).unwrap_or_default();
+        format!("# trifuse calibration (read by the node: parameter calibration_file)\n{body}")
+    }
+
+    pub fn save(&self, file: &Path) -> Result<(), CalibrationError> {
+        std::fs::write(file, self.to_yaml()).map_err(|source| CalibrationError::Write {
+            file: file.into(),
+            source,
+        })
+    }
+
+    /// Overrides the matching parts of `cfg`.
+    pub fn apply(&self, cfg: &mut PipelineConfig, file: &Path) -> Result<(), CalibrationError> {
+        if let Some(o) = vec3(file, "gyro_offset_rad_s", &self.gyro_offset_rad_s, 1.0)? {
+            cfg.gyro_offset = GyroOffsetMode::Stored(o);
+        }
+        if let Some(c) = vec3(
+            file,
+            "gyro_temp_coeff_rad_s_per_c",
+            &self.gyro_temp_coeff_rad_s_per_c,
+            0.1,
+        )? {
+            cfg.temp.gyr_rad_s_per_c = c;
+        }
+        if let Some(c) = vec3(
+            file,
+            "accel_temp_coeff_m_s2_per_c",
+            &self.accel_temp_coeff_m_s2_per_c,
+            1.0,
+        )? {
+            cfg.temp.acc_m_s2_per_c = c;
+        }
+        if let Some(h) = vec3(file, "mag_hard_iron_t", &self.mag_hard_iron_t, 1e-3)? {
+            cfg.mag_cal.hard_iron_t = h;
+        }
+        if let Some(m) = &self.mag_soft_iron {
+            let err = |reason: String| CalibrationError::Key {
+                file: file.into(),
+                key: "mag_soft_iron",
+                reason,
+            };
+            if m.len() != 9 {
+                return Err(err(format!(
+                    "has {} values, expected 9 (row-major 3x3)",
+                    m.len()
+                )));
+            }
+            let s = Matrix3::from_row_slice(m);
+            if !s.iter().all(|x| x.is_finite()) || s.determinant().abs() < 1e-6 {
+                return Err(err("not finite or singular".into()));
+            }
+            cfg.mag_cal.soft_iron = s;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn roundtrip_and_apply() {
+        let mut c = Calibration::new();
+        c.gyro_offset_rad_s = Some(vec![0.001, -0.002, 0.003]);
+        c.mag_soft_iron = Some(vec![1.0, 0.0, 0.0, 0.0, 1.1, 0.0, 0.0, 0.0, 0.9]);
+        let back = Calibration::parse(&c.to_yaml(), Path::new("c.yaml")).unwrap();
+        assert_eq!(back, c);
+        let mut cfg = PipelineConfig::default();
+        back.apply(&mut cfg, Path::new("c.yaml")).unwrap();
+        assert_eq!(
+            cfg.gyro_offset,
+            GyroOffsetMode::Stored(Vector3::new(0.001, -0.002, 0.003))
+        );
+        assert!((cfg.mag_cal.soft_iron[(1, 1)] - 1.1).abs() < 1e-15);
+    }
+
+    #[test]
+    fn bad_files_name_file_and_key() {
+        let f = Path::new("cal.yaml");
+        let e = Calibration::parse("trifuse_calibration: 1\ngyro_offset_rad_s: [1, 2]\n", f)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("cal.yaml") && e.contains("gyro_offset_rad_s") && e.contains("expected 3"),
+            "{e}"
+        );
+        let e = Calibration::parse("trifuse_calibration: 1\ngyro_ofset: [1, 2, 3]\n", f)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("unknown field") && e.contains("gyro_ofset"),
+            "{e}"
+        );
+        let e = Calibration::parse("trifuse_calibration: 2\n", f)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("format version 2"), "{e}");
+        let e = Calibration::parse(
+            "trifuse_calibration: 1\nmag_soft_iron: [0,0,0,0,0,0,0,0,0]\n",
+            f,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("singular"), "{e}");
+        let e = Calibration::parse("{{{", f).unwrap_err().to_string();
+        assert!(e.contains("cal.yaml"), "{e}");
+        let e = Calibration::load(Path::new("/nonexistent/cal.yaml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("/nonexistent/cal.yaml") && e.contains("cannot read"),
+            "{e}"
+        );
+    }
+}
