@@ -176,19 +176,23 @@ impl BagReader {
         Ok(out)
     }
 
+    /// Messages in file order; `lenient` also reads a file that ends anywhere.
+    fn stream(&self, lenient: bool) -> Result<mcap::MessageStream<'_>, BagReadError> {
+        let opts = if lenient {
+            Options::IgnoreEndMagic.into()
+        } else {
+            enumset::EnumSet::empty()
+        };
+        mcap::MessageStream::new_with_options(&self.data, opts).map_err(|e| self.corrupt(e))
+    }
+
     /// Every message in file order. `lenient`: stop quietly at a truncated tail (recover);
     /// otherwise a damaged or missing end is an error.
     pub fn messages(&self, lenient: bool) -> Result<Vec<StoredMessage>, BagReadError> {
         if !lenient {
             self.check_complete()?;
         }
-        let opts = if lenient {
-            Options::IgnoreEndMagic.into()
-        } else {
-            enumset::EnumSet::empty()
-        };
-        let stream =
-            mcap::MessageStream::new_with_options(&self.data, opts).map_err(|e| self.corrupt(e))?;
+        let stream = self.stream(lenient)?;
         let mut out = Vec::new();
         for m in stream {
             let m = match m {
@@ -224,13 +228,7 @@ impl BagReader {
 
     /// Schemas and metadata of every channel: topic -> (type, schema text, channel metadata).
     pub fn channels(&self, lenient: bool) -> Result<BTreeMap<String, ChannelInfo>, BagReadError> {
-        let opts = if lenient {
-            Options::IgnoreEndMagic.into()
-        } else {
-            enumset::EnumSet::empty()
-        };
-        let stream =
-            mcap::MessageStream::new_with_options(&self.data, opts).map_err(|e| self.corrupt(e))?;
+        let stream = self.stream(lenient)?;
         let mut out = BTreeMap::new();
         for m in stream {
             let Ok(m) = m else { break };

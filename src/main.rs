@@ -83,35 +83,7 @@ enum Cmd {
     },
     /// Virtual board on a pseudo-terminal, the node reading it as a real port, topics
     /// published (loopback only), a bag recorded, accuracy printed.
-    Demo {
-        /// Seconds of simulated data.
-        #[arg(long, default_value_t = 30.0)]
-        duration: f64,
-        /// Bag to record.
-        #[arg(long, default_value = "demo.mcap")]
-        record: PathBuf,
-        /// Motion scenario.
-        #[arg(long, default_value = "seed_tilt")]
-        scenario: String,
-        /// Pace of the virtual board: 1 = real time.
-        #[arg(long, default_value_t = 1.0)]
-        speed: f64,
-        /// Use every network interface for DDS instead of loopback only.
-        #[arg(long)]
-        all_interfaces: bool,
-        /// ROS 2 parameter file.
-        #[arg(long)]
-        params_file: Option<PathBuf>,
-        /// Record only: open no DDS participant.
-        #[arg(long)]
-        no_publish: bool,
-        /// Noise seed of the virtual board.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Corrupt the link between board and node (see `trifuse sim --corrupt`).
-        #[arg(long)]
-        corrupt: bool,
-    },
+    Demo(DemoArgs),
     /// Feed a bag's recorded serial bytes through the pipeline again.
     Replay {
         /// Bag (.mcap file or rosbag2 directory).
@@ -137,6 +109,29 @@ enum Cmd {
     },
     /// Topics, types, counts, duration, rates and frame errors of a bag.
     Info { bag: PathBuf },
+    /// Score a filter on trial files with ground truth (the BROAD format and metric).
+    Eval {
+        /// Filter (complementary; the Kalman filter is issue 4's).
+        #[arg(long, default_value = "complementary")]
+        filter: String,
+        /// Gyro + accelerometer only; one heading offset per trial is removed.
+        #[arg(long = "6d")]
+        six_d: bool,
+        /// Print one JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Write an error-over-time SVG per trial into this folder.
+        #[arg(long)]
+        plots: Option<PathBuf>,
+        /// Write each trial's estimate as DIR/<trial>.csv (w,x,y,z per input sample).
+        #[arg(long)]
+        export: Option<PathBuf>,
+        /// ROS 2 parameter file (the filter parameters).
+        #[arg(long)]
+        params_file: Option<PathBuf>,
+        #[arg(required = true)]
+        trials: Vec<PathBuf>,
+    },
     /// Calibration from recorded bags, written to a calibration file the node reads.
     Calibrate {
         #[command(subcommand)]
@@ -314,15 +309,34 @@ fn cmd_sim(
     Ok(())
 }
 
+#[derive(clap::Args)]
 struct DemoArgs {
+    /// Seconds of simulated data.
+    #[arg(long, default_value_t = 30.0)]
     duration: f64,
+    /// Bag to record.
+    #[arg(long, default_value = "demo.mcap")]
     record: PathBuf,
+    /// Motion scenario.
+    #[arg(long, default_value = "seed_tilt")]
     scenario: String,
+    /// Pace of the virtual board: 1 = real time.
+    #[arg(long, default_value_t = 1.0)]
     speed: f64,
+    /// Use every network interface for DDS instead of loopback only.
+    #[arg(long)]
     all_interfaces: bool,
+    /// ROS 2 parameter file.
+    #[arg(long)]
     params_file: Option<PathBuf>,
+    /// Record only: open no DDS participant.
+    #[arg(long)]
     no_publish: bool,
+    /// Noise seed of the virtual board.
+    #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Corrupt the link between board and node (see `trifuse sim --corrupt`).
+    #[arg(long)]
     corrupt: bool,
 }
 
@@ -565,6 +579,76 @@ fn cmd_calibrate(cmd: CalibrateCmd) -> Result<()> {
     Ok(())
 }
 
+#[allow(clippy::too_many_arguments)]
+fn cmd_eval(
+    filter: String,
+    six_d: bool,
+    json: bool,
+    plots: Option<PathBuf>,
+    export: Option<PathBuf>,
+    params_file: Option<PathBuf>,
+    trials: Vec<PathBuf>,
+) -> Result<()> {
+    use std::io::Write;
+    use trifuse::eval::{estimate, score, svg_plot, FilterChoice};
+    if filter != "complementary" {
+        bail!("--filter {filter}: this build has the complementary filter only (the Kalman filter is not built yet)");
+    }
+    let params = load_params(params_file.as_ref())?;
+    let choice = FilterChoice::Complementary(params.pipeline_config().complementary);
+    for d in plots.iter().chain(export.iter()) {
+        std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+    }
+    let mut scores = Vec::new();
+    for (i, path) in trials.iter().enumerate() {
+        eprint!(
+            "\reval: [{}/{}] {:<60}",
+            i + 1,
+            trials.len(),
+            path.display()
+        );
+        let t = trifuse::trial::load(path)
+            .with_context(|| format!("reading trial {}", path.display()))?;
+        let est = estimate(&t, choice, six_d);
+        let s = score(&t, &est, six_d);
+        if let Some(d) = &plots {
+            let f = d.join(format!("{}.svg", t.name));
+            std::fs::write(&f, svg_plot(&s)).with_context(|| format!("writing {}", f.display()))?;
+        }
+        if let Some(d) = &export {
+            let f = d.join(format!("{}.csv", t.name));
+            let mut w = std::io::BufWriter::new(
+                std::fs::File::create(&f).with_context(|| format!("creating {}", f.display()))?,
+            );
+            writeln!(w, "w,x,y,z")?;
+            for q in &est {
+                writeln!(w, "{},{},{},{}", q.w, q.i, q.j, q.k)?;
+            }
+        }
+        scores.push(s);
+    }
+    eprintln!();
+    let mean = scores.iter().map(|s| s.total_deg).sum::<f64>() / scores.len() as f64;
+    if json {
+        let trials: Vec<String> = scores
+            .iter()
+            .map(|s| format!("{{\"name\":{:?},\"total_deg\":{:.4},\"heading_deg\":{:.4},\"inclination_deg\":{:.4}}}", s.name, s.total_deg, s.heading_deg, s.inclination_deg))
+            .collect();
+        println!("{{\"filter\":{filter:?},\"six_d\":{six_d},\"trials\":[{}],\"mean_total_deg\":{mean:.4}}}", trials.join(","));
+    } else {
+        println!("| trial | total (deg) | heading (deg) | inclination (deg) | samples |");
+        println!("|---|---|---|---|---|");
+        for s in &scores {
+            println!(
+                "| {} | {:.2} | {:.2} | {:.2} | {} |",
+                s.name, s.total_deg, s.heading_deg, s.inclination_deg, s.scored
+            );
+        }
+        println!("| **mean** | **{mean:.2}** | | | |");
+    }
+    Ok(())
+}
+
 fn main() {
     let cli = Cli::parse();
     let r = match cli.cmd {
@@ -589,27 +673,7 @@ fn main() {
         } => cmd_sim(
             scenario, duration, list, pty, out, speed, seed, corrupt, frame_rate, stimulus,
         ),
-        Cmd::Demo {
-            duration,
-            record,
-            scenario,
-            speed,
-            all_interfaces,
-            params_file,
-            no_publish,
-            seed,
-            corrupt,
-        } => cmd_demo(DemoArgs {
-            duration,
-            record,
-            scenario,
-            speed,
-            all_interfaces,
-            params_file,
-            no_publish,
-            seed,
-            corrupt,
-        }),
+        Cmd::Demo(a) => cmd_demo(a),
         Cmd::Replay {
             bag,
             rate,
@@ -621,6 +685,15 @@ fn main() {
         } => cmd_replay(bag, rate, publish, record, params_file, verify),
         Cmd::Info { bag } => cmd_info(bag),
         Cmd::Calibrate { cmd } => cmd_calibrate(cmd),
+        Cmd::Eval {
+            filter,
+            six_d,
+            json,
+            plots,
+            export,
+            params_file,
+            trials,
+        } => cmd_eval(filter, six_d, json, plots, export, params_file, trials),
         Cmd::Bag {
             cmd: BagCmd::Recover { input, output },
         } => trifuse::bag_read::recover(&input, &output)

@@ -14,9 +14,7 @@ use crate::params::Params;
 use crate::pipeline::{Pipeline, PipelineConfig, PipelineStats};
 use crate::recorder::Recorder;
 use crate::ros::convert::{messages, MessageConfig, Messages};
-use crate::ros::msgs::{
-    DiagnosticArray, DiagnosticStatus, Header, KeyValue, QuaternionStamped, Time,
-};
+use crate::ros::msgs::{DiagnosticArray, Header, QuaternionStamped, Time};
 use crate::ros::node::{RosConfig, RosError, RosNode};
 use crate::serial::{SerialError, SerialPort};
 use crate::signals;
@@ -92,26 +90,14 @@ fn link_message(r: &LinkReport, port: &str, stamp: Time) -> DiagnosticArray {
         LinkState::NoData => 1,
         LinkState::NoValidFrames | LinkState::Disconnected => 2,
     };
-    DiagnosticArray {
-        header: Header {
-            stamp,
-            frame_id: String::new(),
-        },
-        status: vec![DiagnosticStatus {
-            level,
-            name: LINK_STATUS_NAME.into(),
-            message: r.message.clone(),
-            hardware_id: port.into(),
-            values: r
-                .values
-                .iter()
-                .map(|(k, v)| KeyValue {
-                    key: k.clone(),
-                    value: v.clone(),
-                })
-                .collect(),
-        }],
-    }
+    crate::ros::convert::diagnostic_array(
+        stamp,
+        level,
+        LINK_STATUS_NAME,
+        &r.message,
+        port,
+        &r.values,
+    )
 }
 
 fn log(msg: &str) {

@@ -6,8 +6,7 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader};
-use std::process::{Command, Stdio};
+use std::process::Command;
 
 #[test]
 #[ignore = "needs the interop venv and unshare: scripts/test.sh runs it"]
@@ -19,19 +18,7 @@ fn cyclone_dds_peer_and_mcap_reader_agree_with_the_demo() {
     let peer_out = dir.join("peer.jsonl");
     let bag = dir.join("demo.mcap");
     let py = common::python();
-    let mut sub = Command::new(&py)
-        .arg(common::peers_dir().join("cyclone_sub.py"))
-        .arg(&peer_out)
-        .arg("14")
-        .current_dir(common::peers_dir())
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("start the Cyclone DDS subscriber");
-    let mut line = String::new();
-    BufReader::new(sub.stdout.as_mut().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    assert_eq!(line.trim(), "ready", "subscriber did not start");
+    let mut sub = common::start_peer("cyclone_sub.py", &[peer_out.as_os_str(), "14".as_ref()]);
 
     let duration = 6.0;
     let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
@@ -106,19 +93,7 @@ fn replay_publishes_the_recorded_messages() {
     let dir = common::tmp_dir("replay-publish");
     let peer_out = dir.join("peer.jsonl");
     let py = common::python();
-    let mut sub = Command::new(&py)
-        .arg(common::peers_dir().join("cyclone_sub.py"))
-        .arg(&peer_out)
-        .arg("11")
-        .current_dir(common::peers_dir())
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("start the Cyclone DDS subscriber");
-    let mut line = String::new();
-    BufReader::new(sub.stdout.as_mut().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    assert_eq!(line.trim(), "ready");
+    let mut sub = common::start_peer("cyclone_sub.py", &[peer_out.as_os_str(), "11".as_ref()]);
     let bag = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("bags/seed_tilt");
     let start = std::time::Instant::now();
     let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
@@ -170,18 +145,7 @@ fn sim_time_follows_clock_through_jumps() {
         "trifuse:\n  ros__parameters:\n    use_sim_time: true\n",
     )
     .unwrap();
-    let mut clock = Command::new(common::python())
-        .arg(common::peers_dir().join("clock_pub.py"))
-        .arg("12")
-        .current_dir(common::peers_dir())
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("start the /clock publisher");
-    let mut line = String::new();
-    BufReader::new(clock.stdout.as_mut().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    assert_eq!(line.trim(), "ready");
+    let mut clock = common::start_peer("clock_pub.py", &["12".as_ref()]);
     let bag = dir.join("simtime.mcap");
     let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
         .args(["demo", "--duration", "10", "--params-file"])

@@ -77,18 +77,45 @@ pub fn messages(o: &Output, c: &MessageConfig) -> Messages {
         magnetic_field: Vector3::from(m.mag_t),
         magnetic_field_covariance: diag(c.magnetic_field_stddev),
     });
-    let diagnostics = o.report.as_ref().map(|r| DiagnosticArray {
+    let diagnostics = o.report.as_ref().map(|r| {
+        let stamp = Time::from_secs_f64(r.stamp_s);
+        diagnostic_array(
+            stamp,
+            r.level as u8,
+            "trifuse: board",
+            &r.message,
+            &c.hardware_id,
+            &r.values,
+        )
+    });
+    Messages {
+        imu_raw,
+        imu,
+        mag,
+        diagnostics,
+    }
+}
+
+/// A one-status diagnostic_msgs/DiagnosticArray.
+pub fn diagnostic_array(
+    stamp: Time,
+    level: u8,
+    name: &str,
+    message: &str,
+    hardware_id: &str,
+    values: &[(String, String)],
+) -> DiagnosticArray {
+    DiagnosticArray {
         header: Header {
-            stamp: Time::from_secs_f64(r.stamp_s),
+            stamp,
             frame_id: String::new(),
         },
         status: vec![DiagnosticStatus {
-            level: r.level as u8,
-            name: "trifuse: board".into(),
-            message: r.message.clone(),
-            hardware_id: c.hardware_id.clone(),
-            values: r
-                .values
+            level,
+            name: name.into(),
+            message: message.into(),
+            hardware_id: hardware_id.into(),
+            values: values
                 .iter()
                 .map(|(k, v)| KeyValue {
                     key: k.clone(),
@@ -96,11 +123,5 @@ pub fn messages(o: &Output, c: &MessageConfig) -> Messages {
                 })
                 .collect(),
         }],
-    });
-    Messages {
-        imu_raw,
-        imu,
-        mag,
-        diagnostics,
     }
 }

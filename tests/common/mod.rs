@@ -62,3 +62,21 @@ pub fn tmp_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).expect("temp dir");
     d
 }
+
+/// Starts a Python peer from tests/peers and waits for its "ready" line.
+pub fn start_peer(script: &str, args: &[&std::ffi::OsStr]) -> std::process::Child {
+    use std::io::{BufRead, BufReader};
+    let mut child = Command::new(python())
+        .arg(peers_dir().join(script))
+        .args(args)
+        .current_dir(peers_dir())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("start {script}: {e}"));
+    let mut line = String::new();
+    BufReader::new(child.stdout.as_mut().expect("peer stdout"))
+        .read_line(&mut line)
+        .expect("peer output");
+    assert_eq!(line.trim(), "ready", "{script} did not start");
+    child
+}

@@ -1,0 +1,97 @@
+//! `trifuse eval` on real data with ground truth (BROAD trials in ../shared/data/broad):
+//! the JSON report's shape, the export and the plots, and a regression bound for the
+//! seed's complementary filter on two undisturbed trials (measured 2.24 and 2.12 deg).
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn broad(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/broad")
+        .join(name)
+}
+
+#[test]
+fn eval_reports_json_exports_and_plots() {
+    let trials = [
+        broad("01_undisturbed_slow_rotation_A.csv.gz"),
+        broad("10_undisturbed_slow_translation_A.csv.gz"),
+    ];
+    assert!(
+        trials.iter().all(|t| t.exists()),
+        "BROAD trials not found beside the repository (../shared)"
+    );
+    let dir = std::env::temp_dir().join(format!("trifuse-eval-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args(["eval", "--json", "--plots"])
+        .arg(dir.join("plots"))
+        .arg("--export")
+        .arg(dir.join("export"))
+        .args(&trials)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json = String::from_utf8_lossy(&out.stdout);
+    for key in [
+        "\"filter\":\"complementary\"",
+        "\"six_d\":false",
+        "\"trials\":[",
+        "\"name\":\"01_undisturbed_slow_rotation_A\"",
+        "\"total_deg\":",
+        "\"heading_deg\":",
+        "\"inclination_deg\":",
+        "\"mean_total_deg\":",
+    ] {
+        assert!(json.contains(key), "{key} missing in {json}");
+    }
+    let mean: f64 = json
+        .rsplit("\"mean_total_deg\":")
+        .next()
+        .unwrap()
+        .trim_end()
+        .trim_end_matches('}')
+        .parse()
+        .unwrap();
+    assert!(
+        mean <= 2.4,
+        "complementary filter regressed on BROAD 01/10: {mean} deg (measured 2.18)"
+    );
+    // Export: a header and one row per input sample.
+    let csv =
+        std::fs::read_to_string(dir.join("export/01_undisturbed_slow_rotation_A.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("w,x,y,z"));
+    let rows = lines.count();
+    let n = flate2::read::GzDecoder::new(std::fs::File::open(&trials[0]).unwrap());
+    let inputs = std::io::BufRead::lines(std::io::BufReader::new(n)).count() - 2;
+    assert_eq!(rows, inputs);
+    assert!(
+        std::fs::read_to_string(dir.join("plots/10_undisturbed_slow_translation_A.svg"))
+            .unwrap()
+            .contains("<polyline")
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_trial_files_are_named() {
+    let dir = std::env::temp_dir().join(format!("trifuse-evalbad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("broken.csv");
+    std::fs::write(&f, "not,a,trial\n").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .arg("eval")
+        .arg(&f)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.code() == Some(1) && err.contains("broken.csv") && err.contains("line 1"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
