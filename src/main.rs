@@ -591,11 +591,12 @@ fn cmd_eval(
 ) -> Result<()> {
     use std::io::Write;
     use trifuse::eval::{estimate, score, svg_plot, FilterChoice};
-    if filter != "complementary" {
-        bail!("--filter {filter}: this build has the complementary filter only (the Kalman filter is not built yet)");
-    }
     let params = load_params(params_file.as_ref())?;
-    let choice = FilterChoice::Complementary(params.pipeline_config().complementary);
+    let choice = match filter.as_str() {
+        "complementary" => FilterChoice::Complementary(params.pipeline_config().complementary),
+        "kalman" => FilterChoice::Kalman(trifuse::fusion::KalmanParams::default()),
+        other => bail!("--filter {other}: choose complementary or kalman"),
+    };
     for d in plots.iter().chain(export.iter()) {
         std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
     }

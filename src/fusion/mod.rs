@@ -2,5 +2,7 @@
 
 pub mod absolute;
 pub mod complementary;
+pub mod kalman;
 
 pub use complementary::{Complementary, ComplementaryParams};
+pub use kalman::{Kalman, KalmanParams};

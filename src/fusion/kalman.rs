@@ -1,0 +1,398 @@
+//! Multiplicative extended Kalman filter (the seed's "next step"): orientation and gyro
+//! bias, 6D (gyro + accelerometer) or 9D (+ magnetometer, heading only).
+//!
+//! State: body-to-ENU quaternion `q` and gyro bias `b`; the error state is a body-frame
+//! rotation `dtheta` (R_true = R_est Exp(dtheta)) and `db`, covariance 6x6 (Markley,
+//! "Attitude Error Representations for Kalman Filtering", JGCD 26(2), 2003).
+//! - predict: `q <- q Exp((w - b) dt)`, `F = [[I - [w x] dt, -I dt], [0, I]]`,
+//!   `Q = diag(Ng^2 dt, Nb^2 dt)`;
+//! - accelerometer: the gravity direction `h = R^T e_z` against the normalised specific
+//!   force, `H = [[h x], 0]`, gated by the norm of the force and the innovation;
+//! - magnetometer, heading only: the yaw error of the horizontal field in the world
+//!   frame, `H = [(R^T e_z)^T, 0]`, gated by field norm and dip angle with a time-out;
+//! - rest: when the rate and the force stay still, `w - b = 0` as a measurement, which
+//!   learns the bias at standstill (it is also observable in motion through the
+//!   cross-covariances).
+//!
+//! Every noise is a density, so the discrete noises follow from dt and the filter
+//! behaves the same at any rate.
+
+use super::absolute::{heading_rad, tilt_rad, wrap_pi};
+use nalgebra::{Matrix3, Matrix6, SMatrix, UnitQuaternion, Vector3, Vector6};
+
+/// Parameters (independent of the sample rate).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KalmanParams {
+    /// Gyro noise density, rad/s/sqrt(Hz). Range (0, 1]. Default 0.004.
+    pub gyr_noise_rad_s_sqrt_hz: f64,
+    /// Gyro bias random walk, rad/s/sqrt(s). Range [0, 0.1]. Default 2e-4 (with the gyro
+    /// noise: bias time constant Ng/Nb = 20 s at rest).
+    pub bias_walk_rad_s_sqrt_s: f64,
+    /// Initial gyro bias uncertainty, rad/s. Range (0, 1]. Default 0.01 (0.6 deg/s).
+    pub bias_init_rad_s: f64,
+    /// Gravity-direction noise density of the accelerometer, rad*sqrt(s) (its ratio to
+    /// the gyro noise is the tilt time constant, here 3 s). Range (0, 10]. Default 0.012.
+    pub acc_noise_rad_sqrt_s: f64,
+    /// Largest deviation of |specific force| from g that is still used, m/s^2.
+    /// Range (0, 100]. Default 2.0.
+    pub acc_reject_m_s2: f64,
+    /// Heading noise density of the magnetometer, rad*sqrt(s) (time constant 9 s).
+    /// Range (0, 100]. Default 0.036.
+    pub mag_noise_rad_sqrt_s: f64,
+    /// Field norm change (fraction) and dip change (rad) that mark a disturbance.
+    /// Defaults 0.1 and 0.0873 (5 deg); 0 disables either.
+    pub mag_norm_tolerance: f64,
+    pub mag_dip_tolerance_rad: f64,
+    /// After this long rejecting, the field is taken as the new reference, s. Default 20.
+    pub mag_reject_timeout_s: f64,
+    /// Magnetic declination (east positive), rad. Default 0.
+    pub declination_rad: f64,
+    /// Rest detection: rate below this (rad/s) and force within `rest_acc_m_s2` of g for
+    /// `rest_time_s`. Defaults 0.035 (2 deg/s), 0.5, 1.0.
+    pub rest_gyr_rad_s: f64,
+    pub rest_acc_m_s2: f64,
+    pub rest_time_s: f64,
+}
+
+impl Default for KalmanParams {
+    fn default() -> Self {
+        KalmanParams {
+            gyr_noise_rad_s_sqrt_hz: 0.004,
+            bias_walk_rad_s_sqrt_s: 2e-4,
+            bias_init_rad_s: 0.01,
+            acc_noise_rad_sqrt_s: 0.012,
+            acc_reject_m_s2: 2.0,
+            mag_noise_rad_sqrt_s: 0.036,
+            mag_norm_tolerance: 0.1,
+            mag_dip_tolerance_rad: 5f64.to_radians(),
+            mag_reject_timeout_s: 20.0,
+            declination_rad: 0.0,
+            rest_gyr_rad_s: 2f64.to_radians(),
+            rest_acc_m_s2: 0.5,
+            rest_time_s: 1.0,
+        }
+    }
+}
+
+const G: f64 = 9.80665;
+/// Gated-out time after which the tilt is taken from the accelerometer again, s.
+const ACC_RECOVER_S: f64 = 1.0;
+
+fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+#[derive(Debug, Clone)]
+pub struct Kalman {
+    p: KalmanParams,
+    q: UnitQuaternion<f64>,
+    bias: Vector3<f64>,
+    cov: Matrix6<f64>,
+    initialised: bool,
+    have_heading: bool,
+    mag_ref: Option<(f64, f64)>,
+    rejecting_s: f64,
+    rest_s: f64,
+    /// Time the accelerometer innovation has been gated out in a row, s.
+    acc_gated_s: f64,
+    last_gyr: Vector3<f64>,
+    /// Counters: accelerometer and magnetometer samples rejected.
+    pub acc_rejected: u64,
+    pub mag_rejected: u64,
+}
+
+impl Kalman {
+    pub fn new(p: KalmanParams) -> Self {
+        Kalman {
+            p,
+            q: UnitQuaternion::identity(),
+            bias: Vector3::zeros(),
+            cov: Matrix6::identity(),
+            initialised: false,
+            have_heading: false,
+            mag_ref: None,
+            rejecting_s: 0.0,
+            rest_s: 0.0,
+            acc_gated_s: 0.0,
+            last_gyr: Vector3::zeros(),
+            acc_rejected: 0,
+            mag_rejected: 0,
+        }
+    }
+
+    pub fn reset(&mut self) {
+        let bias = self.bias;
+        *self = Self::new(self.p);
+        self.bias = bias;
+    }
+
+    fn init_cov(&mut self) {
+        let a = 5f64.to_radians().powi(2);
+        let b = self.p.bias_init_rad_s.powi(2);
+        // The heading gets the same small variance without a magnetometer: its value is
+        // arbitrary then, and a large variance in an unobservable direction makes the
+        // linearised filter "learn" it from tilt as the body turns (false observability).
+        self.cov = Matrix6::from_diagonal(&Vector6::new(a, a, a, b, b, b));
+    }
+
+    /// Starts from the gravity and (9D) field vectors.
+    pub fn initialise(&mut self, acc: &Vector3<f64>, mag: Option<&Vector3<f64>>) {
+        let (r, p) = tilt_rad(acc);
+        let y = mag.map_or(0.0, |m| heading_rad(m, r, p, self.p.declination_rad));
+        self.q = UnitQuaternion::from_euler_angles(r, p, y);
+        self.have_heading = mag.is_some();
+        self.initialised = true;
+        self.init_cov();
+        if let Some(m) = mag {
+            self.mag_ref = Some(self.norm_dip(m));
+        }
+    }
+
+    fn correct(&mut self, dx: &Vector6<f64>) {
+        let dtheta = Vector3::new(dx[0], dx[1], dx[2]);
+        self.q *= UnitQuaternion::from_scaled_axis(dtheta);
+        self.bias += Vector3::new(dx[3], dx[4], dx[5]);
+    }
+
+    /// Gyro + accelerometer step.
+    pub fn update_imu(&mut self, gyr: &Vector3<f64>, acc: &Vector3<f64>, dt: f64) {
+        if !self.initialised {
+            self.initialise(acc, None);
+            return;
+        }
+        let w = gyr - self.bias;
+        self.last_gyr = *gyr;
+        // Predict.
+        self.q *= UnitQuaternion::from_scaled_axis(w * dt);
+        let mut f = Matrix6::identity();
+        f.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(Matrix3::identity() - skew(&w) * dt));
+        f.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(-Matrix3::identity() * dt));
+        let ng = self.p.gyr_noise_rad_s_sqrt_hz.powi(2) * dt;
+        let nb = self.p.bias_walk_rad_s_sqrt_s.powi(2) * dt;
+        let qn = Matrix6::from_diagonal(&Vector6::new(ng, ng, ng, nb, nb, nb));
+        self.cov = f * self.cov * f.transpose() + qn;
+
+        // Rest: the rate is the bias.
+        let still =
+            w.norm() < self.p.rest_gyr_rad_s && (acc.norm() - G).abs() < self.p.rest_acc_m_s2;
+        self.rest_s = if still { self.rest_s + dt } else { 0.0 };
+        if self.rest_s >= self.p.rest_time_s && dt > 0.0 {
+            let mut h = SMatrix::<f64, 3, 6>::zeros();
+            h.fixed_view_mut::<3, 3>(0, 3)
+                .copy_from(&Matrix3::identity());
+            let r = (self.p.gyr_noise_rad_s_sqrt_hz.powi(2) / dt) * Matrix3::identity();
+            self.update3(&(gyr - self.bias), &h, &r, f64::INFINITY);
+        }
+
+        // Accelerometer: gravity direction.
+        let n = acc.norm();
+        if n < 1e-6 || (n - G).abs() > self.p.acc_reject_m_s2 || dt <= 0.0 {
+            self.acc_rejected += 1;
+            return;
+        }
+        let hv = self.q.inverse() * Vector3::z();
+        let resid = acc / n - hv;
+        let mut h = SMatrix::<f64, 3, 6>::zeros();
+        h.fixed_view_mut::<3, 3>(0, 0).copy_from(&skew(&hv));
+        let r = (self.p.acc_noise_rad_sqrt_s.powi(2) / dt) * Matrix3::identity();
+        if self.update3(&resid, &h, &r, 25.0) {
+            self.acc_gated_s = 0.0;
+        } else {
+            self.acc_rejected += 1;
+            self.acc_gated_s += dt;
+            // A plausible force the state cannot explain for a whole second. Far off (more
+            // than 60 deg: a start upside down) the linearised update cannot turn the
+            // state, so the tilt is taken from the force (the heading kept); otherwise the
+            // tilt covariance is opened by the innovation, so the data is trusted again.
+            if self.acc_gated_s > ACC_RECOVER_S {
+                if resid.norm() > 1.0 {
+                    let (_, _, yaw) = self.q.euler_angles();
+                    let (roll, pitch) = tilt_rad(acc);
+                    self.q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+                }
+                let a = resid.norm_squared().max(5f64.to_radians().powi(2));
+                self.cov[(0, 0)] += a;
+                self.cov[(1, 1)] += a;
+                self.acc_gated_s = 0.0;
+            }
+        }
+    }
+
+    /// Joseph-form update with a chi-square gate; false when gated out.
+    fn update3(
+        &mut self,
+        resid: &Vector3<f64>,
+        h: &SMatrix<f64, 3, 6>,
+        r: &Matrix3<f64>,
+        gate: f64,
+    ) -> bool {
+        let s = h * self.cov * h.transpose() + r;
+        let Some(si) = s.try_inverse() else {
+            return false;
+        };
+        if (resid.transpose() * si * resid)[0] > gate {
+            return false;
+        }
+        let k = self.cov * h.transpose() * si;
+        let dx = k * resid;
+        let ikh = Matrix6::identity() - k * h;
+        self.cov = ikh * self.cov * ikh.transpose() + k * r * k.transpose();
+        self.correct(&dx);
+        true
+    }
+
+    fn norm_dip(&self, mag: &Vector3<f64>) -> (f64, f64) {
+        let mw = self.q * mag;
+        (mag.norm(), (-mw.z).atan2(mw.xy().norm()))
+    }
+
+    /// Magnetometer step (heading only); `dt` since the previous magnetometer sample.
+    pub fn update_mag(&mut self, mag: &Vector3<f64>, dt: f64) {
+        if !self.initialised || mag.norm() < 1e-12 {
+            return;
+        }
+        let (norm, dip) = self.norm_dip(mag);
+        let p = self.p;
+        if let Some((rn, rd)) = self.mag_ref {
+            let bad = (p.mag_norm_tolerance > 0.0
+                && (norm / rn - 1.0).abs() > p.mag_norm_tolerance)
+                || (p.mag_dip_tolerance_rad > 0.0 && (dip - rd).abs() > p.mag_dip_tolerance_rad);
+            if bad {
+                self.rejecting_s += dt.max(1e-6);
+                if self.rejecting_s < p.mag_reject_timeout_s {
+                    self.mag_rejected += 1;
+                    return;
+                }
+                self.mag_ref = Some((norm, dip));
+            }
+        } else {
+            self.mag_ref = Some((norm, dip));
+        }
+        self.rejecting_s = 0.0;
+        let mw = self.q * mag;
+        // Yaw error (true - estimate) of the world frame: north should lie at 90 deg - D.
+        let resid = wrap_pi(std::f64::consts::FRAC_PI_2 - p.declination_rad - mw.y.atan2(mw.x));
+        if !self.have_heading {
+            self.q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), resid) * self.q;
+            self.have_heading = true;
+            return;
+        }
+        let hz = self.q.inverse() * Vector3::z();
+        let mut h = SMatrix::<f64, 1, 6>::zeros();
+        h[0] = hz.x;
+        h[1] = hz.y;
+        h[2] = hz.z;
+        let r = p.mag_noise_rad_sqrt_s.powi(2) / dt.max(1e-6);
+        let s = (h * self.cov * h.transpose())[0] + r;
+        if resid * resid / s > 16.0 && self.rejecting_s == 0.0 && s < 0.01 {
+            // A jump the covariance does not explain: count it, correct gently.
+            self.mag_rejected += 1;
+        }
+        let k = self.cov * h.transpose() / s;
+        let dx = k * resid;
+        let ikh = Matrix6::identity() - k * h;
+        self.cov = ikh * self.cov * ikh.transpose() + k * r * k.transpose();
+        self.correct(&dx);
+    }
+
+    pub fn orientation(&self) -> Option<UnitQuaternion<f64>> {
+        self.initialised.then_some(self.q)
+    }
+
+    pub fn bias(&self) -> Vector3<f64> {
+        self.bias
+    }
+
+    /// Orientation error covariance (body frame, rad^2).
+    pub fn orientation_covariance(&self) -> Matrix3<f64> {
+        self.cov.fixed_view::<3, 3>(0, 0).into_owned()
+    }
+
+    pub fn mag_disturbed(&self) -> bool {
+        self.rejecting_s > 0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::Rng;
+
+    fn run(bias: Vector3<f64>, drift: Vector3<f64>, seconds: f64) -> (Kalman, UnitQuaternion<f64>) {
+        let q = UnitQuaternion::from_euler_angles(0.3, -0.2, 1.0);
+        let field = Vector3::new(0.0, 20e-6, -44e-6);
+        let mut k = Kalman::new(KalmanParams::default());
+        let mut r = Rng::new(4);
+        let dt = 0.01;
+        let n = |r: &mut Rng, s: f64| Vector3::new(r.normal(), r.normal(), r.normal()) * s;
+        k.initialise(
+            &(q.inverse() * Vector3::new(0.0, 0.0, G)),
+            Some(&(q.inverse() * field)),
+        );
+        for i in 0..(seconds / dt) as usize {
+            let b = bias + drift * (i as f64 * dt);
+            k.update_imu(
+                &(b + n(&mut r, 0.005)),
+                &(q.inverse() * Vector3::new(0.0, 0.0, G) + n(&mut r, 0.05)),
+                dt,
+            );
+            if i % 4 == 0 {
+                k.update_mag(&(q.inverse() * field + n(&mut r, 1e-7)), 0.04);
+            }
+        }
+        (k, q)
+    }
+
+    #[test]
+    fn recovers_constant_and_drifting_bias_at_rest() {
+        let bias = Vector3::new(0.01, -0.02, 0.015);
+        let (k, q) = run(bias, Vector3::zeros(), 60.0);
+        assert!((k.bias() - bias).norm() < 1e-3, "bias {:?}", k.bias());
+        assert!(
+            (k.orientation().unwrap().inverse() * q)
+                .angle()
+                .to_degrees()
+                < 0.5
+        );
+        let drift = Vector3::new(1e-4, 0.0, -1e-4);
+        let (k, _) = run(bias, drift, 60.0);
+        // A drifting bias is followed with a lag of drift x (Ng/Nb = 20 s): 2e-3 rad/s here.
+        assert!(
+            (k.bias() - (bias + drift * 60.0)).norm() < 3e-3,
+            "drifting bias {:?}",
+            k.bias()
+        );
+    }
+
+    #[test]
+    fn stationary_convergence_in_six_axis_up_orientations() {
+        let field_w = Vector3::new(0.0, 20e-6, -44e-6);
+        for (r, p) in [
+            (0.0, 0.0),
+            (180.0, 0.0),
+            (90.0, 0.0),
+            (-90.0, 0.0),
+            (0.0, 89.0),
+            (0.0, -89.0),
+        ] {
+            let q = UnitQuaternion::from_euler_angles(f64::to_radians(r), f64::to_radians(p), 0.7);
+            let acc = q.inverse() * Vector3::new(0.0, 0.0, G);
+            let mag = q.inverse() * field_w;
+            let mut k = Kalman::new(KalmanParams::default());
+            // Start from a wrong (level) attitude: converge from the measurements.
+            k.initialise(&Vector3::new(0.0, 0.0, G), Some(&field_w));
+            for i in 0..6000 {
+                k.update_imu(&Vector3::zeros(), &acc, 0.01);
+                if i % 4 == 0 {
+                    k.update_mag(&mag, 0.04);
+                }
+            }
+            let err = (k.orientation().unwrap().inverse() * q)
+                .angle()
+                .to_degrees();
+            assert!(err < 1.0, "roll {r} pitch {p}: error {err} deg");
+        }
+    }
+}
