@@ -3,7 +3,7 @@
 //! samples with `moving = 1` and ground truth; in 6D mode one constant heading offset per
 //! trial (the circular mean of the signed heading error) is removed first.
 
-use crate::fusion::{Complementary, ComplementaryParams, Kalman, KalmanParams};
+use crate::fusion::{Complementary, ComplementaryParams, Kalman, KalmanParams, OrientationFilter};
 use crate::metrics::{errors, Rmse};
 use crate::trial::Trial;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -29,32 +29,13 @@ pub struct TrialScore {
 
 /// Runs the filter; returns one estimate per input sample (body-to-ENU).
 pub fn estimate(trial: &Trial, filter: FilterChoice, six_d: bool) -> Vec<UnitQuaternion<f64>> {
-    let p = match filter {
-        FilterChoice::Complementary(p) => p,
-        FilterChoice::Kalman(p) => return estimate_kalman(trial, p, six_d),
-    };
-    let mut f = Complementary::new(p);
-    let mut out = Vec::with_capacity(trial.samples.len());
-    let mut last_t = trial.samples.first().map_or(0.0, |s| s.t_s);
-    for (i, s) in trial.samples.iter().enumerate() {
-        if i == 0 {
-            f.initialise(&s.acc_m_s2, (!six_d).then_some(&s.mag_t));
-        } else {
-            let dt = (s.t_s - last_t).clamp(0.0, 0.1);
-            f.update_imu(&s.gyr_rad_s, &s.acc_m_s2, dt);
-            if !six_d {
-                f.update_mag(&s.mag_t, dt, 0.0);
-            }
-            f.record(s.t_s);
-        }
-        last_t = s.t_s;
-        out.push(f.orientation().unwrap_or_else(UnitQuaternion::identity));
+    match filter {
+        FilterChoice::Complementary(p) => run(trial, &mut Complementary::new(p), six_d),
+        FilterChoice::Kalman(p) => run(trial, &mut Kalman::new(p), six_d),
     }
-    out
 }
 
-fn estimate_kalman(trial: &Trial, p: KalmanParams, six_d: bool) -> Vec<UnitQuaternion<f64>> {
-    let mut f = Kalman::new(p);
+fn run(trial: &Trial, f: &mut impl OrientationFilter, six_d: bool) -> Vec<UnitQuaternion<f64>> {
     let mut out = Vec::with_capacity(trial.samples.len());
     let mut last_t = trial.samples.first().map_or(0.0, |s| s.t_s);
     for (i, s) in trial.samples.iter().enumerate() {
@@ -62,10 +43,13 @@ fn estimate_kalman(trial: &Trial, p: KalmanParams, six_d: bool) -> Vec<UnitQuate
             f.initialise(&s.acc_m_s2, (!six_d).then_some(&s.mag_t));
         } else {
             let dt = (s.t_s - last_t).clamp(0.0, 0.1);
-            f.update_imu(&s.gyr_rad_s, &s.acc_m_s2, dt);
-            if !six_d {
-                f.update_mag(&s.mag_t, dt);
-            }
+            f.step(
+                &s.gyr_rad_s,
+                &s.acc_m_s2,
+                (!six_d).then_some(&s.mag_t),
+                s.t_s,
+                dt,
+            );
         }
         last_t = s.t_s;
         out.push(f.orientation().unwrap_or_else(UnitQuaternion::identity));
