@@ -8,7 +8,9 @@
   ros__parameters:
     # frame_id of every message (string). REP-145 default.
     frame_id: imu_link
-    # Orientation filter (string): complementary = the seed's filter (Skula, Fig. 9).
+    # Orientation filter (string): complementary = the seed's filter (Skula, Fig. 9);
+    # kalman = multiplicative EKF with gyro-bias states (work in progress, docs/fusion.md;
+    # its parameters are the documented defaults of src/fusion/kalman.rs).
     filter: complementary
     # Stamp source (string): device = board sample clock mapped to host time (jitter
     # filtered); receive = host time at the read.

@@ -108,8 +108,8 @@ pub fn specs() -> Vec<Spec> {
     vec![
         Spec { name: "frame_id", kind: Kind::Str { allowed: &[] }, default: Value::Str("imu_link".into()),
             description: "frame_id of every published message (REP-145 default imu_link)" },
-        Spec { name: "filter", kind: Kind::Str { allowed: &["complementary"] }, default: Value::Str("complementary".into()),
-            description: "orientation filter: complementary (the seed's, Fig. 9)" },
+        Spec { name: "filter", kind: Kind::Str { allowed: &["complementary", "kalman"] }, default: Value::Str("complementary".into()),
+            description: "orientation filter: complementary (the seed's, Fig. 9) or kalman (MEKF with gyro bias; work in progress, docs/fusion.md)" },
         Spec { name: "timestamp_source", kind: Kind::Str { allowed: &["device", "receive"] }, default: Value::Str("device".into()),
             description: "stamps from the board's sample clock mapped to host time (device) or the host receive time (receive)" },
         Spec { name: "use_sim_time", kind: Kind::Bool, default: Value::Bool(false),
@@ -499,6 +499,11 @@ impl Params {
             },
             line_byte_time_s: 10.0 / f64::from(crate::wire::BAUD_RATE),
             mag_latency_s: self.f("mag_latency_s"),
+            filter: if self.str("filter") == "kalman" {
+                crate::pipeline::FilterKind::Kalman
+            } else {
+                crate::pipeline::FilterKind::Complementary
+            },
             timestamp_source: if self.str("timestamp_source") == "receive" {
                 TimestampSource::Receive
             } else {

@@ -30,6 +30,8 @@ pub struct PipelineConfig {
     pub mag_cal: MagCalibration,
     pub gyro_offset: GyroOffsetMode,
     pub complementary: ComplementaryParams,
+    /// Which filter runs (`filter` parameter).
+    pub filter: FilterKind,
     pub timestamp_source: TimestampSource,
     /// Time one byte takes on the line, s (10 bits at the baud rate).
     pub line_byte_time_s: f64,
@@ -51,12 +53,22 @@ impl Default for PipelineConfig {
                 max_rms_rad_s: 3f64.to_radians(),
             },
             complementary: ComplementaryParams::default(),
+            filter: FilterKind::Complementary,
             timestamp_source: TimestampSource::Device,
             line_byte_time_s: 10.0 / f64::from(crate::wire::BAUD_RATE),
             mag_latency_s: crate::sim::MAG_LATENCY_FRAMES as f64
                 / crate::wire::NOMINAL_FRAME_RATE_HZ,
         }
     }
+}
+
+/// The `filter` parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FilterKind {
+    /// The seed's complementary filter (default).
+    Complementary,
+    /// The multiplicative EKF with its default parameters (work in progress).
+    Kalman,
 }
 
 /// Where the pipeline is in its start-up.
@@ -132,7 +144,7 @@ pub struct Pipeline {
     clock: ClockMapper,
     offset_est: Option<GyroOffsetEstimator>,
     gyro_offset: Option<Vector3<f64>>,
-    filter: Complementary,
+    filter: crate::fusion::Fusion,
     last_mag_counter: Option<u8>,
     last_mag_device_s: f64,
     /// Sums of accelerometer and field over the standstill window, for the initial attitude.
@@ -164,7 +176,17 @@ impl Pipeline {
             clock: ClockMapper::new(cfg.timestamp_source, 500.0),
             offset_est,
             gyro_offset,
-            filter: Complementary::new(cfg.complementary),
+            filter: match cfg.filter {
+                FilterKind::Complementary => {
+                    crate::fusion::Fusion::Complementary(Complementary::new(cfg.complementary))
+                }
+                FilterKind::Kalman => crate::fusion::Fusion::Kalman(Box::new(
+                    crate::fusion::Kalman::new(crate::fusion::KalmanParams {
+                        declination_rad: cfg.complementary.declination_rad,
+                        ..Default::default()
+                    }),
+                )),
+            },
             last_mag_counter: None,
             last_mag_device_s: 0.0,
             init_acc: Vector3::zeros(),
@@ -320,12 +342,9 @@ impl Pipeline {
                 self.stats.gap_restarts += 1;
             }
             let dt = time.dt_s.clamp(0.0, MAX_GAP_S);
-            if imu.saturated {
-                // A clipped accelerometer or gyro: trust neither for the correction.
-                self.filter.propagate(&imu.gyr_rad_s, dt);
-            } else {
-                self.filter.update_imu(&imu.gyr_rad_s, &imu.acc_m_s2, dt);
-            }
+            // A clipped accelerometer or gyro: no accelerometer correction with it.
+            self.filter
+                .update_imu(&imu.gyr_rad_s, &imu.acc_m_s2, dt, !imu.saturated);
             if let Some(m) = &mag {
                 let dt_mag = (time.device_s - self.last_mag_device_s).clamp(0.0, 1.0);
                 self.filter
@@ -535,6 +554,17 @@ mod tests {
             .all(|w| w[1].time.stamp_s > w[0].time.stamp_s));
         assert!(outs.iter().all(|o| o.time.dt_s < 0.01));
         assert!(outs.iter().all(all_finite));
+    }
+
+    #[test]
+    fn kalman_filter_runs_in_the_pipeline() {
+        let cfg = PipelineConfig {
+            filter: FilterKind::Kalman,
+            ..PipelineConfig::default()
+        };
+        let (total, _, _) = run_scenario("seed_tilt", cfg);
+        eprintln!("seed_tilt kalman RMSE {total:.3} deg");
+        assert!(total < 0.5, "RMSE {total} deg");
     }
 
     #[test]

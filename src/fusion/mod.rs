@@ -71,3 +71,65 @@ impl OrientationFilter for Kalman {
         Kalman::orientation(self)
     }
 }
+
+/// The node's filter, chosen by the `filter` parameter. Dispatch is a match, not a
+/// trait object: the hot loop stays free of indirection.
+#[derive(Debug, Clone)]
+pub enum Fusion {
+    Complementary(Complementary),
+    Kalman(Box<Kalman>),
+}
+
+impl Fusion {
+    pub fn initialise(&mut self, acc: &Vector3<f64>, mag: Option<&Vector3<f64>>) {
+        match self {
+            Fusion::Complementary(f) => f.initialise(acc, mag),
+            Fusion::Kalman(f) => f.initialise(acc, mag),
+        }
+    }
+    pub fn reset(&mut self) {
+        match self {
+            Fusion::Complementary(f) => f.reset(),
+            Fusion::Kalman(f) => f.reset(),
+        }
+    }
+    /// Gyro + accelerometer step; `trust_acc` false for clipped samples (gyro only).
+    pub fn update_imu(
+        &mut self,
+        gyr: &Vector3<f64>,
+        acc: &Vector3<f64>,
+        dt_s: f64,
+        trust_acc: bool,
+    ) {
+        match self {
+            Fusion::Complementary(f) if trust_acc => f.update_imu(gyr, acc, dt_s),
+            Fusion::Complementary(f) => f.propagate(gyr, dt_s),
+            // The Kalman filter gates a clipped force by its norm and innovation itself.
+            Fusion::Kalman(f) => f.update_imu(gyr, acc, dt_s),
+        }
+    }
+    /// Magnetometer step; `age_s` is the sample's latency.
+    pub fn update_mag(&mut self, mag: &Vector3<f64>, dt_s: f64, age_s: f64) {
+        match self {
+            Fusion::Complementary(f) => f.update_mag(mag, dt_s, age_s),
+            Fusion::Kalman(f) => f.update_mag(mag, dt_s),
+        }
+    }
+    pub fn record(&mut self, t_s: f64) {
+        if let Fusion::Complementary(f) = self {
+            f.record(t_s);
+        }
+    }
+    pub fn orientation(&self) -> Option<UnitQuaternion<f64>> {
+        match self {
+            Fusion::Complementary(f) => f.orientation(),
+            Fusion::Kalman(f) => f.orientation(),
+        }
+    }
+    pub fn mag_disturbed(&self) -> bool {
+        match self {
+            Fusion::Complementary(f) => f.mag_disturbed(),
+            Fusion::Kalman(f) => f.mag_disturbed(),
+        }
+    }
+}
