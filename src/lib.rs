@@ -19,6 +19,7 @@ pub mod pipeline;
 pub mod recorder;
 pub mod replay;
 pub mod ros;
+pub mod ros_args;
 pub mod serial;
 pub mod session;
 pub mod signals;

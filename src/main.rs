@@ -172,12 +172,37 @@ enum BagCmd {
 }
 
 fn load_params(file: Option<&PathBuf>) -> Result<Params> {
+    let ros = ros_args();
+    let node = ros.node_name.as_deref().unwrap_or(NODE_NAME);
+    let ns = ros.namespace.as_deref().unwrap_or("/");
     let mut p = Params::default();
-    if let Some(f) = file {
-        p.load_file(f, NODE_NAME, "/")
-            .context("loading parameters")?;
+    // Order as rclcpp: the files (ours, then --ros-args --params-file), then each -p.
+    for f in file.into_iter().chain(ros.params_files.iter()) {
+        p.load_file(f, node, ns).context("loading parameters")?;
+    }
+    for (k, v) in &ros.params {
+        p.set_yaml(k, v)
+            .map_err(|reason| anyhow::anyhow!("--ros-args -p {k}: {reason}"))?;
     }
     Ok(p)
+}
+
+/// The arguments after `--ros-args`, parsed once in `main`.
+static ROS_ARGS: std::sync::OnceLock<trifuse::ros_args::RosArgs> = std::sync::OnceLock::new();
+
+fn ros_args() -> &'static trifuse::ros_args::RosArgs {
+    ROS_ARGS.get_or_init(Default::default)
+}
+
+/// The node's place on the graph: environment, then `--ros-args -r` overrides.
+fn ros_config() -> Result<RosConfig> {
+    let a = ros_args();
+    let mut c = RosConfig::from_env(a.node_name.as_deref().unwrap_or(NODE_NAME))?;
+    if let Some(ns) = &a.namespace {
+        c.namespace = ns.clone();
+    }
+    c.remaps = a.remaps.clone();
+    Ok(c)
 }
 
 /// The calibration file the parameters name, loaded and checked.
@@ -211,7 +236,7 @@ fn cmd_run(
 ) -> Result<()> {
     let params = load_params(params_file.as_ref())?;
     let calibration = load_calibration(&params)?;
-    let ros = RosConfig::from_env(NODE_NAME)?;
+    let ros = ros_config()?;
     trifuse::signals::install();
     eprintln!(
         "trifuse: reading {port} at {baud} baud, domain {}",
@@ -221,7 +246,8 @@ fn cmd_run(
         port: port.clone(),
         baud,
         params,
-        ros: (!no_publish).then_some(ros),
+        ros: Some(ros),
+        publish: !no_publish,
         record,
         truth: None,
         source_done: None,
@@ -375,13 +401,14 @@ fn cmd_demo(a: DemoArgs) -> Result<()> {
         // Keep the terminal open until the node has drained it.
         (r, master, slave)
     });
-    let mut ros = RosConfig::from_env(NODE_NAME)?;
-    ros.localhost_only = !all_interfaces;
+    let mut ros = ros_config()?;
+    ros.localhost_only = ros.localhost_only || !all_interfaces;
     let result = session::run(SessionConfig {
         port: port.clone(),
         baud: BAUD_RATE,
         params,
-        ros: (!no_publish).then_some(ros),
+        ros: Some(ros),
+        publish: !no_publish,
         record: Some(record.clone()),
         truth: Some(rx),
         source_done: Some(done),
@@ -432,11 +459,7 @@ fn cmd_replay(
         .as_ref()
         .map(|f| load_params(Some(f)))
         .transpose()?;
-    let publish = if publish {
-        Some(RosConfig::from_env(NODE_NAME)?)
-    } else {
-        None
-    };
+    let publish = if publish { Some(ros_config()?) } else { None };
     trifuse::signals::install();
     let r = replay(
         &bag,
@@ -651,7 +674,22 @@ fn cmd_eval(
 }
 
 fn main() {
-    let cli = Cli::parse();
+    // ROS arguments follow `--ros-args` (as `ros2 run` passes them); the rest is ours.
+    let argv: Vec<String> = std::env::args().collect();
+    let (ours, ros) = match argv.iter().position(|a| a == "--ros-args") {
+        Some(i) => (argv[..i].to_vec(), argv[i + 1..].to_vec()),
+        None => (argv, Vec::new()),
+    };
+    match trifuse::ros_args::parse(&ros) {
+        Ok(r) => {
+            let _ = ROS_ARGS.set(r);
+        }
+        Err(e) => {
+            eprintln!("trifuse: error: {e}");
+            std::process::exit(2);
+        }
+    }
+    let cli = Cli::parse_from(ours);
     let r = match cli.cmd {
         Cmd::Run {
             port,

@@ -319,6 +319,12 @@ impl Params {
         Ok(())
     }
 
+    /// Sets one parameter from a YAML value (`-p name:=value`).
+    pub fn set_yaml(&mut self, name: &str, v: &serde_yaml::Value) -> Result<(), String> {
+        let v = from_yaml(v)?;
+        self.set(name, &v)
+    }
+
     pub fn get(&self, name: &str) -> Option<&Value> {
         self.values.get(name)
     }

@@ -24,11 +24,17 @@ pub struct Topics {
 
 impl Topics {
     pub fn new(namespace: &str) -> Self {
+        Self::remapped(namespace, &[])
+    }
+
+    /// With topic remaps (`-r from:=to`), so the bag has the names the node publishes.
+    pub fn remapped(namespace: &str, remaps: &[(String, String)]) -> Self {
         let ns = namespace.trim_end_matches('/');
+        let r = |base: &str| crate::ros_args::remap(remaps, base, namespace);
         Topics {
-            imu_raw: format!("{ns}/imu/data_raw"),
-            imu: format!("{ns}/imu/data"),
-            mag: format!("{ns}/imu/mag"),
+            imu_raw: r("imu/data_raw"),
+            imu: r("imu/data"),
+            mag: r("imu/mag"),
             serial: format!("{ns}/trifuse/serial"),
             truth: format!("{ns}/trifuse/ground_truth"),
             // /diagnostics is global by ROS convention (the aggregator listens there).
@@ -50,13 +56,12 @@ impl Recorder {
 
     pub fn create(
         path: &Path,
-        namespace: &str,
+        topics: Topics,
         with_truth: bool,
         params: &Params,
         source: &str,
         baud: u32,
     ) -> Result<Self, BagError> {
-        let topics = Topics::new(namespace);
         let mut bag = BagWriter::create(path)?;
         bag.write_metadata(
             Self::SESSION_RECORD,

@@ -203,7 +203,7 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
     let mut rec = match &opts.record {
         Some(p) => Some(Recorder::create(
             p,
-            &namespace,
+            crate::recorder::Topics::new(&namespace),
             !truth.is_empty(),
             &params,
             &format!("replay of {}", bag.display()),

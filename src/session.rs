@@ -52,7 +52,10 @@ pub struct SessionConfig {
     pub port: String,
     pub baud: u32,
     pub params: Params,
+    /// The node's names (namespace, remaps); also used for the bag's topic names.
     pub ros: Option<RosConfig>,
+    /// Open a DDS participant and publish (false: record only).
+    pub publish: bool,
     pub record: Option<PathBuf>,
     /// Ground truth from a simulated source, by frame index.
     pub truth: Option<Receiver<TruthSample>>,
@@ -109,8 +112,8 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
     let use_sim_time = cfg.params.bool("use_sim_time");
     if use_sim_time {
         match cfg.ros.as_mut() {
-            Some(r) => r.use_sim_time = true,
-            None => return Err(SessionError::SimTimeWithoutRos),
+            Some(r) if cfg.publish => r.use_sim_time = true,
+            _ => return Err(SessionError::SimTimeWithoutRos),
         }
     }
     let mut sim_now: Option<Time> = None;
@@ -141,14 +144,22 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
         .ros
         .as_ref()
         .map_or("/".to_string(), |r| r.namespace.clone());
-    let node = cfg.ros.as_ref().map(RosNode::new).transpose()?;
+    let node = cfg
+        .ros
+        .as_ref()
+        .filter(|_| cfg.publish)
+        .map(RosNode::new)
+        .transpose()?;
     let mut rec = cfg
         .record
         .as_ref()
         .map(|p| {
             Recorder::create(
                 p,
-                &namespace,
+                crate::recorder::Topics::remapped(
+                    &namespace,
+                    cfg.ros.as_ref().map_or(&[][..], |r| &r.remaps),
+                ),
                 cfg.truth.is_some(),
                 &cfg.params,
                 &cfg.port,

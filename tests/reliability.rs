@@ -431,3 +431,99 @@ fn a_second_signal_forces_the_exit_and_completed_chunks_survive() {
     assert!(n > 1000, "{n} messages readable");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn ros_args_set_parameters_namespace_and_remaps() {
+    let dir = common::tmp_dir("rosargs");
+    let (mut m, _s, name) = pty();
+    let bag = dir.join("ns.mcap");
+    let log = dir.join("stderr.txt");
+    let mut node = trifuse()
+        .args(["run", "--no-publish", "--port", &name, "--record"])
+        .arg(&bag)
+        .args([
+            "--ros-args",
+            "-p",
+            "frame_id:=imu_front",
+            "-r",
+            "__ns:=/robot1",
+            "-r",
+            "imu/data:=imu/filtered",
+        ])
+        .stderr(std::fs::File::create(&log).unwrap())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    trifuse::sim_io::stream(
+        &mut board(),
+        VirtualBoard::frames_for(3.0),
+        0.0,
+        &mut m,
+        None,
+        None,
+    )
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(400));
+    assert!(
+        stop(&mut node).success(),
+        "{}",
+        std::fs::read_to_string(&log).unwrap()
+    );
+    let msgs = BagReader::open(&bag).unwrap().messages(false).unwrap();
+    let topics: std::collections::BTreeSet<&str> = msgs.iter().map(|m| m.topic.as_str()).collect();
+    for t in [
+        "/robot1/imu/data_raw",
+        "/robot1/imu/filtered",
+        "/robot1/imu/mag",
+        "/robot1/trifuse/serial",
+        "/diagnostics",
+    ] {
+        assert!(topics.contains(t), "{t} missing from {topics:?}");
+    }
+    let first: Imu = from_cdr(
+        &msgs
+            .iter()
+            .find(|m| m.topic == "/robot1/imu/data_raw")
+            .unwrap()
+            .data,
+    )
+    .unwrap();
+    assert_eq!(first.header.frame_id, "imu_front");
+    // A bad -p is refused with the name and the reason; a stray argument too.
+    let out = trifuse()
+        .args([
+            "run",
+            "--no-publish",
+            "--port",
+            "/dev/null",
+            "--ros-args",
+            "-p",
+            "gyro_range_dps:=200",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.code() == Some(1)
+            && err.contains("-p gyro_range_dps")
+            && err.contains("not one of"),
+        "{err}"
+    );
+    let out = trifuse()
+        .args([
+            "run",
+            "--no-publish",
+            "--port",
+            "/dev/null",
+            "--ros-args",
+            "--bogus",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.code() == Some(2) && err.contains("--bogus"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

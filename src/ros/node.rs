@@ -31,6 +31,15 @@ pub struct RosConfig {
     pub node_name: String,
     /// Take time from `/clock` (parameter use_sim_time).
     pub use_sim_time: bool,
+    /// Topic remaps (`-r from:=to`).
+    pub remaps: Vec<(String, String)>,
+}
+
+impl RosConfig {
+    /// Absolute name of one of the node's relative topics, remaps applied.
+    pub fn topic_name(&self, base: &str) -> String {
+        crate::ros_args::remap(&self.remaps, base, &self.namespace)
+    }
 }
 
 impl RosConfig {
@@ -56,6 +65,7 @@ impl RosConfig {
             namespace: "/".into(),
             node_name: node_name.into(),
             use_sim_time: false,
+            remaps: Vec::new(),
         })
     }
 }
@@ -114,9 +124,8 @@ impl RosNode {
             ),
         )?;
         let qos = sensor_data_qos();
-        let ns = cfg.namespace.trim_end_matches('/');
         let topic = |base: &str, (pkg, ty): (&str, &str)| -> Result<rustdds::Topic, RosError> {
-            let full = format!("{ns}/{base}");
+            let full = cfg.topic_name(base);
             let (parent, leaf) = full.rsplit_once('/').unwrap_or(("", &full));
             let name =
                 Name::new(if parent.is_empty() { "/" } else { parent }, leaf).map_err(|e| {
