@@ -3,7 +3,7 @@
 //! samples with `moving = 1` and ground truth; in 6D mode one constant heading offset per
 //! trial (the circular mean of the signed heading error) is removed first.
 
-use crate::fusion::{Complementary, ComplementaryParams, Kalman, KalmanParams, OrientationFilter};
+use crate::fusion::{Complementary, ComplementaryParams, Fusion, Kalman, KalmanParams};
 use crate::metrics::{errors, Rmse};
 use crate::trial::Trial;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -29,13 +29,10 @@ pub struct TrialScore {
 
 /// Runs the filter; returns one estimate per input sample (body-to-ENU).
 pub fn estimate(trial: &Trial, filter: FilterChoice, six_d: bool) -> Vec<UnitQuaternion<f64>> {
-    match filter {
-        FilterChoice::Complementary(p) => run(trial, &mut Complementary::new(p), six_d),
-        FilterChoice::Kalman(p) => run(trial, &mut Kalman::new(p), six_d),
-    }
-}
-
-fn run(trial: &Trial, f: &mut impl OrientationFilter, six_d: bool) -> Vec<UnitQuaternion<f64>> {
+    let mut f = match filter {
+        FilterChoice::Complementary(p) => Fusion::Complementary(Complementary::new(p)),
+        FilterChoice::Kalman(p) => Fusion::Kalman(Box::new(Kalman::new(p))),
+    };
     let mut out = Vec::with_capacity(trial.samples.len());
     let mut last_t = trial.samples.first().map_or(0.0, |s| s.t_s);
     for (i, s) in trial.samples.iter().enumerate() {
@@ -43,13 +40,11 @@ fn run(trial: &Trial, f: &mut impl OrientationFilter, six_d: bool) -> Vec<UnitQu
             f.initialise(&s.acc_m_s2, (!six_d).then_some(&s.mag_t));
         } else {
             let dt = (s.t_s - last_t).clamp(0.0, 0.1);
-            f.step(
-                &s.gyr_rad_s,
-                &s.acc_m_s2,
-                (!six_d).then_some(&s.mag_t),
-                s.t_s,
-                dt,
-            );
+            f.update_imu(&s.gyr_rad_s, &s.acc_m_s2, dt, true);
+            if !six_d {
+                f.update_mag(&s.mag_t, dt, 0.0);
+            }
+            f.record(s.t_s);
         }
         last_t = s.t_s;
         out.push(f.orientation().unwrap_or_else(UnitQuaternion::identity));

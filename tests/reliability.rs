@@ -489,41 +489,24 @@ fn ros_args_set_parameters_namespace_and_remaps() {
     )
     .unwrap();
     assert_eq!(first.header.frame_id, "imu_front");
-    // A bad -p is refused with the name and the reason; a stray argument too.
-    let out = trifuse()
-        .args([
-            "run",
-            "--no-publish",
-            "--port",
-            "/dev/null",
-            "--ros-args",
-            "-p",
-            "gyro_range_dps:=200",
-        ])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        out.status.code() == Some(1)
-            && err.contains("-p gyro_range_dps")
-            && err.contains("not one of"),
-        "{err}"
+    // A bad -p is refused with the name and the reason (1); a stray argument is usage (2).
+    let refused = |ros: &[&str], code: i32, words: &[&str]| {
+        let out = trifuse()
+            .args(["run", "--no-publish", "--port", "/dev/null", "--ros-args"])
+            .args(ros)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            out.status.code() == Some(code) && words.iter().all(|w| err.contains(w)),
+            "{ros:?}: {err}"
+        );
+    };
+    refused(
+        &["-p", "gyro_range_dps:=200"],
+        1,
+        &["-p gyro_range_dps", "not one of"],
     );
-    let out = trifuse()
-        .args([
-            "run",
-            "--no-publish",
-            "--port",
-            "/dev/null",
-            "--ros-args",
-            "--bogus",
-        ])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        out.status.code() == Some(2) && err.contains("--bogus"),
-        "{err}"
-    );
+    refused(&["--bogus"], 2, &["--bogus"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
