@@ -23,6 +23,9 @@
     # Calibration file written by `trifuse calibrate gyro|temp` (string; empty: none).
     # Its values (gyro offset, temperature coefficients, iron) replace the parameters.
     calibration_file: ""
+    # Chunk compression of recorded bags (string): zstd (smallest, the default), lz4, or
+    # none (fastest: recording then costs a memory copy; docs/benchmarks.md).
+    bag_compression: zstd
     # Keep retrying (bool) when the serial port is missing at start or lost (unplugged):
     # backoff from 0.1 s doubling to reconnect_max_backoff_s (0.05..60 s).
     reconnect: true

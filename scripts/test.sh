@@ -45,12 +45,17 @@ python3 scripts/gen_golden.py | diff -u firmware/protocol/golden_v1.txt - \
 log "firmware: build, budget, host tests, firmware in the loop (make -C firmware test)"
 make -C firmware test
 log "cargo test (unit, integration, and interop in private network namespaces)"
-# --all-targets: lib, bin and tests/ (no doc tests: the crate's docs hold no examples).
+# lib, bin, tests/ and examples (no doc tests: the crate's docs hold no examples).
 # The firmware-in-the-loop test ran above, through make.
 out=$(mktemp)
-trap 'rm -f "$out"' EXIT
-cargo test --release --all-targets -- --include-ignored --skip firmware_in_simavr 2>&1 | tee "$out"
+bout=$(mktemp)
+trap 'rm -f "$out" "$bout"' EXIT
+cargo test --release --lib --bins --tests --examples -- --include-ignored --skip firmware_in_simavr 2>&1 | tee "$out"
+log "benches as smoke tests (criterion runs each benchmark once; the live latency run lasts 2 s)"
+# Timing figures come from scripts/bench.sh, not from here.
+cargo test --release --bench trifuse --bench latency 2>&1 | tee "$bout"
 # Tests re-executed inside a network namespace print their own result line too; count
-# each test binary once (the outer line), then print the plain closing line.
-awk '/^     Running /{run=1} /^test result:/{ if (run) { p+=$4; f+=$6; run=0 } }
-     END { printf "trifuse tests: %d passed, %d failed\n", p, f; exit (f > 0) }' "$out"
+# each test binary once (the outer line); each benchmark that ran counts as one test.
+benches=$(grep -c -E '^Success|^LATENCY ' "$bout" || true)
+awk -v b="$benches" '/^     Running /{run=1} /^test result:/{ if (run) { p+=$4; f+=$6; run=0 } }
+     END { printf "trifuse tests: %d passed, %d failed\n", p + b, f; exit (f > 0) }' "$out"

@@ -1,14 +1,15 @@
 //! MCAP recording in the rosbag2 layout (profile `ros2`, `ros2msg` schemas, `cdr`
-//! payloads identical to the DDS ones, zstd chunks, summary and indexes).
+//! payloads identical to the DDS ones, zstd (or lz4, or uncompressed) chunks, summary and
+//! indexes).
 //!
 //! A path ending in `.mcap` is one file. Any other path is a rosbag2 bag directory:
 //! `<dir>/<name>_0.mcap` plus `<dir>/metadata.yaml`, which `ros2 bag` and `rosbags` need.
 //! The file is written without a user-space buffer, so every completed chunk is on disk
 //! at once and survives a SIGKILL (`trifuse bag recover` salvages it).
 
-use crate::ros::msgs::{to_cdr, RosType};
+use crate::ros::cdr::CdrEncode;
+use crate::ros::msgs::RosType;
 use mcap::{records::MessageHeader, WriteOptions, Writer};
-use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -26,12 +27,6 @@ pub enum BagError {
         file: PathBuf,
         source: mcap::McapError,
     },
-    #[error("{file}: CDR encoding of {topic}: {source}")]
-    Cdr {
-        file: PathBuf,
-        topic: String,
-        source: cdr_encoding::Error,
-    },
     #[error("{file}: topic {topic} was not added")]
     UnknownTopic { file: PathBuf, topic: String },
     #[error("{file}: already finished")]
@@ -44,6 +39,34 @@ pub const SENSOR_DATA_QOS_YAML: &str = "- history: 1\n  depth: 5\n  reliability:
 
 /// Chunk size before compression. Small enough that a SIGKILL loses under a second.
 const CHUNK_BYTES: u64 = 128 * 1024;
+
+/// Chunk compression (`bag_compression` parameter). zstd makes the smallest bags; `none`
+/// makes recording a memory copy (the replay throughput figures, docs/benchmarks.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Compression {
+    #[default]
+    Zstd,
+    Lz4,
+    None,
+}
+
+impl Compression {
+    /// From the parameter's value (validated by `params`); unknown names mean zstd.
+    pub fn from_param(s: &str) -> Self {
+        match s {
+            "lz4" => Compression::Lz4,
+            "none" => Compression::None,
+            _ => Compression::Zstd,
+        }
+    }
+    fn mcap(self) -> Option<mcap::Compression> {
+        match self {
+            Compression::Zstd => Some(mcap::Compression::Zstd),
+            Compression::Lz4 => Some(mcap::Compression::Lz4),
+            Compression::None => None,
+        }
+    }
+}
 
 #[derive(Debug, Clone)]
 struct TopicInfo {
@@ -62,11 +85,18 @@ pub struct BagWriter {
     sequence: u32,
     first_ns: Option<u64>,
     last_ns: u64,
+    /// Reused CDR buffer (no allocation per message).
+    scratch: Vec<u8>,
 }
 
 impl BagWriter {
-    /// Creates `path` (a `.mcap` file or a bag directory).
+    /// Creates `path` (a `.mcap` file or a bag directory), zstd chunks.
     pub fn create(path: &Path) -> Result<Self, BagError> {
+        Self::create_with(path, Compression::Zstd)
+    }
+
+    /// Creates `path` with the given chunk compression.
+    pub fn create_with(path: &Path, compression: Compression) -> Result<Self, BagError> {
         let is_file = path.extension().is_some_and(|e| e == "mcap");
         let (file, dir) = if is_file {
             (path.to_path_buf(), None)
@@ -90,8 +120,11 @@ impl BagWriter {
         let writer = WriteOptions::new()
             .profile("ros2")
             .library(concat!("trifuse ", env!("CARGO_PKG_VERSION")))
-            .compression(Some(mcap::Compression::Zstd))
+            .compression(compression.mcap())
             .chunk_size(Some(CHUNK_BYTES))
+            // Each chunk is assembled in memory and written with one write: no small
+            // writes to the unbuffered file, and a killed recording ends on a whole chunk.
+            .disable_seeking(true)
             .create(f)
             .map_err(|source| BagError::Mcap {
                 file: file.clone(),
@@ -105,6 +138,7 @@ impl BagWriter {
             sequence: 0,
             first_ns: None,
             last_ns: 0,
+            scratch: Vec::with_capacity(1024),
         })
     }
 
@@ -167,19 +201,18 @@ impl BagWriter {
     }
 
     /// Writes one message; `log_time_ns` = receive time, `publish_time_ns` = header stamp.
-    pub fn write<T: Serialize>(
+    pub fn write<T: CdrEncode>(
         &mut self,
         topic: &str,
         msg: &T,
         log_time_ns: u64,
         publish_time_ns: u64,
     ) -> Result<(), BagError> {
-        let data = to_cdr(msg).map_err(|source| BagError::Cdr {
-            file: self.file.clone(),
-            topic: topic.into(),
-            source,
-        })?;
-        self.write_cdr(topic, &data, log_time_ns, publish_time_ns)
+        let mut data = std::mem::take(&mut self.scratch);
+        msg.encode_into(&mut data);
+        let r = self.write_cdr(topic, &data, log_time_ns, publish_time_ns);
+        self.scratch = data;
+        r
     }
 
     /// Writes already-encoded CDR bytes.

@@ -481,6 +481,14 @@ fn cmd_replay(
         "replay: {} samples with {src}; {} frames, {} lost, {} CRC errors, {} bytes skipped",
         r.samples, d.frames_ok, d.lost_frames, d.crc_errors, d.skipped_bytes
     );
+    if rate.is_none() && r.process_s > 0.0 {
+        println!(
+            "replay: processed {} frames in {:.3} s: {:.0} frames/s",
+            d.frames_ok,
+            r.process_s,
+            d.frames_ok as f64 / r.process_s
+        );
+    }
     if let Some((t, h, i)) = r.rmse_deg {
         println!("replay: orientation RMSE {t:.3} deg (heading {h:.3}, inclination {i:.3}) vs ground truth over {} samples", r.scored);
     }

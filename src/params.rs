@@ -116,6 +116,8 @@ pub fn specs() -> Vec<Spec> {
             description: "take time from /clock (rosgraph_msgs/Clock) instead of the system clock" },
         Spec { name: "calibration_file", kind: Kind::Str { allowed: &[] }, default: Value::Str(String::new()),
             description: "calibration file written by `trifuse calibrate` (its values replace the parameters); empty: none" },
+        Spec { name: "bag_compression", kind: Kind::Str { allowed: &["zstd", "lz4", "none"] }, default: Value::Str("zstd".into()),
+            description: "chunk compression of recorded bags: zstd (smallest), lz4 or none (fastest; docs/benchmarks.md)" },
         Spec { name: "reconnect", kind: Kind::Bool, default: Value::Bool(true),
             description: "keep retrying when the port is missing at start or is lost (unplugged)" },
         d("reconnect_max_backoff_s", 0.05, 60.0, 2.0, "longest wait between reconnect attempts, s (starts at 0.1 s, doubling)"),

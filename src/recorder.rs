@@ -62,7 +62,8 @@ impl Recorder {
         source: &str,
         baud: u32,
     ) -> Result<Self, BagError> {
-        let mut bag = BagWriter::create(path)?;
+        let compression = crate::bag::Compression::from_param(params.str("bag_compression"));
+        let mut bag = BagWriter::create_with(path, compression)?;
         bag.write_metadata(
             Self::SESSION_RECORD,
             BTreeMap::from([

@@ -8,10 +8,10 @@ use crate::metrics::{errors, Rmse};
 use crate::params::{ParamError, Params};
 use crate::pipeline::{Pipeline, PipelineStats};
 use crate::recorder::Recorder;
+use crate::ros::cdr::CdrEncode;
 use crate::ros::convert::{messages, MessageConfig};
 use crate::ros::msgs::{
-    from_cdr, to_cdr, DiagnosticArray, Imu, MagneticField, QuaternionStamped, RosType, SerialChunk,
-    Time,
+    from_cdr, DiagnosticArray, Imu, MagneticField, QuaternionStamped, RosType, SerialChunk, Time,
 };
 use crate::ros::node::{RosConfig, RosError, RosNode};
 use crate::signals;
@@ -83,12 +83,13 @@ pub struct ReplayReport {
     pub recorded_stats: Option<std::collections::BTreeMap<String, String>>,
     /// Gyro offset the pipeline ended with, rad/s.
     pub gyro_offset_rad_s: Option<nalgebra::Vector3<f64>>,
+    /// Wall time of the processing loop (decode, fuse, encode, compare, record), s;
+    /// reading the bag before and finishing the output after are not included.
+    pub process_s: f64,
 }
 
 fn is_output(t: &StoredMessage) -> bool {
-    t.type_name == Imu::type_name()
-        || t.type_name == MagneticField::type_name()
-        || t.type_name == DiagnosticArray::type_name()
+    Imu::is(&t.type_name) || MagneticField::is(&t.type_name) || DiagnosticArray::is(&t.type_name)
 }
 
 fn bad(file: &Path, topic: &str, e: impl std::fmt::Display) -> BagReadError {
@@ -115,7 +116,7 @@ pub struct Chunk {
 pub fn serial_chunks(r: &BagReader, msgs: &[StoredMessage]) -> Result<Vec<Chunk>, BagReadError> {
     let chunks: Vec<_> = msgs
         .iter()
-        .filter(|m| m.type_name == SerialChunk::type_name())
+        .filter(|m| SerialChunk::is(&m.type_name))
         .map(|m| {
             let c: SerialChunk = from_cdr(&m.data).map_err(|e| bad(r.path(), &m.topic, e))?;
             Ok(Chunk {
@@ -169,7 +170,7 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
     };
     let truth: Vec<UnitQuaternion<f64>> = msgs
         .iter()
-        .filter(|m| m.type_name == QuaternionStamped::type_name())
+        .filter(|m| QuaternionStamped::is(&m.type_name))
         .map(|m| {
             let q: QuaternionStamped =
                 from_cdr(&m.data).map_err(|e| bad(reader.path(), &m.topic, e))?;
@@ -181,7 +182,7 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
         .collect::<Result<_, BagReadError>>()?;
     // The link reports describe the live port, not the data: replay does not make them.
     let is_link_report = |m: &StoredMessage| {
-        m.type_name == DiagnosticArray::type_name()
+        DiagnosticArray::is(&m.type_name)
             && from_cdr::<DiagnosticArray>(&m.data).is_ok_and(|d| {
                 d.status
                     .first()
@@ -240,6 +241,7 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
     let mut rmse = Rmse::default();
     let mut samples = 0u64;
     let mut rec_err = None;
+    let mut cdr_buf = Vec::with_capacity(1024);
     let start = Instant::now();
     let t0 = chunks[0].stamp.as_secs_f64();
     for Chunk {
@@ -263,11 +265,12 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
         }
         pipeline.push_bytes(data, *recv, &mut |o| {
             let m = messages(o, &msg_cfg);
-            let mut check = |topic_suffix: &str, bytes: Vec<u8>| {
+            let mut check = |topic_suffix: &str, msg: &dyn CdrEncode| {
+                msg.encode_into(&mut cdr_buf);
                 let i = golden.replayed as usize;
                 golden.replayed += 1;
                 match recorded.get(i) {
-                    Some(r) if r.data == bytes => golden.identical += 1,
+                    Some(r) if r.data == cdr_buf => golden.identical += 1,
                     _ => {
                         golden
                             .first_difference
@@ -276,15 +279,15 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
                 }
             };
             // Same order as the recorder writes: data_raw, data, mag.
-            check("imu/data_raw", to_cdr(&m.imu_raw).unwrap_or_default());
+            check("imu/data_raw", &m.imu_raw);
             if let Some(i) = &m.imu {
-                check("imu/data", to_cdr(i).unwrap_or_default());
+                check("imu/data", i);
             }
             if let Some(mg) = &m.mag {
-                check("imu/mag", to_cdr(mg).unwrap_or_default());
+                check("imu/mag", mg);
             }
             if let Some(dg) = &m.diagnostics {
-                check("diagnostics", to_cdr(dg).unwrap_or_default());
+                check("diagnostics", dg);
             }
             if let (Some(q), Some(t)) = (o.orientation, truth.get(samples as usize)) {
                 rmse.push(errors(&q, t));
@@ -315,6 +318,7 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
             break;
         }
     }
+    let process_s = start.elapsed().as_secs_f64();
     if let Some(r) = rec.as_mut() {
         let fin = r.finish(&pipeline.stats());
         if let Some(e) = rec_err.take() {
@@ -328,6 +332,7 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
         samples,
         golden,
         rmse_deg: rmse.degrees(),
+        process_s,
         scored: rmse.count(),
         recorded_stats: meta.get(Recorder::STATS_RECORD).cloned(),
         gyro_offset_rad_s: pipeline.gyro_offset(),

@@ -149,8 +149,11 @@ impl Kalman {
     }
 
     fn correct(&mut self, dx: &Vector6<f64>) {
-        let dtheta = Vector3::new(dx[0], dx[1], dx[2]);
-        self.q *= UnitQuaternion::from_scaled_axis(dtheta);
+        // Corrections are small (gated): q Exp(dtheta) to second order, renormalised
+        // (Markley 2003, the Gibbs-vector reset), without sin/cos.
+        let h = 0.5 * Vector3::new(dx[0], dx[1], dx[2]);
+        let dq = UnitQuaternion::new_normalize(nalgebra::Quaternion::new(1.0, h.x, h.y, h.z));
+        self.q *= dq;
         self.bias += Vector3::new(dx[3], dx[4], dx[5]);
     }
 
@@ -164,26 +167,18 @@ impl Kalman {
         self.last_gyr = *gyr;
         // Predict.
         self.q *= UnitQuaternion::from_scaled_axis(w * dt);
-        let mut f = Matrix6::identity();
-        f.fixed_view_mut::<3, 3>(0, 0)
-            .copy_from(&(Matrix3::identity() - skew(&w) * dt));
-        f.fixed_view_mut::<3, 3>(0, 3)
-            .copy_from(&(-Matrix3::identity() * dt));
-        let ng = self.p.gyr_noise_rad_s_sqrt_hz.powi(2) * dt;
-        let nb = self.p.bias_walk_rad_s_sqrt_s.powi(2) * dt;
-        let qn = Matrix6::from_diagonal(&Vector6::new(ng, ng, ng, nb, nb, nb));
-        self.cov = f * self.cov * f.transpose() + qn;
+        self.predict_cov(&w, dt);
 
         // Rest: the rate is the bias.
         let still =
             w.norm() < self.p.rest_gyr_rad_s && (acc.norm() - G).abs() < self.p.rest_acc_m_s2;
         self.rest_s = if still { self.rest_s + dt } else { 0.0 };
         if self.rest_s >= self.p.rest_time_s && dt > 0.0 {
-            let mut h = SMatrix::<f64, 3, 6>::zeros();
-            h.fixed_view_mut::<3, 3>(0, 3)
-                .copy_from(&Matrix3::identity());
+            // H = [0, I]: P H^T is the bias columns of P.
+            let pht: SMatrix<f64, 6, 3> = self.cov.fixed_columns::<3>(3).into();
             let r = (self.p.gyr_noise_rad_s_sqrt_hz.powi(2) / dt) * Matrix3::identity();
-            self.update3(&(gyr - self.bias), &h, &r, f64::INFINITY);
+            let s_mat = pht.fixed_rows::<3>(3) + r;
+            self.update3(&(gyr - self.bias), &pht, &s_mat, f64::INFINITY);
         }
 
         // Accelerometer: gravity direction.
@@ -192,12 +187,14 @@ impl Kalman {
             self.acc_rejected += 1;
             return;
         }
-        let hv = self.q.inverse() * Vector3::z();
+        let hv = self.q.inverse_transform_vector(&Vector3::z());
         let resid = acc / n - hv;
-        let mut h = SMatrix::<f64, 3, 6>::zeros();
-        h.fixed_view_mut::<3, 3>(0, 0).copy_from(&skew(&hv));
+        // H = [[h x], 0]: only the attitude columns of P enter.
+        let s_hv = skew(&hv);
+        let pht = self.cov.fixed_columns::<3>(0) * s_hv.transpose();
+        let s_mat = s_hv * pht.fixed_rows::<3>(0);
         let r = (self.p.acc_noise_rad_sqrt_s.powi(2) / dt) * Matrix3::identity();
-        if self.update3(&resid, &h, &r, 25.0) {
+        if self.update3(&resid, &pht, &(s_mat + r), 25.0) {
             self.acc_gated_s = 0.0;
         } else {
             self.acc_rejected += 1;
@@ -220,25 +217,54 @@ impl Kalman {
         }
     }
 
-    /// Joseph-form update with a chi-square gate; false when gated out.
+    /// `P <- F P F^T + Q` with `F = [[Phi, -I dt], [0, I]]`, `Phi = I - [w x] dt`, by
+    /// blocks (`P = [[A, B], [B^T, C]]`): `B' = Phi B - C dt`,
+    /// `A' = (Phi A - B^T dt) Phi^T - B' dt`, `C' = C`. A fifth of the dense product's
+    /// work (benches/trifuse.rs, filter_9d).
+    fn predict_cov(&mut self, w: &Vector3<f64>, dt: f64) {
+        let phi = Matrix3::identity() - skew(w) * dt;
+        let a: Matrix3<f64> = self.cov.fixed_view::<3, 3>(0, 0).into();
+        let b: Matrix3<f64> = self.cov.fixed_view::<3, 3>(0, 3).into();
+        let c: Matrix3<f64> = self.cov.fixed_view::<3, 3>(3, 3).into();
+        let b2 = phi * b - c * dt;
+        let mut a2 = (phi * a - b.transpose() * dt) * phi.transpose() - b2 * dt;
+        let ng = self.p.gyr_noise_rad_s_sqrt_hz.powi(2) * dt;
+        let nb = self.p.bias_walk_rad_s_sqrt_s.powi(2) * dt;
+        a2 = (a2 + a2.transpose()) * 0.5;
+        for i in 0..3 {
+            a2[(i, i)] += ng;
+        }
+        self.cov.fixed_view_mut::<3, 3>(0, 0).copy_from(&a2);
+        self.cov.fixed_view_mut::<3, 3>(0, 3).copy_from(&b2);
+        self.cov
+            .fixed_view_mut::<3, 3>(3, 0)
+            .copy_from(&b2.transpose());
+        for i in 3..6 {
+            self.cov[(i, i)] += nb;
+        }
+    }
+
+    /// Update with a chi-square gate; false when gated out. The caller passes `P H^T`
+    /// and `S = H P H^T + R` (each H here is sparse, so it forms them cheaply). The
+    /// covariance update is `P - K (H P)`, symmetrised: in f64 it keeps P positive
+    /// definite here at a third of the Joseph form's cost.
     fn update3(
         &mut self,
         resid: &Vector3<f64>,
-        h: &SMatrix<f64, 3, 6>,
-        r: &Matrix3<f64>,
+        pht: &SMatrix<f64, 6, 3>,
+        s: &Matrix3<f64>,
         gate: f64,
     ) -> bool {
-        let s = h * self.cov * h.transpose() + r;
         let Some(si) = s.try_inverse() else {
             return false;
         };
         if (resid.transpose() * si * resid)[0] > gate {
             return false;
         }
-        let k = self.cov * h.transpose() * si;
+        let k = pht * si;
         let dx = k * resid;
-        let ikh = Matrix6::identity() - k * h;
-        self.cov = ikh * self.cov * ikh.transpose() + k * r * k.transpose();
+        let p = self.cov - k * pht.transpose();
+        self.cov = (p + p.transpose()) * 0.5;
         self.correct(&dx);
         true
     }
@@ -279,21 +305,19 @@ impl Kalman {
             self.have_heading = true;
             return;
         }
-        let hz = self.q.inverse() * Vector3::z();
-        let mut h = SMatrix::<f64, 1, 6>::zeros();
-        h[0] = hz.x;
-        h[1] = hz.y;
-        h[2] = hz.z;
+        // H = [(R^T e_z)^T, 0].
+        let hz = self.q.inverse_transform_vector(&Vector3::z());
+        let pht = self.cov.fixed_columns::<3>(0) * hz;
         let r = p.mag_noise_rad_sqrt_s.powi(2) / dt.max(1e-6);
-        let s = (h * self.cov * h.transpose())[0] + r;
+        let s = hz.dot(&pht.fixed_rows::<3>(0)) + r;
         if resid * resid / s > 16.0 && self.rejecting_s == 0.0 && s < 0.01 {
             // A jump the covariance does not explain: count it, correct gently.
             self.mag_rejected += 1;
         }
-        let k = self.cov * h.transpose() / s;
+        let k = pht / s;
         let dx = k * resid;
-        let ikh = Matrix6::identity() - k * h;
-        self.cov = ikh * self.cov * ikh.transpose() + k * r * k.transpose();
+        let p = self.cov - k * pht.transpose();
+        self.cov = (p + p.transpose()) * 0.5;
         self.correct(&dx);
     }
 

@@ -1,5 +1,6 @@
 //! The ROS 2 edge: messages, conversion from pipeline outputs, and the DDS node.
 
+pub mod cdr;
 pub mod convert;
 pub mod msgs;
 pub mod node;

@@ -171,6 +171,12 @@ pub trait RosType {
     fn type_name() -> String {
         format!("{}/msg/{}", Self::NAME.0, Self::NAME.1)
     }
+    /// `name == Self::type_name()` without building the string (per-message filters).
+    fn is(name: &str) -> bool {
+        name.strip_prefix(Self::NAME.0)
+            .and_then(|r| r.strip_prefix("/msg/"))
+            == Some(Self::NAME.1)
+    }
 }
 
 const TIME: (&str, &str) = (
@@ -248,11 +254,10 @@ impl RosType for DiagnosticArray {
     }
 }
 
-/// CDR (little endian) with the 4-byte encapsulation header, as RustDDS puts it on the wire.
-pub fn to_cdr<T: Serialize>(msg: &T) -> Result<Vec<u8>, cdr_encoding::Error> {
-    let mut out = vec![0x00, 0x01, 0x00, 0x00];
-    cdr_encoding::to_writer::<T, byteorder::LittleEndian, _>(&mut out, msg)?;
-    Ok(out)
+/// CDR (little endian) with the 4-byte encapsulation header, byte-equal to what RustDDS
+/// puts on the wire (`super::cdr`).
+pub fn to_cdr<T: super::cdr::CdrEncode>(msg: &T) -> Vec<u8> {
+    msg.to_cdr_vec()
 }
 
 /// Inverse of [`to_cdr`] (replay, tests).
@@ -278,7 +283,7 @@ mod tests {
             },
             ..Imu::default()
         };
-        let b = to_cdr(&m).unwrap();
+        let b = to_cdr(&m);
         // Alignment counts from the body, after the 4-byte encapsulation: stamp 8, string
         // length 4, "imu_link\0" 9 = 21, padded to 24; then 4 + 9 + 3 + 9 + 3 + 9 = 37 doubles.
         assert_eq!(b.len(), 4 + 24 + 37 * 8);
@@ -292,6 +297,10 @@ mod tests {
         assert!(s.starts_with("# Inertial"));
         assert!(s.contains(&format!("{}\nMSG: std_msgs/Header\n", "=".repeat(80))));
         assert_eq!(Imu::type_name(), "sensor_msgs/msg/Imu");
+        assert!(Imu::is("sensor_msgs/msg/Imu"));
+        assert!(!Imu::is("sensor_msgs/msg/MagneticField"));
+        assert!(!Imu::is("sensor_msgs/Imu"));
+        assert!(!Imu::is("sensor_msgs/msg/Imu2"));
     }
 
     #[test]

@@ -1,0 +1,159 @@
+#!/usr/bin/env bash
+# Benchmarks (issue 8): builds in release, runs the criterion benches (benches/trifuse.rs:
+# every stage, and the peer filters vqf-rs, imu-fusion and ahrs on the same data), the
+# replay throughput of a long bag on one core, and the live latency/CPU/RSS measurement
+# (benches/latency.rs, in a private network namespace). Prints one markdown document;
+# docs/benchmarks.md is its latest output:  scripts/bench.sh | tee docs/benchmarks.md
+# About 4 minutes on 2 cores (plus the first build of the dev-dependencies).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+# Everything after this line goes to stderr unless it is the document.
+exec 3>&1 1>&2
+cargo build --release --quiet
+cargo bench --bench trifuse --no-run --quiet
+cargo bench --bench latency --no-run --quiet
+bin=$PWD/target/release/trifuse
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+echo "bench: criterion (about 2 minutes)"
+rm -rf target/criterion
+cargo bench --bench trifuse --quiet >"$work/criterion.txt" 2>&1
+
+echo "bench: replay throughput"
+"$bin" demo --no-publish --speed 0 --duration 120 --scenario seed_tilt --seed 3 \
+  --record "$work/long.mcap" >"$work/demo.txt" 2>&1
+for c in zstd lz4 none; do
+  sed "s/bag_compression: zstd/bag_compression: $c/" config/trifuse.yaml >"$work/$c.yaml"
+done
+replay() { # label, extra args...
+  local label=$1; shift
+  local best=0
+  for _ in 1 2 3; do
+    rm -f "$work/out.mcap"
+    fps=$(taskset -c 0 "$bin" replay "$work/long.mcap" "$@" | awk '/processed/ {print $(NF-1)}')
+    best=$(awk -v a="$best" -v b="$fps" 'BEGIN {print (b > a) ? b : a}')
+  done
+  echo "$label $best"
+}
+{
+  replay "no_record"
+  for c in zstd lz4 none; do
+    replay "record_$c" --params-file "$work/$c.yaml" --record "$work/out.mcap"
+  done
+} >"$work/replay.txt"
+
+echo "bench: live latency, CPU and RSS (25 s)"
+cargo bench --bench latency --quiet -- 20 >"$work/latency.txt" 2>&1 || {
+  cat "$work/latency.txt"; exit 1; }
+
+cpu=$(awk -F: '/model name/ {gsub(/^ +/, "", $2); print $2; exit}' /proc/cpuinfo)
+python3 - "$work" "$cpu" "$(nproc)" "$(rustc --version)" "$(date -u +%Y-%m-%d)" <<'EOF' >&3
+import json, os, sys
+work, cpu, cores, rustc, day = sys.argv[1:6]
+root = "target/criterion"
+
+def bench(group, bid):
+    d = os.path.join(root, group, bid, "new")
+    est = json.load(open(os.path.join(d, "estimates.json")))
+    meta = json.load(open(os.path.join(d, "benchmark.json")))
+    thr = meta["throughput"]
+    n = thr.get("Elements") or thr.get("Bytes")
+    return est["mean"]["point_estimate"] / n, "Bytes" in thr, n
+
+print("# Benchmarks\n")
+print(f"Latest output of `scripts/bench.sh` ({day}); machine: {cpu}, {cores} cores, {rustc}.")
+print("Criterion means (2 s per benchmark); every filter runs the same 14 747 samples of the")
+print("virtual board's seed scenario (819.2 Hz). \"9D\" feeds a magnetometer sample with every")
+print("gyro/accelerometer sample, to every filter (the peers' `update(gyr, acc, mag)`).\n")
+
+print("## Stages\n")
+print("| stage | ns per item | items/s | note |")
+print("|---|---|---|---|")
+ns, _, n = bench("decoder", "wire_bytes")
+per_frame = ns * 41
+print(f"| wire decoder (COBS + CRC + parse) | {per_frame:.1f} per frame | {1e9 / per_frame:,.0f} frames/s | {1e3 / ns:,.0f} MB/s of stream |")
+for g, b, label in [
+    ("board_model", "imu_and_mag", "board model (raw -> SI, axes)"),
+    ("pipeline", "to_messages", "pipeline: bytes -> fused -> ROS messages"),
+    ("pipeline", "to_cdr", "pipeline: bytes -> ... -> CDR (data_raw, data, mag)"),
+    ("pipeline", "to_mcap_zstd", "pipeline: ... -> MCAP, zstd chunks (as replay --record)"),
+    ("pipeline", "to_mcap_none", "pipeline: ... -> MCAP, uncompressed chunks"),
+]:
+    ns, _, _ = bench(g, b)
+    print(f"| {label} | {ns:.1f} per frame | {1e9 / ns:,.0f} frames/s | |")
+for b, label in [("imu", "sensor_msgs/Imu"), ("magnetic_field", "sensor_msgs/MagneticField"),
+                 ("diagnostic_array", "diagnostic_msgs/DiagnosticArray")]:
+    ns, _, _ = bench("cdr", b)
+    print(f"| CDR encode {label} | {ns:.1f} per message | {1e9 / ns:,.0f} msgs/s | |")
+for b, label in [("imu_zstd", "zstd"), ("imu_lz4", "lz4"), ("imu_none", "none")]:
+    ns, _, _ = bench("mcap_write", b)
+    print(f"| MCAP write of one Imu message, {label} | {ns:.1f} per message | {1e9 / ns:,.0f} msgs/s | mcap crate 0.26 |")
+
+filters = ["trifuse_complementary", "trifuse_kalman", "vqf_rs", "imu_fusion", "ahrs_madgwick", "ahrs_mahony"]
+names = {"trifuse_complementary": "trifuse complementary (seed)", "trifuse_kalman": "trifuse Kalman (MEKF)",
+         "vqf_rs": "vqf-rs 0.3 (VQF)", "imu_fusion": "imu-fusion 0.2 (x-io Fusion, f32)",
+         "ahrs_madgwick": "ahrs 0.8 Madgwick", "ahrs_mahony": "ahrs 0.8 Mahony"}
+for group, title in [("filter_9d", "9D (gyro + accelerometer + magnetometer)"), ("filter_6d", "6D (gyro + accelerometer)")]:
+    print(f"\n## Filter update, {title}\n")
+    print("| filter | ns per update | updates/s | vqf-rs time / this time |")
+    print("|---|---|---|---|")
+    vqf, _, _ = bench(group, "vqf_rs")
+    for f in filters:
+        ns, _, _ = bench(group, f)
+        print(f"| {names[f]} | {ns:.1f} | {1e9 / ns:,.0f} | {vqf / ns:.2f} |")
+
+print("\n## End to end\n")
+rep = dict(l.split() for l in open(os.path.join(work, "replay.txt")))
+print("Replay of a 120 s bag (98 304 frames) on one core (`taskset -c 0 trifuse replay`), the")
+print("processing loop only (reading the bag before it is not included); best of 3.\n")
+print("| replay | frames/s | ns per frame |")
+print("|---|---|---|")
+for k, label in [("no_record", "decode -> fuse -> CDR -> golden comparison"),
+                 ("record_zstd", "... + MCAP write, zstd (default bag_compression)"),
+                 ("record_lz4", "... + MCAP write, lz4"),
+                 ("record_none", "... + MCAP write, uncompressed")]:
+    fps = float(rep[k])
+    print(f"| {label} | {fps:,.0f} | {1e9 / fps:.0f} |")
+lat = next(l for l in open(os.path.join(work, "latency.txt")) if l.startswith("LATENCY"))
+v = dict(kv.split("=") for kv in lat.split()[1:])
+print("\nLive: the virtual board writes 16 384 frames, one at a time at 819.2 frames/s, into a")
+print("pseudo-terminal; `trifuse run` publishes; a ros2-client subscriber in the same private")
+print("network namespace takes `imu/data_raw`. Latency = arrival - last byte written (a pty has")
+print("no line time; a 460800-baud line adds 0.89 ms before the last byte is in).\n")
+print("| live (benches/latency.rs) | value |")
+print("|---|---|")
+print(f"| messages matched to frames | {v['matched']} ({v['lost']} missing) |")
+print(f"| latency p50 / p99 / max | {float(v['p50_us']):.0f} / {float(v['p99_us']):.0f} / {float(v['max_us']):.0f} us |")
+print(f"| CPU of `trifuse run` | {float(v['cpu_pct']):.2f} % of one core |")
+print(f"| RSS of `trifuse run` | {float(v['rss_mib']):.1f} MiB (peak {float(v['hwm_mib']):.1f} MiB) |")
+
+print("\n## Targets (issue 8)\n")
+print("| target | measured | |")
+print("|---|---|---|")
+def target(name, measured, ok):
+    print(f"| {name} | {measured} | {'met' if ok else 'MISSED'} |")
+nr, rz, rn = float(rep["no_record"]), float(rep["record_zstd"]), float(rep["record_none"])
+target("replay >= 1 000 000 frames/s (decode, fuse, CDR)", f"{nr:,.0f} frames/s", nr >= 1e6)
+target("replay >= 1 000 000 frames/s with MCAP write", f"{rn:,.0f} (uncompressed), {rz:,.0f} (zstd)", rn >= 1e6)
+vqf9, _, _ = bench("filter_9d", "vqf_rs")
+for f in ["trifuse_kalman", "trifuse_complementary"]:
+    ns, _, _ = bench("filter_9d", f)
+    target(f"9D update <= 500 ns and faster than vqf-rs: {names[f]}", f"{ns:.0f} ns, vqf-rs {vqf9:.0f} ns", ns <= 500 and ns < vqf9)
+p99 = float(v["p99_us"])
+target("latency p99 <= 200 us beyond the line time", f"{p99:.0f} us", p99 <= 200)
+cpu = float(v["cpu_pct"])
+target("<= 2 % of one core at 819.2 frames/s", f"{cpu:.2f} %", cpu <= 2)
+hwm = float(v["hwm_mib"])
+target("<= 30 MiB RSS at 819.2 frames/s", f"{hwm:.1f} MiB peak", hwm <= 30)
+if rn < 1e6:
+    none_ns, _, _ = bench("mcap_write", "imu_none")
+    zstd_ns, _, _ = bench("mcap_write", "imu_zstd")
+    print(f"\nThe MCAP write limit: the mcap crate (0.26) takes {none_ns:.0f} ns per message into an")
+    print(f"uncompressed chunk and {zstd_ns:.0f} ns with zstd (each record passes four nested writers")
+    print("and a binrw header serialiser; callgrind: about 2 400 instructions per record). A replay")
+    print("records about 3.3 messages per frame (imu/data_raw, imu/data, ground truth, the serial")
+    print(f"chunk of every 4th frame, imu/mag every 30th), so the writer alone needs about {3.3 * none_ns:.0f} ns")
+    print(f"per frame, beyond the 1000 ns budget, while everything before it takes {1e9 / nr:.0f} ns.")
+    print("Meeting the target with recording needs an MCAP writer of our own; not done.")
+EOF

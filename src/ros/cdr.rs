@@ -1,0 +1,286 @@
+//! Hand-written CDR encoder for the messages trifuse writes (bags, golden comparison).
+//!
+//! Plain CDR (OMG CDR / XCDR1, little endian) as DDS and rosbag2 store it: a 4-byte
+//! encapsulation header `00 01 00 00`, then the fields in .msg order, each primitive
+//! aligned to its own size counted from the end of that header; a string is a u32 length
+//! including the NUL, the bytes and the NUL; a sequence is a u32 count and its elements;
+//! a fixed array is its elements. No trailing padding (what `cdr_encoding` writes, so the
+//! bytes equal those RustDDS publishes; a unit test checks every type against it).
+//!
+//! Why not serde: the generic serializer grows its `Vec` field by field and costs
+//! ~0.7 us per `sensor_msgs/Imu`; this writes the same bytes into a reused buffer in a
+//! few tens of ns (`benches/trifuse.rs`, group `cdr`).
+
+use super::msgs::{
+    Clock, DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, MagneticField, Quaternion,
+    QuaternionStamped, SerialChunk, Time, Vector3,
+};
+
+/// Writes CDR into a caller-owned buffer.
+pub struct CdrWriter<'a> {
+    out: &'a mut Vec<u8>,
+    /// Index of the first body byte (alignment origin).
+    origin: usize,
+}
+
+impl<'a> CdrWriter<'a> {
+    /// Clears `out` and writes the encapsulation header.
+    pub fn new(out: &'a mut Vec<u8>) -> Self {
+        out.clear();
+        out.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
+        CdrWriter { out, origin: 4 }
+    }
+
+    fn align(&mut self, n: usize) {
+        let pos = self.out.len() - self.origin;
+        let pad = (n - pos % n) % n;
+        self.out.resize(self.out.len() + pad, 0);
+    }
+    pub fn u8(&mut self, v: u8) {
+        self.out.push(v);
+    }
+    pub fn u32(&mut self, v: u32) {
+        self.align(4);
+        self.out.extend_from_slice(&v.to_le_bytes());
+    }
+    pub fn i32(&mut self, v: i32) {
+        self.align(4);
+        self.out.extend_from_slice(&v.to_le_bytes());
+    }
+    pub fn f64(&mut self, v: f64) {
+        self.align(8);
+        self.out.extend_from_slice(&v.to_le_bytes());
+    }
+    pub fn f64s(&mut self, v: &[f64]) {
+        self.align(8);
+        for x in v {
+            self.out.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    pub fn string(&mut self, s: &str) {
+        self.u32(s.len() as u32 + 1);
+        self.out.extend_from_slice(s.as_bytes());
+        self.out.push(0);
+    }
+    pub fn bytes(&mut self, b: &[u8]) {
+        self.u32(b.len() as u32);
+        self.out.extend_from_slice(b);
+    }
+    /// Sequence length prefix.
+    pub fn len(&mut self, n: usize) {
+        self.u32(n as u32);
+    }
+}
+
+/// A message this module can encode.
+pub trait CdrEncode {
+    fn encode(&self, w: &mut CdrWriter);
+
+    /// Encodes into `out` (cleared first), reusing its allocation.
+    fn encode_into(&self, out: &mut Vec<u8>) {
+        let mut w = CdrWriter::new(out);
+        self.encode(&mut w);
+    }
+    fn to_cdr_vec(&self) -> Vec<u8> {
+        let mut v = Vec::with_capacity(512);
+        self.encode_into(&mut v);
+        v
+    }
+}
+
+impl CdrEncode for Time {
+    fn encode(&self, w: &mut CdrWriter) {
+        w.i32(self.sec);
+        w.u32(self.nanosec);
+    }
+}
+impl CdrEncode for Header {
+    fn encode(&self, w: &mut CdrWriter) {
+        self.stamp.encode(w);
+        w.string(&self.frame_id);
+    }
+}
+impl CdrEncode for Quaternion {
+    fn encode(&self, w: &mut CdrWriter) {
+        w.f64s(&[self.x, self.y, self.z, self.w]);
+    }
+}
+impl CdrEncode for Vector3 {
+    fn encode(&self, w: &mut CdrWriter) {
+        w.f64s(&[self.x, self.y, self.z]);
+    }
+}
+impl CdrEncode for Imu {
+    fn encode(&self, w: &mut CdrWriter) {
+        self.header.encode(w);
+        self.orientation.encode(w);
+        w.f64s(&self.orientation_covariance);
+        self.angular_velocity.encode(w);
+        w.f64s(&self.angular_velocity_covariance);
+        self.linear_acceleration.encode(w);
+        w.f64s(&self.linear_acceleration_covariance);
+    }
+}
+impl CdrEncode for MagneticField {
+    fn encode(&self, w: &mut CdrWriter) {
+        self.header.encode(w);
+        self.magnetic_field.encode(w);
+        w.f64s(&self.magnetic_field_covariance);
+    }
+}
+impl CdrEncode for QuaternionStamped {
+    fn encode(&self, w: &mut CdrWriter) {
+        self.header.encode(w);
+        self.quaternion.encode(w);
+    }
+}
+impl CdrEncode for SerialChunk {
+    fn encode(&self, w: &mut CdrWriter) {
+        self.header.encode(w);
+        w.bytes(&self.data);
+    }
+}
+impl CdrEncode for KeyValue {
+    fn encode(&self, w: &mut CdrWriter) {
+        w.string(&self.key);
+        w.string(&self.value);
+    }
+}
+impl CdrEncode for DiagnosticStatus {
+    fn encode(&self, w: &mut CdrWriter) {
+        w.u8(self.level);
+        w.string(&self.name);
+        w.string(&self.message);
+        w.string(&self.hardware_id);
+        w.len(self.values.len());
+        for v in &self.values {
+            v.encode(w);
+        }
+    }
+}
+impl CdrEncode for DiagnosticArray {
+    fn encode(&self, w: &mut CdrWriter) {
+        self.header.encode(w);
+        w.len(self.status.len());
+        for s in &self.status {
+            s.encode(w);
+        }
+    }
+}
+impl CdrEncode for Clock {
+    fn encode(&self, w: &mut CdrWriter) {
+        self.clock.encode(w);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde::Serialize;
+
+    fn serde_cdr<T: Serialize>(m: &T) -> Vec<u8> {
+        let mut out = vec![0x00, 0x01, 0x00, 0x00];
+        cdr_encoding::to_writer::<T, byteorder::LittleEndian, _>(&mut out, m).unwrap();
+        out
+    }
+
+    fn header(frame: &str) -> Header {
+        Header {
+            stamp: Time {
+                sec: 1_765_000_000,
+                nanosec: 123_456_789,
+            },
+            frame_id: frame.into(),
+        }
+    }
+
+    /// Every type, with strings of every length mod 4 (each alignment case), byte-equal
+    /// to the serde encoder RustDDS uses.
+    #[test]
+    fn equals_serde_encoder() {
+        for frame in ["", "a", "ab", "abc", "imu_link", "robot1/imu_link"] {
+            let imu = Imu {
+                header: header(frame),
+                orientation: Quaternion {
+                    x: 0.1,
+                    y: -0.2,
+                    z: 0.3,
+                    w: 0.9,
+                },
+                orientation_covariance: [1.5; 9],
+                angular_velocity: Vector3 {
+                    x: 1.0,
+                    y: 2.0,
+                    z: 3.0,
+                },
+                angular_velocity_covariance: [-1.0; 9],
+                linear_acceleration: Vector3 {
+                    x: 0.0,
+                    y: 0.0,
+                    z: 9.81,
+                },
+                linear_acceleration_covariance: [2.5e-3; 9],
+            };
+            assert_eq!(imu.to_cdr_vec(), serde_cdr(&imu), "Imu {frame:?}");
+            let mag = MagneticField {
+                header: header(frame),
+                magnetic_field: Vector3 {
+                    x: 2e-5,
+                    y: 0.0,
+                    z: -4e-5,
+                },
+                magnetic_field_covariance: [1e-14; 9],
+            };
+            assert_eq!(mag.to_cdr_vec(), serde_cdr(&mag), "MagneticField");
+            let q = QuaternionStamped {
+                header: header(frame),
+                quaternion: Quaternion::default(),
+            };
+            assert_eq!(q.to_cdr_vec(), serde_cdr(&q), "QuaternionStamped");
+            for n in [0, 1, 5, 41, 164] {
+                let c = SerialChunk {
+                    header: header(frame),
+                    data: (0..n).map(|i| i as u8).collect(),
+                };
+                assert_eq!(c.to_cdr_vec(), serde_cdr(&c), "SerialChunk {n}");
+            }
+            let d = DiagnosticArray {
+                header: header(frame),
+                status: vec![
+                    DiagnosticStatus {
+                        level: 1,
+                        name: format!("trifuse: {frame}"),
+                        message: "ok".into(),
+                        hardware_id: frame.into(),
+                        values: vec![
+                            KeyValue {
+                                key: "frame rate".into(),
+                                value: "819.2".into(),
+                            },
+                            KeyValue {
+                                key: frame.into(),
+                                value: String::new(),
+                            },
+                        ],
+                    },
+                    DiagnosticStatus::default(),
+                ],
+            };
+            assert_eq!(d.to_cdr_vec(), serde_cdr(&d), "DiagnosticArray");
+        }
+        let c = Clock {
+            clock: Time { sec: 5, nanosec: 6 },
+        };
+        assert_eq!(c.to_cdr_vec(), serde_cdr(&c));
+    }
+
+    #[test]
+    fn buffer_is_reused_and_cleared() {
+        let mut buf = Vec::new();
+        let m = QuaternionStamped::default();
+        m.encode_into(&mut buf);
+        let first = buf.clone();
+        m.encode_into(&mut buf);
+        assert_eq!(buf, first);
+    }
+}
