@@ -8,6 +8,19 @@
   ros__parameters:
     # frame_id of every message (string). REP-145 default.
     frame_id: imu_link
+    # World frame of imu/data (string): enu = REP-103 (world east-north-up, body x forward,
+    # y left, z up); ned = north-east-down with the body forward-right-down (aerospace),
+    # so every published vector becomes (x, -y, -z) and the specific force at rest is
+    # (0, 0, -9.81).
+    world_frame: enu
+    # Board-to-body mounting rotation, deg (double[3]): roll, pitch, yaw about the fixed
+    # x, y, z axes, as a URDF joint's rpy (v_body = R v_board). Published vectors and the
+    # orientation are then the robot body's, not the board's.
+    mounting_rpy_deg: [0.0, 0.0, 0.0]
+    # Request/reply mapping of the std_srvs/Trigger services ~/calibrate_gyro and ~/reset
+    # (string): enhanced = what rmw_fastrtps clients speak (ROS 2's default RMW);
+    # cyclone = what rmw_cyclonedds clients speak. Set it to the RMW of your clients.
+    service_mapping: enhanced
     # Orientation filter (string): complementary = the seed's filter (Skula, Fig. 9);
     # kalman = multiplicative EKF with gyro-bias states (work in progress, docs/fusion.md;
     # its parameters are the documented defaults of src/fusion/kalman.rs).

@@ -12,7 +12,7 @@ bin=target/release/trifuse
 # name            scenario          seconds seed  extra
 bags=(
   "standstill       standstill        15      11"
-  "seed_tilt        seed_tilt_quick   14.1    12"
+  "seed_tilt        seed_tilt_quick   14.0    12"
   "fast_rotation    fast_rotation     13      13"
   "shaking          shaking           14      14"
   "mag_disturbance  mag_disturbance   13      15"

@@ -108,6 +108,12 @@ pub fn specs() -> Vec<Spec> {
     vec![
         Spec { name: "frame_id", kind: Kind::Str { allowed: &[] }, default: Value::Str("imu_link".into()),
             description: "frame_id of every published message (REP-145 default imu_link)" },
+        Spec { name: "world_frame", kind: Kind::Str { allowed: &["enu", "ned"] }, default: Value::Str("enu".into()),
+            description: "world frame of imu/data: enu (REP-103, body x forward y left z up) or ned (body forward-right-down; vectors (x, -y, -z))" },
+        arr("mounting_rpy_deg", &[3], 360.0, vec![0.0; 3],
+            "board-to-body mounting rotation, roll pitch yaw about fixed x y z (URDF rpy), deg; published vectors and orientation are the body's"),
+        Spec { name: "service_mapping", kind: Kind::Str { allowed: &["enhanced", "cyclone"] }, default: Value::Str("enhanced".into()),
+            description: "request/reply mapping of ~/calibrate_gyro and ~/reset: enhanced (rmw_fastrtps clients, ROS 2's default) or cyclone (rmw_cyclonedds clients)" },
         Spec { name: "filter", kind: Kind::Str { allowed: &["complementary", "kalman"] }, default: Value::Str("complementary".into()),
             description: "orientation filter: complementary (the seed's, Fig. 9) or kalman (MEKF with gyro bias; work in progress, docs/fusion.md)" },
         Spec { name: "timestamp_source", kind: Kind::Str { allowed: &["device", "receive"] }, default: Value::Str("device".into()),
@@ -448,6 +454,12 @@ impl Params {
         match self.values.get(name) {
             Some(Value::Str(s)) => s,
             _ => "",
+        }
+    }
+    pub fn doubles(&self, name: &str) -> &[f64] {
+        match self.values.get(name) {
+            Some(Value::DoubleArray(v)) => v,
+            _ => &[],
         }
     }
     pub fn bool(&self, name: &str) -> bool {

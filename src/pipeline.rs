@@ -101,7 +101,18 @@ pub struct Output {
     pub mag_disturbed: bool,
     /// A diagnostics report, once per second of sample time.
     pub report: Option<crate::diagnostics::Report>,
+    /// Mean ADIS16350 temperature over the last [`TEMPERATURE_PERIOD_S`], degC, once per
+    /// period (the `imu/temperature` topic).
+    pub temperature_c: Option<f64>,
 }
+
+/// How long a requested gyro offset measurement may wait for standstill beyond its
+/// window, s of sample time.
+pub const RECAL_TIMEOUT_S: f64 = 10.0;
+
+/// Averaging period of the published temperature, s of sample time (10 Hz): the
+/// temperature changes slowly and one reading is 0.145 degC coarse.
+pub const TEMPERATURE_PERIOD_S: f64 = 0.1;
 
 /// Counters beyond the decoder's.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -153,6 +164,14 @@ pub struct Pipeline {
     diagnostics: crate::diagnostics::Diagnostics,
     last_seq: Option<u64>,
     stats: PipelineStats,
+    /// Temperature sum, count and the device time the period started.
+    temp_sum: (f64, u32, f64),
+    /// A gyro offset measurement asked for while running (`~/calibrate_gyro`): the
+    /// estimator and the device time it must finish by. The old offset stays in use.
+    recal: Option<(GyroOffsetEstimator, f64)>,
+    recal_result: Option<Result<Vector3<f64>, String>>,
+    /// Device time of the last sample, s.
+    last_device_s: f64,
 }
 
 impl Pipeline {
@@ -194,6 +213,10 @@ impl Pipeline {
             diagnostics: crate::diagnostics::Diagnostics::new(),
             last_seq: None,
             stats: PipelineStats::default(),
+            temp_sum: (0.0, 0, f64::NAN),
+            recal: None,
+            recal_result: None,
+            last_device_s: 0.0,
             cfg,
         }
     }
@@ -267,6 +290,7 @@ impl Pipeline {
         let advanced = self.last_seq.map_or(0, |l| seq.saturating_sub(l));
         self.last_seq = Some(seq);
         let time = self.clock.map(frame.sample_clock, advanced, receive_s);
+        self.last_device_s = time.device_s;
         let raw = self.cfg.board.imu(frame);
         let (gyr, acc) = self
             .cfg
@@ -325,6 +349,24 @@ impl Pipeline {
                 }
             }
         }
+        if let Some((est, deadline)) = self.recal.as_mut() {
+            match est.push(&gyr) {
+                OffsetResult::Done(o) => {
+                    self.gyro_offset = Some(o);
+                    self.recal_result = Some(Ok(o));
+                    self.recal = None;
+                }
+                _ if time.device_s > *deadline => {
+                    self.recal_result = Some(Err(format!(
+                        "the board did not stand still for {:.1} s within {:.0} s; the offset in use is kept",
+                        self.recal_window().0,
+                        RECAL_TIMEOUT_S
+                    )));
+                    self.recal = None;
+                }
+                _ => {}
+            }
+        }
         let imu = ImuSample {
             gyr_rad_s: gyr - self.gyro_offset.unwrap_or_else(Vector3::zeros),
             acc_m_s2: acc,
@@ -362,6 +404,21 @@ impl Pipeline {
         if mag.is_some() {
             self.last_mag_device_s = time.device_s;
         }
+        let temperature_c = {
+            let (sum, n, start) = &mut self.temp_sum;
+            if !start.is_finite() || time.device_s < *start {
+                (*sum, *n, *start) = (0.0, 0, time.device_s);
+            }
+            *sum += raw.temp_c;
+            *n += 1;
+            // The samples so far cover [start, now + one frame); half a frame of slack.
+            let dt = 1.0 / NOMINAL_FRAME_RATE_HZ;
+            (time.device_s + dt - *start >= TEMPERATURE_PERIOD_S - 0.5 * dt).then(|| {
+                let mean = *sum / f64::from(*n);
+                (*sum, *n, *start) = (0.0, 0, time.device_s + 1.0 / NOMINAL_FRAME_RATE_HZ);
+                mean
+            })
+        };
         let mut out = Output {
             seq,
             time,
@@ -373,6 +430,7 @@ impl Pipeline {
             gyro_offset_rad_s: self.gyro_offset,
             mag_disturbed: self.filter.mag_disturbed(),
             report: None,
+            temperature_c,
         };
         let stats = self.stats();
         out.report = self.diagnostics.push(&out, &stats);
@@ -387,6 +445,41 @@ impl Pipeline {
     /// Restart the filter (the gyro offset is kept).
     pub fn reset_filter(&mut self) {
         self.filter.reset();
+    }
+
+    fn recal_window(&self) -> (f64, f64) {
+        match self.cfg.gyro_offset {
+            GyroOffsetMode::Standstill {
+                window_s,
+                max_rms_rad_s,
+            } => (window_s, max_rms_rad_s),
+            // A stored offset: measure with the default window and threshold.
+            GyroOffsetMode::Stored(_) => (2.0, 3f64.to_radians()),
+        }
+    }
+
+    /// Measures the gyro offset again from the next standstill window (the
+    /// `~/calibrate_gyro` service). The current offset stays in use until the new one is
+    /// known; [`Self::take_gyro_calibration`] gives the outcome.
+    pub fn start_gyro_calibration(&mut self) {
+        let (window_s, max_rms) = self.recal_window();
+        let start = self.last_device_s;
+        self.recal = Some((
+            GyroOffsetEstimator::new(window_s, NOMINAL_FRAME_RATE_HZ, max_rms),
+            start + window_s + RECAL_TIMEOUT_S,
+        ));
+        self.recal_result = None;
+    }
+
+    /// A measurement asked for is underway.
+    pub fn gyro_calibration_pending(&self) -> bool {
+        self.recal.is_some()
+    }
+
+    /// The outcome of [`Self::start_gyro_calibration`], once: the new offset (rad/s) or
+    /// why there is none.
+    pub fn take_gyro_calibration(&mut self) -> Option<Result<Vector3<f64>, String>> {
+        self.recal_result.take()
     }
 }
 
@@ -476,6 +569,103 @@ mod tests {
             && m.mag
                 .as_ref()
                 .is_none_or(|g| g.magnetic_field.x.is_finite())
+    }
+
+    #[test]
+    fn temperature_is_averaged_at_10_hz() {
+        let fs = frames(8192, |_, _| {});
+        let (_, outs) = run_frames(PipelineConfig::default(), &fs);
+        let temps: Vec<(f64, f64)> = outs
+            .iter()
+            .filter_map(|o| o.temperature_c.map(|t| (o.time.device_s, t)))
+            .collect();
+        // 10 s of data: 100 periods (the last one may still be open).
+        assert!(
+            (99..=100).contains(&temps.len()),
+            "{} temperatures",
+            temps.len()
+        );
+        for w in temps.windows(2) {
+            let dt = w[1].0 - w[0].0;
+            assert!(
+                (dt - TEMPERATURE_PERIOD_S).abs() < 1.5 / NOMINAL_FRAME_RATE_HZ,
+                "{dt}"
+            );
+        }
+        // The standstill scenario sits at its start temperature; the mean of the
+        // readings lies within one LSB of it.
+        let truth = scenario::Trajectory::new(scenario::by_name("standstill").unwrap())
+            .state(5.0)
+            .temp_c;
+        for (_, t) in &temps {
+            assert!(
+                (t - truth).abs() < crate::board::adis16350::TEMP_C_PER_LSB,
+                "{t} vs {truth}"
+            );
+        }
+    }
+
+    #[test]
+    fn gyro_offset_is_measured_again_on_request() {
+        // Standstill: a second measurement (as ~/calibrate_gyro asks) finishes after its
+        // window and gives the same offset within noise; the filter keeps running.
+        let fs = frames(8192, |_, _| {});
+        let mut p = Pipeline::new(PipelineConfig::default());
+        let mut first = None;
+        let mut done_at = None;
+        for (k, f) in &fs {
+            let o = p.process(*k, f, 100.0 + *k as f64 / 819.2).unwrap();
+            if *k == 4000 {
+                first = p.gyro_offset();
+                p.start_gyro_calibration();
+                assert!(p.gyro_calibration_pending());
+            }
+            if *k > 4000 {
+                assert!(o.orientation.is_some(), "the filter stopped at frame {k}");
+            }
+            if let Some(r) = p.take_gyro_calibration() {
+                let new = r.expect("standstill offset");
+                assert!((new - first.unwrap()).norm() < 0.002, "{new} vs {first:?}");
+                done_at = Some(*k);
+            }
+        }
+        // 2 s window = 1638 frames.
+        let k = done_at.expect("the measurement never finished");
+        assert!((5600..5700).contains(&k), "finished at frame {k}");
+    }
+
+    #[test]
+    fn gyro_offset_request_fails_when_the_board_moves() {
+        let mut vb = VirtualBoard::new(
+            scenario::by_name("fast_rotation").unwrap(),
+            SensorModel::default(),
+            BoardModel::default(),
+            2,
+        );
+        let mut p = Pipeline::new(PipelineConfig {
+            gyro_offset: GyroOffsetMode::Stored(Vector3::zeros()),
+            ..PipelineConfig::default()
+        });
+        let mut outcome = None;
+        for k in 0..(16.0 * 819.2) as u64 {
+            let sf = vb.next_frame();
+            p.process(k, &sf.frame, 100.0 + sf.t_s);
+            // Asked for after the 3 s rest at the start, while the board turns until 15 s.
+            if k == 2900 {
+                p.start_gyro_calibration();
+            }
+            if let Some(r) = p.take_gyro_calibration() {
+                outcome = Some(r);
+                break;
+            }
+        }
+        let err = outcome.expect("no outcome within 16 s").unwrap_err();
+        assert!(err.contains("did not stand still"), "{err}");
+        assert_eq!(
+            p.gyro_offset(),
+            Some(Vector3::zeros()),
+            "the old offset is kept"
+        );
     }
 
     #[test]

@@ -6,7 +6,7 @@ use crate::params::Params;
 use crate::pipeline::PipelineStats;
 use crate::ros::convert::Messages;
 use crate::ros::msgs::{
-    DiagnosticArray, Header, Imu, MagneticField, QuaternionStamped, SerialChunk, Time,
+    DiagnosticArray, Header, Imu, MagneticField, QuaternionStamped, SerialChunk, Temperature, Time,
 };
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -17,6 +17,7 @@ pub struct Topics {
     pub imu_raw: String,
     pub imu: String,
     pub mag: String,
+    pub temperature: String,
     pub serial: String,
     pub truth: String,
     pub diagnostics: String,
@@ -35,6 +36,7 @@ impl Topics {
             imu_raw: r("imu/data_raw"),
             imu: r("imu/data"),
             mag: r("imu/mag"),
+            temperature: r("imu/temperature"),
             serial: format!("{ns}/trifuse/serial"),
             truth: format!("{ns}/trifuse/ground_truth"),
             // /diagnostics is global by ROS convention (the aggregator listens there).
@@ -79,6 +81,7 @@ impl Recorder {
         bag.add_topic::<Imu>(&topics.imu_raw)?;
         bag.add_topic::<Imu>(&topics.imu)?;
         bag.add_topic::<MagneticField>(&topics.mag)?;
+        bag.add_topic::<Temperature>(&topics.temperature)?;
         bag.add_topic::<SerialChunk>(&topics.serial)?;
         bag.add_topic::<DiagnosticArray>(&topics.diagnostics)?;
         if with_truth {
@@ -115,6 +118,10 @@ impl Recorder {
         if let Some(mg) = &m.mag {
             self.bag
                 .write(&self.topics.mag, mg, log, mg.header.stamp.as_nanos())?;
+        }
+        if let Some(t) = &m.temperature {
+            self.bag
+                .write(&self.topics.temperature, t, log, t.header.stamp.as_nanos())?;
         }
         if let Some(dg) = &m.diagnostics {
             self.bag.write(

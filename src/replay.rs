@@ -11,7 +11,8 @@ use crate::recorder::Recorder;
 use crate::ros::cdr::CdrEncode;
 use crate::ros::convert::{messages, MessageConfig};
 use crate::ros::msgs::{
-    from_cdr, DiagnosticArray, Imu, MagneticField, QuaternionStamped, RosType, SerialChunk, Time,
+    from_cdr, DiagnosticArray, Imu, MagneticField, QuaternionStamped, RosType, SerialChunk,
+    Temperature, Time,
 };
 use crate::ros::node::{RosConfig, RosError, RosNode};
 use crate::signals;
@@ -89,7 +90,10 @@ pub struct ReplayReport {
 }
 
 fn is_output(t: &StoredMessage) -> bool {
-    Imu::is(&t.type_name) || MagneticField::is(&t.type_name) || DiagnosticArray::is(&t.type_name)
+    Imu::is(&t.type_name)
+        || MagneticField::is(&t.type_name)
+        || Temperature::is(&t.type_name)
+        || DiagnosticArray::is(&t.type_name)
 }
 
 fn bad(file: &Path, topic: &str, e: impl std::fmt::Display) -> BagReadError {
@@ -285,6 +289,9 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
             }
             if let Some(mg) = &m.mag {
                 check("imu/mag", mg);
+            }
+            if let Some(t) = &m.temperature {
+                check("imu/temperature", t);
             }
             if let Some(dg) = &m.diagnostics {
                 check("diagnostics", dg);

@@ -116,6 +116,14 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
             _ => return Err(SessionError::SimTimeWithoutRos),
         }
     }
+    if let Some(r) = cfg.ros.as_mut() {
+        r.service_mapping = if cfg.params.str("service_mapping") == "cyclone" {
+            ros2_client::ServiceMapping::Cyclone
+        } else {
+            ros2_client::ServiceMapping::Enhanced
+        };
+    }
+    let mut calibrate_calls: Vec<crate::ros::node::ServiceCall> = Vec::new();
     let mut sim_now: Option<Time> = None;
     let mut waiting_logged = false;
     let max_backoff = Duration::from_secs_f64(cfg.params.double("reconnect_max_backoff_s"));
@@ -187,6 +195,41 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
     let mut result = Ok(());
 
     while !signals::stop_requested() {
+        // Services: ~/reset at once; ~/calibrate_gyro once its standstill window is done.
+        // (Not recorded: replay of a session with service calls is not byte-exact.)
+        if let Some(node) = &node {
+            for call in node.poll_services() {
+                match call.service {
+                    crate::ros::node::Service::Reset => {
+                        pipeline.reset_filter();
+                        log("~/reset: filter restarted");
+                        node.respond(call, true, "filter restarted".into());
+                    }
+                    crate::ros::node::Service::CalibrateGyro => {
+                        if !pipeline.gyro_calibration_pending() {
+                            pipeline.start_gyro_calibration();
+                            log(
+                                "~/calibrate_gyro: measuring the gyro offset; keep the board still",
+                            );
+                        }
+                        calibrate_calls.push(call);
+                    }
+                }
+            }
+            if let Some(r) = pipeline.take_gyro_calibration() {
+                let (ok, msg) = match r {
+                    Ok(o) => (
+                        true,
+                        format!("gyro offset [{:.6}, {:.6}, {:.6}] rad/s", o.x, o.y, o.z),
+                    ),
+                    Err(e) => (false, e),
+                };
+                log(&format!("~/calibrate_gyro: {msg}"));
+                for call in calibrate_calls.drain(..) {
+                    node.respond(call, ok, msg.clone());
+                }
+            }
+        }
         // Once a second of host time: the link's own report.
         if Instant::now() >= next_link_report {
             next_link_report += Duration::from_secs(1);
@@ -206,6 +249,7 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
                 imu: None,
                 mag: None,
                 diagnostics: Some(link_message(&r, &cfg.port, stamp)),
+                temperature: None,
             };
             if let Some(node) = &node {
                 node.publish_diagnostics(&m);

@@ -214,3 +214,84 @@ fn sim_time_follows_clock_through_jumps() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The std_srvs/Trigger services answer a real client: a Cyclone DDS (Python) client
+/// speaking rmw_cyclonedds's request/reply mapping (`service_mapping: cyclone`) calls
+/// `~/reset` and `~/calibrate_gyro` on `trifuse demo` (the standstill scenario).
+#[test]
+#[ignore = "needs the interop venv and unshare: scripts/test.sh runs it"]
+fn trigger_services_answer_a_cyclone_client() {
+    if !common::enter_private_netns("trigger_services_answer_a_cyclone_client") {
+        return;
+    }
+    let dir = common::tmp_dir("services");
+    let params = dir.join("params.yaml");
+    let yaml = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/trifuse.yaml"),
+    )
+    .unwrap()
+    .replace("service_mapping: enhanced", "service_mapping: cyclone");
+    std::fs::write(&params, yaml).unwrap();
+    let mut demo = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args([
+            "demo",
+            "--scenario",
+            "standstill",
+            "--duration",
+            "20",
+            "--params-file",
+        ])
+        .arg(&params)
+        .arg("--record")
+        .arg(dir.join("demo.mcap"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start trifuse demo");
+    let out = Command::new(common::python())
+        .arg(common::peers_dir().join("trigger_client.py"))
+        .args(["/trifuse/reset", "10", "/trifuse/calibrate_gyro", "12"])
+        .current_dir(common::peers_dir())
+        .output()
+        .expect("run trigger_client.py");
+    let _ = demo.kill();
+    let demo_err = demo
+        .wait_with_output()
+        .map(|o| o.stderr)
+        .unwrap_or_default();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "client failed: {stdout}{}\ndemo: {}",
+        String::from_utf8_lossy(&out.stderr),
+        String::from_utf8_lossy(&demo_err)
+    );
+    let lines: Vec<&str> = stdout.lines().collect();
+    assert_eq!(lines.len(), 2, "{stdout}");
+    assert!(
+        lines[0].contains("\"service\": \"/trifuse/reset\"")
+            && lines[0].contains("\"success\": true")
+            && lines[0].contains("filter restarted"),
+        "{}",
+        lines[0]
+    );
+    // A new standstill window (2 s) is measured before the reply.
+    assert!(
+        lines[1].contains("\"service\": \"/trifuse/calibrate_gyro\"")
+            && lines[1].contains("\"success\": true")
+            && lines[1].contains("gyro offset ["),
+        "{}",
+        lines[1]
+    );
+    let secs: f64 = lines[1]
+        .rsplit("\"seconds\": ")
+        .next()
+        .and_then(|s| s.trim_end_matches('}').parse().ok())
+        .expect("seconds");
+    assert!(
+        secs >= 1.9,
+        "calibrate_gyro answered after {secs} s, before its window"
+    );
+    eprintln!("{stdout}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

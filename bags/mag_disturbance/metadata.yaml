@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 13047879458
+    nanoseconds: 13047904015
   starting_time:
-    nanoseconds_since_epoch: 1797192250670005798
-  message_count: 33323
+    nanoseconds_since_epoch: 1797197168487689495
+  message_count: 33452
   topics_with_message_count:
   - topic_metadata:
       name: /diagnostics
@@ -92,6 +92,27 @@ rosbag2_bagfile_information:
           avoid_ros_namespace_conventions: false
     message_count: 322
   - topic_metadata:
+      name: /imu/temperature
+      type: sensor_msgs/msg/Temperature
+      serialization_format: cdr
+      offered_qos_profiles: |
+        - history: 1
+          depth: 5
+          reliability: 2
+          durability: 2
+          deadline:
+            sec: 2147483647
+            nsec: 4294967295
+          lifespan:
+            sec: 2147483647
+            nsec: 4294967295
+          liveliness: 1
+          liveliness_lease_duration:
+            sec: 2147483647
+            nsec: 4294967295
+          avoid_ros_namespace_conventions: false
+    message_count: 129
+  - topic_metadata:
       name: /trifuse/ground_truth
       type: geometry_msgs/msg/QuaternionStamped
       serialization_format: cdr
@@ -140,7 +161,7 @@ rosbag2_bagfile_information:
   files:
   - path: mag_disturbance_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797192250670005798
+      nanoseconds_since_epoch: 1797197168487689495
     duration:
-      nanoseconds: 13047879458
-    message_count: 33323
+      nanoseconds: 13047904015
+    message_count: 33452

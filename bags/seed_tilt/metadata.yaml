@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 14096417903
+    nanoseconds: 14048881531
   starting_time:
-    nanoseconds_since_epoch: 1797192208643809319
-  message_count: 36282
+    nanoseconds_since_epoch: 1797197126560842752
+  message_count: 36151
   topics_with_message_count:
   - topic_metadata:
       name: /diagnostics
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
             sec: 2147483647
             nsec: 4294967295
           avoid_ros_namespace_conventions: false
-    message_count: 28
+    message_count: 27
   - topic_metadata:
       name: /imu/data
       type: sensor_msgs/msg/Imu
@@ -48,7 +48,7 @@ rosbag2_bagfile_information:
             sec: 2147483647
             nsec: 4294967295
           avoid_ros_namespace_conventions: false
-    message_count: 9914
+    message_count: 9832
   - topic_metadata:
       name: /imu/data_raw
       type: sensor_msgs/msg/Imu
@@ -69,7 +69,7 @@ rosbag2_bagfile_information:
             sec: 2147483647
             nsec: 4294967295
           avoid_ros_namespace_conventions: false
-    message_count: 11551
+    message_count: 11469
   - topic_metadata:
       name: /imu/mag
       type: sensor_msgs/msg/MagneticField
@@ -90,7 +90,28 @@ rosbag2_bagfile_information:
             sec: 2147483647
             nsec: 4294967295
           avoid_ros_namespace_conventions: false
-    message_count: 350
+    message_count: 347
+  - topic_metadata:
+      name: /imu/temperature
+      type: sensor_msgs/msg/Temperature
+      serialization_format: cdr
+      offered_qos_profiles: |
+        - history: 1
+          depth: 5
+          reliability: 2
+          durability: 2
+          deadline:
+            sec: 2147483647
+            nsec: 4294967295
+          lifespan:
+            sec: 2147483647
+            nsec: 4294967295
+          liveliness: 1
+          liveliness_lease_duration:
+            sec: 2147483647
+            nsec: 4294967295
+          avoid_ros_namespace_conventions: false
+    message_count: 139
   - topic_metadata:
       name: /trifuse/ground_truth
       type: geometry_msgs/msg/QuaternionStamped
@@ -111,7 +132,7 @@ rosbag2_bagfile_information:
             sec: 2147483647
             nsec: 4294967295
           avoid_ros_namespace_conventions: false
-    message_count: 11551
+    message_count: 11469
   - topic_metadata:
       name: /trifuse/serial
       type: trifuse_msgs/msg/SerialChunk
@@ -132,7 +153,7 @@ rosbag2_bagfile_information:
             sec: 2147483647
             nsec: 4294967295
           avoid_ros_namespace_conventions: false
-    message_count: 2888
+    message_count: 2868
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -140,7 +161,7 @@ rosbag2_bagfile_information:
   files:
   - path: seed_tilt_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797192208643809319
+      nanoseconds_since_epoch: 1797197126560842752
     duration:
-      nanoseconds: 14096417903
-    message_count: 36282
+      nanoseconds: 14048881531
+    message_count: 36151

@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 15045399427
+    nanoseconds: 15045335054
   starting_time:
-    nanoseconds_since_epoch: 1797192193313880444
-  message_count: 38700
+    nanoseconds_since_epoch: 1797197111181515694
+  message_count: 38849
   topics_with_message_count:
   - topic_metadata:
       name: /diagnostics
@@ -92,6 +92,27 @@ rosbag2_bagfile_information:
           avoid_ros_namespace_conventions: false
     message_count: 372
   - topic_metadata:
+      name: /imu/temperature
+      type: sensor_msgs/msg/Temperature
+      serialization_format: cdr
+      offered_qos_profiles: |
+        - history: 1
+          depth: 5
+          reliability: 2
+          durability: 2
+          deadline:
+            sec: 2147483647
+            nsec: 4294967295
+          lifespan:
+            sec: 2147483647
+            nsec: 4294967295
+          liveliness: 1
+          liveliness_lease_duration:
+            sec: 2147483647
+            nsec: 4294967295
+          avoid_ros_namespace_conventions: false
+    message_count: 149
+  - topic_metadata:
       name: /trifuse/ground_truth
       type: geometry_msgs/msg/QuaternionStamped
       serialization_format: cdr
@@ -140,7 +161,7 @@ rosbag2_bagfile_information:
   files:
   - path: standstill_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797192193313880444
+      nanoseconds_since_epoch: 1797197111181515694
     duration:
-      nanoseconds: 15045399427
-    message_count: 38700
+      nanoseconds: 15045335054
+    message_count: 38849

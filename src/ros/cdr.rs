@@ -13,7 +13,7 @@
 
 use super::msgs::{
     Clock, DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, MagneticField, Quaternion,
-    QuaternionStamped, SerialChunk, Time, Vector3,
+    QuaternionStamped, SerialChunk, Temperature, Time, Vector3,
 };
 
 /// Writes CDR into a caller-owned buffer.
@@ -128,6 +128,13 @@ impl CdrEncode for MagneticField {
         w.f64s(&self.magnetic_field_covariance);
     }
 }
+impl CdrEncode for Temperature {
+    fn encode(&self, w: &mut CdrWriter) {
+        self.header.encode(w);
+        w.f64(self.temperature);
+        w.f64(self.variance);
+    }
+}
 impl CdrEncode for QuaternionStamped {
     fn encode(&self, w: &mut CdrWriter) {
         self.header.encode(w);
@@ -232,6 +239,12 @@ mod tests {
                 magnetic_field_covariance: [1e-14; 9],
             };
             assert_eq!(mag.to_cdr_vec(), serde_cdr(&mag), "MagneticField");
+            let t = Temperature {
+                header: header(frame),
+                temperature: 31.5,
+                variance: 0.0018,
+            };
+            assert_eq!(t.to_cdr_vec(), serde_cdr(&t), "Temperature");
             let q = QuaternionStamped {
                 header: header(frame),
                 quaternion: Quaternion::default(),

@@ -1,11 +1,83 @@
-//! Pipeline output -> ROS messages (REP-145 conventions).
+//! Pipeline output -> ROS messages (REP-145 conventions), with the output frames.
+//!
+//! Frames. Inside the pipeline everything is in the board frame (REP-103: x forward,
+//! y left, z up, after `msg_mapping/mapping.yaml`) and the world is ENU. Two parameters
+//! change only what is published:
+//! - `mounting_rpy_deg`: the board's orientation on the robot body, roll-pitch-yaw
+//!   (fixed axes x, y, z, as URDF's `rpy`): `v_body = R(rpy) v_board`. Vectors are
+//!   rotated into the body frame and the orientation becomes that of the body,
+//!   `q_world_body = q_world_board * R^T`.
+//! - `world_frame: ned`: orientation relative to north-east-down and the body in the
+//!   aerospace convention, forward-right-down (as MicroStrain's `use_enu_frame: false`):
+//!   `q_ned_frd = q_ned_enu * q_enu_flu * q_flu_frd`, vectors `(x, -y, -z)`. At rest
+//!   the specific force is then (0, 0, -9.81).
+//!
+//! With the defaults (no mounting rotation, ENU) the values pass through untouched.
 
 use super::msgs::{
-    DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, MagneticField, Quaternion, Time,
-    Vector3,
+    DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, MagneticField, Quaternion,
+    Temperature, Time, Vector3,
 };
+use crate::board::adis16350::TEMP_C_PER_LSB;
 use crate::params::Params;
 use crate::pipeline::Output;
+use nalgebra::{UnitQuaternion, Vector3 as V3};
+
+/// The rotations between the pipeline's frames and the published ones.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutputFrames {
+    /// World (published) from ENU.
+    pub world_from_enu: UnitQuaternion<f64>,
+    /// Board from published body: `q_out = world_from_enu * q_board * board_from_body`.
+    pub board_from_body: UnitQuaternion<f64>,
+    /// Both identity: skip the arithmetic (outputs bit-identical to the pipeline's).
+    pub identity: bool,
+}
+
+impl Default for OutputFrames {
+    fn default() -> Self {
+        Self::new([0.0; 3], false)
+    }
+}
+
+impl OutputFrames {
+    /// `mount_rpy_rad`: board-to-body roll, pitch, yaw (fixed axes); `ned`: NED/FRD output.
+    pub fn new(mount_rpy_rad: [f64; 3], ned: bool) -> Self {
+        let [r, p, y] = mount_rpy_rad;
+        // nalgebra's from_euler_angles is R = Rz(yaw) Ry(pitch) Rx(roll), URDF's rpy.
+        let body_from_board = UnitQuaternion::from_euler_angles(r, p, y);
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        let (world_from_enu, flu_from_frd) = if ned {
+            (
+                // x_ned = y_enu, y_ned = x_enu, z_ned = -z_enu: 180 deg about (1, 1, 0)/sqrt 2.
+                UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(0.0, h, h, 0.0)),
+                // 180 deg about x.
+                UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(0.0, 1.0, 0.0, 0.0)),
+            )
+        } else {
+            (UnitQuaternion::identity(), UnitQuaternion::identity())
+        };
+        OutputFrames {
+            world_from_enu,
+            board_from_body: body_from_board.inverse() * flu_from_frd,
+            identity: !ned && mount_rpy_rad == [0.0; 3],
+        }
+    }
+    fn vector(&self, v: &V3<f64>) -> Vector3 {
+        if self.identity {
+            (*v).into()
+        } else {
+            self.board_from_body.inverse_transform_vector(v).into()
+        }
+    }
+    fn orientation(&self, q: &UnitQuaternion<f64>) -> Quaternion {
+        if self.identity {
+            (*q).into()
+        } else {
+            (self.world_from_enu * q * self.board_from_body).into()
+        }
+    }
+}
 
 /// What the conversion needs from the parameters.
 #[derive(Debug, Clone, PartialEq)]
@@ -17,6 +89,7 @@ pub struct MessageConfig {
     pub orientation_stddev: f64,
     /// diagnostic_msgs hardware_id: the serial port.
     pub hardware_id: String,
+    pub frames: OutputFrames,
 }
 
 impl MessageConfig {
@@ -28,6 +101,11 @@ impl MessageConfig {
             magnetic_field_stddev: p.double("magnetic_field_stddev"),
             orientation_stddev: p.double("orientation_stddev"),
             hardware_id: String::new(),
+            frames: {
+                let rpy = p.doubles("mounting_rpy_deg");
+                let rad = |i: usize| rpy.get(i).copied().unwrap_or(0.0).to_radians();
+                OutputFrames::new([rad(0), rad(1), rad(2)], p.str("world_frame") == "ned")
+            },
         }
     }
 }
@@ -44,7 +122,13 @@ pub struct Messages {
     pub imu: Option<Imu>,
     pub mag: Option<MagneticField>,
     pub diagnostics: Option<DiagnosticArray>,
+    pub temperature: Option<Temperature>,
 }
+
+/// Variance reported with `imu/temperature`: the reading's quantisation, LSB^2 / 12
+/// (the ADIS16350 states no temperature noise; averaging correlated readings of a slow
+/// quantity does not shrink it).
+pub const TEMPERATURE_VARIANCE_C2: f64 = TEMP_C_PER_LSB * TEMP_C_PER_LSB / 12.0;
 
 pub fn messages(o: &Output, c: &MessageConfig) -> Messages {
     let header = Header {
@@ -62,19 +146,24 @@ pub fn messages(o: &Output, c: &MessageConfig) -> Messages {
             w: 0.0,
         },
         orientation_covariance: not_reported,
-        angular_velocity: o.imu.gyr_rad_s.into(),
+        angular_velocity: c.frames.vector(&o.imu.gyr_rad_s),
         angular_velocity_covariance: diag(c.angular_velocity_stddev),
-        linear_acceleration: o.imu.acc_m_s2.into(),
+        linear_acceleration: c.frames.vector(&o.imu.acc_m_s2),
         linear_acceleration_covariance: diag(c.linear_acceleration_stddev),
     };
     let imu = o.orientation.map(|q| Imu {
-        orientation: q.into(),
+        orientation: c.frames.orientation(&q),
         orientation_covariance: diag(c.orientation_stddev),
         ..imu_raw.clone()
     });
+    let temperature = o.temperature_c.map(|t| Temperature {
+        header: header.clone(),
+        temperature: t,
+        variance: TEMPERATURE_VARIANCE_C2,
+    });
     let mag = o.mag.map(|m| MagneticField {
         header,
-        magnetic_field: Vector3::from(m.mag_t),
+        magnetic_field: c.frames.vector(&m.mag_t),
         magnetic_field_covariance: diag(c.magnetic_field_stddev),
     });
     let diagnostics = o.report.as_ref().map(|r| {
@@ -93,6 +182,7 @@ pub fn messages(o: &Output, c: &MessageConfig) -> Messages {
         imu,
         mag,
         diagnostics,
+        temperature,
     }
 }
 
@@ -123,5 +213,71 @@ pub fn diagnostic_array(
                 })
                 .collect(),
         }],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn v(m: &Vector3) -> V3<f64> {
+        V3::new(m.x, m.y, m.z)
+    }
+    fn q(m: &Quaternion) -> UnitQuaternion<f64> {
+        UnitQuaternion::new_normalize(nalgebra::Quaternion::new(m.w, m.x, m.y, m.z))
+    }
+
+    /// Whatever the mounting and world frame, a measured vector means the same world
+    /// direction: `q_out * v_out` equals `world_from_enu * (q_board * v_board)`.
+    #[test]
+    fn published_frames_preserve_world_vectors() {
+        let q_board = UnitQuaternion::from_euler_angles(0.3, -0.7, 2.1);
+        let v_board = V3::new(0.2, -1.5, 9.4);
+        for ned in [false, true] {
+            for rpy in [
+                [0.0, 0.0, 0.0],
+                [0.0, 0.0, 90.0],
+                [180.0, 0.0, 0.0],
+                [10.0, -35.0, 120.0],
+            ] {
+                let f = OutputFrames::new(rpy.map(f64::to_radians), ned);
+                let world = f.world_from_enu * (q_board * v_board);
+                let got = q(&f.orientation(&q_board)) * v(&f.vector(&v_board));
+                assert!(
+                    (got - world).norm() < 1e-12,
+                    "ned {ned} rpy {rpy:?}: {got} vs {world}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn ned_is_forward_right_down_in_north_east_down() {
+        let f = OutputFrames::new([0.0; 3], true);
+        // At rest the specific force points up: -z in FRD.
+        let a = f.vector(&V3::new(0.0, 0.0, 9.81));
+        assert!((v(&a) - V3::new(0.0, 0.0, -9.81)).norm() < 1e-12);
+        // Level, facing east in ENU (identity): forward is east, right is south, down is down.
+        let o = q(&f.orientation(&UnitQuaternion::identity()));
+        assert!((o * V3::x() - V3::new(0.0, 1.0, 0.0)).norm() < 1e-12);
+        assert!((o * V3::y() - V3::new(-1.0, 0.0, 0.0)).norm() < 1e-12);
+        assert!((o * V3::z() - V3::new(0.0, 0.0, 1.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn mounting_yaw_turns_the_board_axes_into_the_body() {
+        // Board turned 90 deg left on the body: its x axis is the body's y axis.
+        let f = OutputFrames::new([0.0, 0.0, 90f64.to_radians()], false);
+        let b = f.vector(&V3::new(1.0, 0.0, 0.0));
+        assert!((v(&b) - V3::new(0.0, 1.0, 0.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn defaults_pass_values_through_bit_for_bit() {
+        let f = OutputFrames::default();
+        assert!(f.identity);
+        let x = V3::new(0.1, -0.2, 9.806_65);
+        let g = f.vector(&x);
+        assert_eq!([g.x, g.y, g.z], [x.x, x.y, x.z]);
     }
 }

@@ -115,6 +115,15 @@ pub struct MagneticField {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Temperature {
+    pub header: Header,
+    /// degC.
+    pub temperature: f64,
+    /// degC^2; 0 = unknown.
+    pub variance: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct QuaternionStamped {
     pub header: Header,
     pub quaternion: Quaternion,
@@ -148,6 +157,22 @@ pub struct DiagnosticArray {
     pub status: Vec<DiagnosticStatus>,
 }
 
+/// std_srvs/Trigger request (empty; DDS types carry one placeholder byte).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct TriggerRequest {
+    pub structure_needs_at_least_one_member: u8,
+}
+
+/// std_srvs/Trigger response.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct TriggerResponse {
+    pub success: bool,
+    pub message: String,
+}
+
+impl ros2_client::Message for TriggerRequest {}
+impl ros2_client::Message for TriggerResponse {}
+
 /// rosgraph_msgs/Clock: the time source under `use_sim_time`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub struct Clock {
@@ -158,6 +183,7 @@ impl ros2_client::Message for Clock {}
 impl ros2_client::Message for DiagnosticArray {}
 impl ros2_client::Message for Imu {}
 impl ros2_client::Message for MagneticField {}
+impl ros2_client::Message for Temperature {}
 impl ros2_client::Message for QuaternionStamped {}
 impl ros2_client::Message for SerialChunk {}
 
@@ -215,6 +241,12 @@ impl RosType for MagneticField {
             msg_text!("sensor_msgs", "MagneticField"),
             &[HEADER, TIME, VEC3],
         )
+    }
+}
+impl RosType for Temperature {
+    const NAME: (&'static str, &'static str) = ("sensor_msgs", "Temperature");
+    fn schema() -> String {
+        schema(msg_text!("sensor_msgs", "Temperature"), &[HEADER, TIME])
     }
 }
 impl RosType for QuaternionStamped {

@@ -2,10 +2,14 @@
 //! namespace (a relative name in a root-namespace node becomes `rt//imu/data`).
 
 use super::convert::Messages;
-use super::msgs::{Clock, DiagnosticArray, Imu, MagneticField, RosType, Time};
+use super::msgs::{
+    Clock, DiagnosticArray, Imu, MagneticField, RosType, Temperature, Time, TriggerRequest,
+    TriggerResponse,
+};
 use ros2_client::{
     qos::{Durability, History},
-    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Server,
+    ServiceMapping, ServiceTypeName,
 };
 use std::net::Ipv4Addr;
 use thiserror::Error;
@@ -33,6 +37,26 @@ pub struct RosConfig {
     pub use_sim_time: bool,
     /// Topic remaps (`-r from:=to`).
     pub remaps: Vec<(String, String)>,
+    /// Request/reply mapping of the Trigger services (`service_mapping` parameter):
+    /// Enhanced is what rmw_fastrtps (ROS 2's default RMW) speaks, Cyclone what
+    /// rmw_cyclonedds speaks. One per node: the two share topic names and a server of
+    /// one mapping would misread the other's requests.
+    pub service_mapping: ServiceMapping,
+}
+
+/// The node's std_srvs/Trigger services.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Service {
+    /// `~/calibrate_gyro`: measure the gyro offset at standstill now.
+    CalibrateGyro,
+    /// `~/reset`: restart the orientation filter.
+    Reset,
+}
+
+/// A request to answer with [`RosNode::respond`].
+pub struct ServiceCall {
+    pub service: Service,
+    id: ros2_client::RmwRequestId,
 }
 
 impl RosConfig {
@@ -66,6 +90,7 @@ impl RosConfig {
             node_name: node_name.into(),
             use_sim_time: false,
             remaps: Vec::new(),
+            service_mapping: ServiceMapping::Enhanced,
         })
     }
 }
@@ -83,7 +108,10 @@ pub struct RosNode {
     imu_raw: Publisher<Imu>,
     imu: Publisher<Imu>,
     mag: Publisher<MagneticField>,
+    temperature: Publisher<Temperature>,
     diagnostics: Publisher<DiagnosticArray>,
+    calibrate_gyro: Server<TriggerRequest, TriggerResponse>,
+    reset: Server<TriggerRequest, TriggerResponse>,
     clock: Option<ros2_client::Subscription<Clock>>,
     _node: Node,
     _context: Context,
@@ -142,6 +170,7 @@ impl RosNode {
         let t_raw = topic("imu/data_raw", Imu::NAME)?;
         let t_imu = topic("imu/data", Imu::NAME)?;
         let t_mag = topic("imu/mag", MagneticField::NAME)?;
+        let t_temp = topic("imu/temperature", Temperature::NAME)?;
         // /diagnostics: global, reliable, keep last 10 (as diagnostic_updater publishes it).
         let diag_qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
         let t_diag = create(
@@ -155,13 +184,42 @@ impl RosNode {
                 &diag_qos,
             ),
         )?;
+        // Services are private names: /<ns>/<node>/calibrate_gyro.
+        let node_path = format!("{}/{}", cfg.namespace.trim_end_matches('/'), cfg.node_name);
+        // rmw_qos_profile_services_default: reliable, volatile, keep last 10.
+        let service_qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
+        let mut server = |leaf: &str| -> Result<Server<TriggerRequest, TriggerResponse>, RosError> {
+            let full = format!("{node_path}/{leaf}");
+            let name = Name::new(&node_path, leaf).map_err(|e| RosError::Name {
+                name: full.clone(),
+                reason: format!("{e:?}"),
+            })?;
+            create(
+                &full,
+                node.create_server(
+                    cfg.service_mapping,
+                    &name,
+                    &ServiceTypeName::new("std_srvs", "Trigger"),
+                    service_qos.clone(),
+                    service_qos.clone(),
+                ),
+            )
+        };
+        let calibrate_gyro = server("calibrate_gyro")?;
+        let reset = server("reset")?;
         Ok(RosNode {
+            calibrate_gyro,
+            reset,
             imu_raw: create(
                 "imu/data_raw publisher",
                 node.create_publisher(&t_raw, None),
             )?,
             imu: create("imu/data publisher", node.create_publisher(&t_imu, None))?,
             mag: create("imu/mag publisher", node.create_publisher(&t_mag, None))?,
+            temperature: create(
+                "imu/temperature publisher",
+                node.create_publisher(&t_temp, None),
+            )?,
             diagnostics: create(
                 "/diagnostics publisher",
                 node.create_publisher(&t_diag, None),
@@ -190,6 +248,31 @@ impl RosNode {
         })
     }
 
+    /// Requests that arrived since the last call.
+    pub fn poll_services(&self) -> Vec<ServiceCall> {
+        let mut calls = Vec::new();
+        for (service, server) in [
+            (Service::CalibrateGyro, &self.calibrate_gyro),
+            (Service::Reset, &self.reset),
+        ] {
+            while let Ok(Some((id, _))) = server.receive_request() {
+                calls.push(ServiceCall { service, id });
+            }
+        }
+        calls
+    }
+
+    /// Answers a request; a failed send is reported as false (the client may be gone).
+    pub fn respond(&self, call: ServiceCall, success: bool, message: String) -> bool {
+        let server = match call.service {
+            Service::CalibrateGyro => &self.calibrate_gyro,
+            Service::Reset => &self.reset,
+        };
+        server
+            .send_response(call.id, TriggerResponse { success, message })
+            .is_ok()
+    }
+
     /// The newest `/clock` time received since the last call (use_sim_time).
     pub fn poll_clock(&self) -> Option<Time> {
         let sub = self.clock.as_ref()?;
@@ -216,6 +299,9 @@ impl RosNode {
         }
         if let Some(mg) = &m.mag {
             failures += usize::from(self.mag.publish(mg.clone()).is_err());
+        }
+        if let Some(t) = &m.temperature {
+            failures += usize::from(self.temperature.publish(t.clone()).is_err());
         }
         if let Some(d) = &m.diagnostics {
             failures += usize::from(self.diagnostics.publish(d.clone()).is_err());

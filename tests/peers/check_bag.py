@@ -48,12 +48,16 @@ def main():
         for schema, channel, message, ros in reader.iter_decoded_messages():
             t = channel.topic
             counts[t] = counts.get(t, 0) + 1
-            if t.endswith("/imu/data_raw") or t.endswith("/imu/data") or t.endswith("/imu/mag"):
+            if t.endswith(("/imu/data_raw", "/imu/data", "/imu/mag", "/imu/temperature")):
                 key = (t.rsplit("imu/", 1)[1], ros.header.stamp.sec, ros.header.stamp.nanosec)
                 bag_msgs[key] = ros
     raw = next((c for t, c in counts.items() if t.endswith("/imu/data_raw")), 0)
     mag = next((c for t, c in counts.items() if t.endswith("/imu/mag")), 0)
     data = next((c for t, c in counts.items() if t.endswith("/imu/data")), 0)
+    temp = next((c for t, c in counts.items() if t.endswith("/imu/temperature")), 0)
+    # 10 Hz: one per 82 frames.
+    if not (raw // 82 - 2 <= temp <= raw // 82 + 2):
+        fail(f"imu/temperature has {temp} messages for {raw} frames (one per 82 frames expected)")
     if frames is not None and raw != frames:
         fail(f"imu/data_raw has {raw} messages, expected {frames}")
     if not (raw // 33 - 2 <= mag <= raw // 33 + 2):
@@ -72,6 +76,9 @@ def main():
                 q = m.orientation
                 if abs(q.x**2 + q.y**2 + q.z**2 + q.w**2 - 1.0) > 1e-9:
                     fail("imu/data orientation not a unit quaternion")
+        elif topic == "temperature":
+            if not (-40.0 < m.temperature < 105.0) or not m.variance > 0.0:
+                fail(f"imu/temperature {m.temperature} degC, variance {m.variance}")
         else:
             b = m.magnetic_field
             if not 40e-6 < math.sqrt(b.x**2 + b.y**2 + b.z**2) < 58e-6:
@@ -91,12 +98,15 @@ def main():
                 if field in ("topic", "sec", "nanosec", "frame_id"):
                     continue
                 bm = getattr(m, field)
-                bv = [bm.x, bm.y, bm.z, bm.w] if field == "orientation" else (
-                    [bm.x, bm.y, bm.z] if hasattr(bm, "x") else list(bm))
+                if isinstance(bm, float):
+                    bv = bm
+                else:
+                    bv = [bm.x, bm.y, bm.z, bm.w] if field == "orientation" else (
+                        [bm.x, bm.y, bm.z] if hasattr(bm, "x") else list(bm))
                 if bv != val:
                     fail(f"{key}.{field}: peer {val} != bag {bv}")
             per_topic[key[0]] = per_topic.get(key[0], 0) + 1
-        for topic, total in (("data_raw", raw), ("data", data), ("mag", mag)):
+        for topic, total in (("data_raw", raw), ("data", data), ("mag", mag), ("temperature", temp)):
             n = per_topic.get(topic, 0)
             # Discovery takes a moment; after that best effort on loopback loses little.
             if n < 0.5 * total:

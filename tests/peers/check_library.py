@@ -51,7 +51,9 @@ def main():
             fail(f"{d}: mcap counts {a} != rosbags counts {b}")
         raw, truth = a.get("/imu/data_raw", 0), a.get("/trifuse/ground_truth", 0)
         mag = a.get("/imu/mag", 0)
-        if raw < 5000 or truth != raw or not (raw // 40 <= mag <= raw // 30 + 2):
+        temp = a.get("/imu/temperature", 0)
+        if raw < 5000 or truth != raw or not (raw // 40 <= mag <= raw // 30 + 2) \
+                or not (raw // 90 <= temp <= raw // 80 + 2):
             fail(f"{d}: unexpected counts {a}")
         print(f"{d.name}: {a}")
     print(f"check_library: {len(sys.argv) - 1} bags agree")

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Eclipse Cyclone DDS subscriber (a real ROS 2-compatible peer): receives imu/data_raw,
-imu/data and imu/mag with sensor-data QoS and writes one JSON line per message.
+imu/data, imu/mag and imu/temperature with sensor-data QoS and writes one JSON line per message.
 
 usage: cyclone_sub.py OUT.jsonl SECONDS [NAMESPACE]
 It prints 'ready' once its readers exist and exits after SECONDS."""
@@ -13,7 +13,7 @@ from cyclonedds.domain import DomainParticipant
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
-from ros_types import Imu, MagneticField
+from ros_types import Imu, MagneticField, Temperature
 
 
 def vec(v):
@@ -30,6 +30,8 @@ def as_dict(topic, m):
                  angular_velocity_covariance=list(m.angular_velocity_covariance),
                  linear_acceleration=vec(m.linear_acceleration),
                  linear_acceleration_covariance=list(m.linear_acceleration_covariance))
+    elif isinstance(m, Temperature):
+        d.update(temperature=m.temperature, variance=m.variance)
     else:
         d.update(magnetic_field=vec(m.magnetic_field), magnetic_field_covariance=list(m.magnetic_field_covariance))
     return d
@@ -42,7 +44,8 @@ def main():
     dp = DomainParticipant(0)
     qos = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1000))
     readers = []
-    for name, ty in (("imu/data_raw", Imu), ("imu/data", Imu), ("imu/mag", MagneticField)):
+    for name, ty in (("imu/data_raw", Imu), ("imu/data", Imu), ("imu/mag", MagneticField),
+                     ("imu/temperature", Temperature)):
         readers.append((name, DataReader(dp, Topic(dp, prefix + name, ty), qos=qos)))
     print("ready", flush=True)
     end = time.monotonic() + seconds
@@ -52,7 +55,7 @@ def main():
             got = False
             for name, r in readers:
                 for m in r.take(N=500):
-                    if not isinstance(m, (Imu, MagneticField)):
+                    if not isinstance(m, (Imu, MagneticField, Temperature)):
                         continue  # disposal notices when the writer leaves
                     f.write(json.dumps(as_dict(name, m)) + "\n")
                     n += 1

@@ -60,5 +60,13 @@ class MagneticField(IdlStruct, typename="sensor_msgs::msg::dds_::MagneticField_"
 
 @dataclass
 @annotate.final
+class Temperature(IdlStruct, typename="sensor_msgs::msg::dds_::Temperature_"):
+    header: Header
+    temperature: float64
+    variance: float64
+
+
+@dataclass
+@annotate.final
 class Clock(IdlStruct, typename="rosgraph_msgs::msg::dds_::Clock_"):
     clock: Time
