@@ -21,6 +21,11 @@
     # (string): enhanced = what rmw_fastrtps clients speak (ROS 2's default RMW);
     # cyclone = what rmw_cyclonedds clients speak. Set it to the RMW of your clients.
     service_mapping: enhanced
+    # Broadcast the orientation on /tf (bool): fixed_frame -> frame_id, rotation only
+    # (zero translation), every 8th sample (102.4 Hz; tf2 interpolates). Not recorded.
+    publish_tf: false
+    # Parent frame of that transform (string), as imu_filter_madgwick's fixed_frame.
+    fixed_frame: odom
     # Orientation filter (string): complementary = the seed's filter (Skula, Fig. 9);
     # kalman = multiplicative EKF with gyro-bias states (work in progress, docs/fusion.md;
     # its parameters are the documented defaults of src/fusion/kalman.rs).

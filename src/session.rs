@@ -117,6 +117,7 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
         }
     }
     if let Some(r) = cfg.ros.as_mut() {
+        r.publish_tf = cfg.params.bool("publish_tf");
         r.service_mapping = if cfg.params.str("service_mapping") == "cyclone" {
             ros2_client::ServiceMapping::Cyclone
         } else {
@@ -144,7 +145,7 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
             .map_err(SessionError::Calibration)?;
     }
     let mut pipeline = Pipeline::new(pcfg);
-    let msg_cfg = MessageConfig {
+    let mut msg_cfg = MessageConfig {
         hardware_id: cfg.port.clone(),
         ..MessageConfig::from_params(&cfg.params)
     };
@@ -196,13 +197,32 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
 
     while !signals::stop_requested() {
         // Services: ~/reset at once; ~/calibrate_gyro once its standstill window is done.
-        // (Not recorded: replay of a session with service calls is not byte-exact.)
+        // Parameter services: a remote set changes the message parameters (RUNTIME).
+        // (Neither is recorded: replay of such a session is not byte-exact.)
         if let Some(node) = &node {
+            let changed = node.serve_parameters(&mut cfg.params);
+            if !changed.is_empty() {
+                msg_cfg = MessageConfig {
+                    hardware_id: cfg.port.clone(),
+                    ..MessageConfig::from_params(&cfg.params)
+                };
+                for name in changed {
+                    let v = cfg
+                        .params
+                        .get(&name)
+                        .map(|v| v.to_string())
+                        .unwrap_or_default();
+                    let line = format!("parameter {name} set to {v}");
+                    log(&line);
+                    node.log(false, &line);
+                }
+            }
             for call in node.poll_services() {
                 match call.service {
                     crate::ros::node::Service::Reset => {
                         pipeline.reset_filter();
                         log("~/reset: filter restarted");
+                        node.log(false, "~/reset: filter restarted");
                         node.respond(call, true, "filter restarted".into());
                     }
                     crate::ros::node::Service::CalibrateGyro => {
@@ -225,6 +245,7 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
                     Err(e) => (false, e),
                 };
                 log(&format!("~/calibrate_gyro: {msg}"));
+                node.log(!ok, &format!("~/calibrate_gyro: {msg}"));
                 for call in calibrate_calls.drain(..) {
                     node.respond(call, ok, msg.clone());
                 }
@@ -237,6 +258,9 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
             let r = link.report(t, &pipeline.stats().decoder, cfg.baud, &cfg.port);
             if r.state != last_link_state && r.state != LinkState::Ok {
                 log(&r.message);
+                if let Some(node) = &node {
+                    node.log(true, &r.message);
+                }
             }
             last_link_state = r.state;
             let stamp = if use_sim_time {
@@ -250,6 +274,7 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
                 mag: None,
                 diagnostics: Some(link_message(&r, &cfg.port, stamp)),
                 temperature: None,
+                tf: None,
             };
             if let Some(node) = &node {
                 node.publish_diagnostics(&m);

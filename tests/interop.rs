@@ -295,3 +295,188 @@ fn trigger_services_answer_a_cyclone_client() {
     eprintln!("{stdout}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The parameter services answer a real client: a Cyclone DDS (Python) client speaking
+/// rmw_cyclonedds's mapping lists, gets, describes (description and range) and sets
+/// parameters on `trifuse demo`; bad values are refused with their reason, a good one
+/// changes the published frame_id, and the change is logged on /rosout.
+#[test]
+#[ignore = "needs the interop venv and unshare: scripts/test.sh runs it"]
+fn parameter_services_answer_a_cyclone_client() {
+    use serde_yaml::Value as Y;
+    if !common::enter_private_netns("parameter_services_answer_a_cyclone_client") {
+        return;
+    }
+    let dir = common::tmp_dir("params");
+    let params = dir.join("params.yaml");
+    let yaml = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/trifuse.yaml"),
+    )
+    .unwrap()
+    .replace("service_mapping: enhanced", "service_mapping: cyclone");
+    std::fs::write(&params, yaml).unwrap();
+    let mut demo = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args([
+            "demo",
+            "--scenario",
+            "standstill",
+            "--duration",
+            "25",
+            "--params-file",
+        ])
+        .arg(&params)
+        .arg("--record")
+        .arg(dir.join("demo.mcap"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start trifuse demo");
+    let out = Command::new(common::python())
+        .arg(common::peers_dir().join("param_client.py"))
+        .arg("/trifuse")
+        .current_dir(common::peers_dir())
+        .output()
+        .expect("run param_client.py");
+    let _ = demo.kill();
+    let demo_err = demo
+        .wait_with_output()
+        .map(|o| o.stderr)
+        .unwrap_or_default();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "client failed: {stdout}{}\ndemo: {}",
+        String::from_utf8_lossy(&out.stderr),
+        String::from_utf8_lossy(&demo_err)
+    );
+    eprintln!("{stdout}");
+    // JSON is YAML.
+    let r: Y = serde_yaml::from_str(&stdout).expect("client output");
+    let listed: Vec<&str> = r["list"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .filter_map(Y::as_str)
+        .collect();
+    for s in trifuse::params::specs() {
+        assert!(listed.contains(&s.name), "{} not listed", s.name);
+    }
+    let get = &r["get"];
+    assert_eq!(get["frame_id"][0].as_u64(), Some(4));
+    assert_eq!(get["frame_id"][1].as_str(), Some("imu_link"));
+    assert_eq!(get["gyro_range_dps"][1].as_i64(), Some(300));
+    assert_eq!(get["mounting_rpy_deg"][0].as_u64(), Some(8));
+    assert_eq!(get["no_such_parameter"][0].as_u64(), Some(0));
+    let d = &r["describe"];
+    assert!(d[0]["description"].as_str().unwrap().contains("standstill"));
+    assert_eq!(d[0]["float_range"][0][0].as_f64(), Some(0.1));
+    assert_eq!(d[0]["float_range"][0][1].as_f64(), Some(3600.0));
+    assert_eq!(d[0]["read_only"].as_bool(), Some(true));
+    assert_eq!(d[1]["read_only"].as_bool(), Some(false));
+    let set = r["set"].as_sequence().unwrap();
+    let ok = |i: usize| set[i][0].as_bool().unwrap();
+    let reason = |i: usize| set[i][1].as_str().unwrap().to_string();
+    assert!(ok(0), "frame_id refused: {}", reason(0));
+    assert!(
+        !ok(1) && reason(1).contains("orientation_stddev"),
+        "{}",
+        reason(1)
+    );
+    assert!(!ok(2) && reason(2).contains("read-only"), "{}", reason(2));
+    assert!(
+        !ok(3) && reason(3).contains("unknown parameter"),
+        "{}",
+        reason(3)
+    );
+    assert!(ok(4), "integer array refused: {}", reason(4));
+    assert_eq!(r["get_after"].as_str(), Some("base_imu"));
+    let frames: Vec<&str> = r["frame_ids_seen"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .filter_map(Y::as_str)
+        .collect();
+    assert!(
+        frames.contains(&"base_imu"),
+        "published frame_ids {frames:?}"
+    );
+    let logs: Vec<&str> = r["rosout"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .filter_map(Y::as_str)
+        .collect();
+    assert!(
+        logs.iter().any(|l| l.contains("parameter frame_id set to")),
+        "/rosout: {logs:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `publish_tf: true` with `world_frame: ned`: a Cyclone DDS peer gets `/tf`
+/// (fixed_frame -> frame_id) at 1/8 of the imu/data rate with the same rotation as
+/// imu/data, and the NED/FRD specific force at rest points along -z.
+#[test]
+#[ignore = "needs the interop venv and unshare: scripts/test.sh runs it"]
+fn tf_and_ned_frames_reach_a_cyclone_peer() {
+    use serde_yaml::Value as Y;
+    if !common::enter_private_netns("tf_and_ned_frames_reach_a_cyclone_peer") {
+        return;
+    }
+    let dir = common::tmp_dir("tf");
+    let params = dir.join("params.yaml");
+    let yaml = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/trifuse.yaml"),
+    )
+    .unwrap()
+    .replace("publish_tf: false", "publish_tf: true")
+    .replace("world_frame: enu", "world_frame: ned")
+    .replace("fixed_frame: odom", "fixed_frame: map");
+    std::fs::write(&params, yaml).unwrap();
+    let sub = common::start_peer("tf_sub.py", &["9".as_ref()]);
+    let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args([
+            "demo",
+            "--scenario",
+            "standstill",
+            "--duration",
+            "8",
+            "--params-file",
+        ])
+        .arg(&params)
+        .arg("--record")
+        .arg(dir.join("demo.mcap"))
+        .output()
+        .expect("run trifuse demo");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let peer = sub.wait_with_output().expect("tf_sub.py");
+    let stdout = String::from_utf8_lossy(&peer.stdout);
+    eprintln!("{stdout}");
+    let line = stdout.lines().last().expect("peer output");
+    let r: Y = serde_yaml::from_str(line).expect("json");
+    let (tf, data, matched) = (
+        r["tf"].as_u64().unwrap(),
+        r["imu_data"].as_u64().unwrap(),
+        r["matched"].as_u64().unwrap(),
+    );
+    assert!(tf > 400, "only {tf} transforms");
+    assert!(
+        (data / 8).abs_diff(tf) < data / 40 + 10,
+        "{tf} transforms for {data} imu/data"
+    );
+    assert!(matched * 10 >= tf * 9, "{matched} of {tf} matched imu/data");
+    assert_eq!(
+        r["max_diff"].as_f64(),
+        Some(0.0),
+        "tf rotation != imu/data orientation"
+    );
+    assert_eq!(r["parents"][0].as_str(), Some("map"));
+    assert_eq!(r["children"][0].as_str(), Some("imu_link"));
+    let az = r["mean_acc"][2].as_f64().unwrap();
+    assert!((az + 9.81).abs() < 0.1, "NED/FRD specific force z {az}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

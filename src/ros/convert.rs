@@ -16,7 +16,7 @@
 
 use super::msgs::{
     DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, MagneticField, Quaternion,
-    Temperature, Time, Vector3,
+    Temperature, TfMessage, Time, Transform, TransformStamped, Vector3,
 };
 use crate::board::adis16350::TEMP_C_PER_LSB;
 use crate::params::Params;
@@ -90,7 +90,13 @@ pub struct MessageConfig {
     /// diagnostic_msgs hardware_id: the serial port.
     pub hardware_id: String,
     pub frames: OutputFrames,
+    /// Parent frame of the `/tf` transform (`fixed_frame`); `None`: no TF (`publish_tf`).
+    pub tf_parent: Option<String>,
 }
+
+/// `/tf` is sent with every 8th orientation (102.4 Hz): tf2 interpolates, and 819 Hz
+/// would flood every listener's buffer.
+pub const TF_DECIMATION: u64 = 8;
 
 impl MessageConfig {
     pub fn from_params(p: &Params) -> Self {
@@ -101,6 +107,9 @@ impl MessageConfig {
             magnetic_field_stddev: p.double("magnetic_field_stddev"),
             orientation_stddev: p.double("orientation_stddev"),
             hardware_id: String::new(),
+            tf_parent: p
+                .bool("publish_tf")
+                .then(|| p.str("fixed_frame").to_string()),
             frames: {
                 let rpy = p.doubles("mounting_rpy_deg");
                 let rad = |i: usize| rpy.get(i).copied().unwrap_or(0.0).to_radians();
@@ -123,6 +132,8 @@ pub struct Messages {
     pub mag: Option<MagneticField>,
     pub diagnostics: Option<DiagnosticArray>,
     pub temperature: Option<Temperature>,
+    /// World -> body transform for `/tf` (`publish_tf`), every [`TF_DECIMATION`] samples.
+    pub tf: Option<TfMessage>,
 }
 
 /// Variance reported with `imu/temperature`: the reading's quantisation, LSB^2 / 12
@@ -150,6 +161,22 @@ pub fn messages(o: &Output, c: &MessageConfig) -> Messages {
         angular_velocity_covariance: diag(c.angular_velocity_stddev),
         linear_acceleration: c.frames.vector(&o.imu.acc_m_s2),
         linear_acceleration_covariance: diag(c.linear_acceleration_stddev),
+    };
+    let tf = match (&c.tf_parent, o.orientation) {
+        (Some(parent), Some(q)) if o.seq.is_multiple_of(TF_DECIMATION) => Some(TfMessage {
+            transforms: vec![TransformStamped {
+                header: Header {
+                    stamp: header.stamp,
+                    frame_id: parent.clone(),
+                },
+                child_frame_id: c.frame_id.clone(),
+                transform: Transform {
+                    translation: Vector3::default(),
+                    rotation: c.frames.orientation(&q),
+                },
+            }],
+        }),
+        _ => None,
     };
     let imu = o.orientation.map(|q| Imu {
         orientation: c.frames.orientation(&q),
@@ -183,6 +210,7 @@ pub fn messages(o: &Output, c: &MessageConfig) -> Messages {
         mag,
         diagnostics,
         temperature,
+        tf,
     }
 }
 

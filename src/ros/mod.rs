@@ -4,3 +4,4 @@ pub mod cdr;
 pub mod convert;
 pub mod msgs;
 pub mod node;
+pub mod param_services;

@@ -123,6 +123,25 @@ pub struct Temperature {
     pub variance: f64,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct Transform {
+    pub translation: Vector3,
+    pub rotation: Quaternion,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct TransformStamped {
+    pub header: Header,
+    pub child_frame_id: String,
+    pub transform: Transform,
+}
+
+/// tf2_msgs/TFMessage (the `/tf` topic).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct TfMessage {
+    pub transforms: Vec<TransformStamped>,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct QuaternionStamped {
     pub header: Header,
@@ -184,6 +203,7 @@ impl ros2_client::Message for DiagnosticArray {}
 impl ros2_client::Message for Imu {}
 impl ros2_client::Message for MagneticField {}
 impl ros2_client::Message for Temperature {}
+impl ros2_client::Message for TfMessage {}
 impl ros2_client::Message for QuaternionStamped {}
 impl ros2_client::Message for SerialChunk {}
 
@@ -247,6 +267,28 @@ impl RosType for Temperature {
     const NAME: (&'static str, &'static str) = ("sensor_msgs", "Temperature");
     fn schema() -> String {
         schema(msg_text!("sensor_msgs", "Temperature"), &[HEADER, TIME])
+    }
+}
+impl RosType for TfMessage {
+    const NAME: (&'static str, &'static str) = ("tf2_msgs", "TFMessage");
+    fn schema() -> String {
+        schema(
+            msg_text!("tf2_msgs", "TFMessage"),
+            &[
+                (
+                    "geometry_msgs/TransformStamped",
+                    msg_text!("geometry_msgs", "TransformStamped"),
+                ),
+                HEADER,
+                TIME,
+                (
+                    "geometry_msgs/Transform",
+                    msg_text!("geometry_msgs", "Transform"),
+                ),
+                VEC3,
+                QUAT,
+            ],
+        )
     }
 }
 impl RosType for QuaternionStamped {

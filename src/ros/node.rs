@@ -3,8 +3,8 @@
 
 use super::convert::Messages;
 use super::msgs::{
-    Clock, DiagnosticArray, Imu, MagneticField, RosType, Temperature, Time, TriggerRequest,
-    TriggerResponse,
+    Clock, DiagnosticArray, Imu, MagneticField, RosType, Temperature, TfMessage, Time,
+    TriggerRequest, TriggerResponse,
 };
 use ros2_client::{
     qos::{Durability, History},
@@ -42,6 +42,8 @@ pub struct RosConfig {
     /// rmw_cyclonedds speaks. One per node: the two share topic names and a server of
     /// one mapping would misread the other's requests.
     pub service_mapping: ServiceMapping,
+    /// Create the `/tf` publisher (`publish_tf`).
+    pub publish_tf: bool,
 }
 
 /// The node's std_srvs/Trigger services.
@@ -51,6 +53,18 @@ pub enum Service {
     CalibrateGyro,
     /// `~/reset`: restart the orientation filter.
     Reset,
+}
+
+use super::param_services as ps;
+
+/// The rcl_interfaces parameter services of the node.
+struct ParamServers {
+    list: Server<ps::ListParametersRequest, ps::ListParametersResponse>,
+    get: Server<ps::GetParametersRequest, ps::GetParametersResponse>,
+    get_types: Server<ps::GetParameterTypesRequest, ps::GetParameterTypesResponse>,
+    set: Server<ps::SetParametersRequest, ps::SetParametersResponse>,
+    set_atomically: Server<ps::SetParametersAtomicallyRequest, ps::SetParametersAtomicallyResponse>,
+    describe: Server<ps::DescribeParametersRequest, ps::DescribeParametersResponse>,
 }
 
 /// A request to answer with [`RosNode::respond`].
@@ -91,6 +105,7 @@ impl RosConfig {
             use_sim_time: false,
             remaps: Vec::new(),
             service_mapping: ServiceMapping::Enhanced,
+            publish_tf: false,
         })
     }
 }
@@ -110,8 +125,10 @@ pub struct RosNode {
     mag: Publisher<MagneticField>,
     temperature: Publisher<Temperature>,
     diagnostics: Publisher<DiagnosticArray>,
+    tf: Option<Publisher<TfMessage>>,
     calibrate_gyro: Server<TriggerRequest, TriggerResponse>,
     reset: Server<TriggerRequest, TriggerResponse>,
+    params: ParamServers,
     clock: Option<ros2_client::Subscription<Clock>>,
     _node: Node,
     _context: Context,
@@ -188,9 +205,20 @@ impl RosNode {
         let node_path = format!("{}/{}", cfg.namespace.trim_end_matches('/'), cfg.node_name);
         // rmw_qos_profile_services_default: reliable, volatile, keep last 10.
         let service_qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
-        let mut server = |leaf: &str| -> Result<Server<TriggerRequest, TriggerResponse>, RosError> {
+        fn server<Req, Resp>(
+            node: &mut Node,
+            cfg: &RosConfig,
+            node_path: &str,
+            leaf: &str,
+            (pkg, ty): (&str, &str),
+            qos: &QosProfile,
+        ) -> Result<Server<Req, Resp>, RosError>
+        where
+            Req: ros2_client::Message + Clone + 'static,
+            Resp: ros2_client::Message + 'static,
+        {
             let full = format!("{node_path}/{leaf}");
-            let name = Name::new(&node_path, leaf).map_err(|e| RosError::Name {
+            let name = Name::new(node_path, leaf).map_err(|e| RosError::Name {
                 name: full.clone(),
                 reason: format!("{e:?}"),
             })?;
@@ -199,17 +227,90 @@ impl RosNode {
                 node.create_server(
                     cfg.service_mapping,
                     &name,
-                    &ServiceTypeName::new("std_srvs", "Trigger"),
-                    service_qos.clone(),
-                    service_qos.clone(),
+                    &ServiceTypeName::new(pkg, ty),
+                    qos.clone(),
+                    qos.clone(),
                 ),
             )
+        }
+        let trigger = ("std_srvs", "Trigger");
+        let q = &service_qos;
+        let calibrate_gyro = server(&mut node, cfg, &node_path, "calibrate_gyro", trigger, q)?;
+        let reset = server(&mut node, cfg, &node_path, "reset", trigger, q)?;
+        let rcl = |t| ("rcl_interfaces", t);
+        let params = ParamServers {
+            list: server(
+                &mut node,
+                cfg,
+                &node_path,
+                "list_parameters",
+                rcl("ListParameters"),
+                q,
+            )?,
+            get: server(
+                &mut node,
+                cfg,
+                &node_path,
+                "get_parameters",
+                rcl("GetParameters"),
+                q,
+            )?,
+            get_types: server(
+                &mut node,
+                cfg,
+                &node_path,
+                "get_parameter_types",
+                rcl("GetParameterTypes"),
+                q,
+            )?,
+            set: server(
+                &mut node,
+                cfg,
+                &node_path,
+                "set_parameters",
+                rcl("SetParameters"),
+                q,
+            )?,
+            set_atomically: server(
+                &mut node,
+                cfg,
+                &node_path,
+                "set_parameters_atomically",
+                rcl("SetParametersAtomically"),
+                q,
+            )?,
+            describe: server(
+                &mut node,
+                cfg,
+                &node_path,
+                "describe_parameters",
+                rcl("DescribeParameters"),
+                q,
+            )?,
         };
-        let calibrate_gyro = server("calibrate_gyro")?;
-        let reset = server("reset")?;
+        // /tf: global, reliable, keep last 100 (tf2_ros's TransformBroadcaster).
+        let tf = if cfg.publish_tf {
+            let qos = QosProfile::publisher_default().history(History::KeepLast { depth: 100 });
+            let t = create(
+                "/tf",
+                node.create_topic(
+                    &Name::new("/", "tf").map_err(|e| RosError::Name {
+                        name: "/tf".into(),
+                        reason: format!("{e:?}"),
+                    })?,
+                    MessageTypeName::new(TfMessage::NAME.0, TfMessage::NAME.1),
+                    &qos,
+                ),
+            )?;
+            Some(create("/tf publisher", node.create_publisher(&t, None))?)
+        } else {
+            None
+        };
         Ok(RosNode {
+            tf,
             calibrate_gyro,
             reset,
+            params,
             imu_raw: create(
                 "imu/data_raw publisher",
                 node.create_publisher(&t_raw, None),
@@ -262,6 +363,57 @@ impl RosNode {
         calls
     }
 
+    /// Logs to `/rosout` (rcl_interfaces/Log, as rclcpp's loggers do). `warn` selects
+    /// WARN over INFO.
+    pub fn log(&self, warn: bool, msg: &str) {
+        use ros2_client::rosout::RosoutRaw;
+        let level = if warn {
+            ros2_client::ros2::LogLevel::Warn
+        } else {
+            ros2_client::ros2::LogLevel::Info
+        };
+        self._node.rosout_raw(
+            ros2_client::builtin_interfaces::Time::now(),
+            level,
+            self._node.base_name(),
+            msg,
+            file!(),
+            "trifuse::session",
+            line!(),
+        );
+    }
+
+    /// Answers the parameter services from `params` (remote sets are validated and
+    /// applied there). Returns the names that changed.
+    pub fn serve_parameters(&self, params: &mut crate::params::Params) -> Vec<String> {
+        let s = &self.params;
+        let mut changed = Vec::new();
+        // A failed send means the client left; nothing to do about it.
+        while let Ok(Some((id, r))) = s.list.receive_request() {
+            let _ = s.list.send_response(id, ps::list(&r));
+        }
+        while let Ok(Some((id, r))) = s.get.receive_request() {
+            let _ = s.get.send_response(id, ps::get(params, &r));
+        }
+        while let Ok(Some((id, r))) = s.get_types.receive_request() {
+            let _ = s.get_types.send_response(id, ps::get_types(params, &r));
+        }
+        while let Ok(Some((id, r))) = s.describe.receive_request() {
+            let _ = s.describe.send_response(id, ps::describe_many(&r));
+        }
+        while let Ok(Some((id, r))) = s.set.receive_request() {
+            let (resp, c) = ps::set(params, &r);
+            changed.extend(c);
+            let _ = s.set.send_response(id, resp);
+        }
+        while let Ok(Some((id, r))) = s.set_atomically.receive_request() {
+            let (resp, c) = ps::set_atomically(params, &r);
+            changed.extend(c);
+            let _ = s.set_atomically.send_response(id, resp);
+        }
+        changed
+    }
+
     /// Answers a request; a failed send is reported as false (the client may be gone).
     pub fn respond(&self, call: ServiceCall, success: bool, message: String) -> bool {
         let server = match call.service {
@@ -302,6 +454,9 @@ impl RosNode {
         }
         if let Some(t) = &m.temperature {
             failures += usize::from(self.temperature.publish(t.clone()).is_err());
+        }
+        if let (Some(p), Some(t)) = (&self.tf, &m.tf) {
+            failures += usize::from(p.publish(t.clone()).is_err());
         }
         if let Some(d) = &m.diagnostics {
             failures += usize::from(self.diagnostics.publish(d.clone()).is_err());
