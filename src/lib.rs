@@ -11,6 +11,7 @@ pub mod calibrate;
 pub mod clock;
 pub mod diagnostics;
 pub mod eval;
+pub mod filter_mode;
 pub mod fusion;
 pub mod link;
 pub mod metrics;

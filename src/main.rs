@@ -29,6 +29,13 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
+    /// Filter node for another driver: subscribe imu/data_raw and imu/mag, publish imu/data
+    /// (a drop-in for imu_filter_madgwick; `filter` parameter selects the filter).
+    Filter {
+        /// ROS 2 parameter file.
+        #[arg(long)]
+        params_file: Option<PathBuf>,
+    },
     /// Read a board on a serial port, publish ROS 2 topics, optionally record a bag.
     Run {
         /// Serial device, e.g. /dev/ttyUSB0 (or a pseudo-terminal from `trifuse sim --pty`).
@@ -259,6 +266,26 @@ fn cmd_run(
     eprintln!(
         "trifuse: {} frames, {} lost, {} CRC errors, {} bytes skipped, {} reconnects",
         d.frames_ok, d.lost_frames, d.crc_errors, d.skipped_bytes, s.reconnects
+    );
+    Ok(())
+}
+
+fn cmd_filter(params_file: Option<PathBuf>) -> Result<()> {
+    let params = load_params(params_file.as_ref())?;
+    let ros = ros_config()?;
+    trifuse::signals::install();
+    eprintln!(
+        "trifuse: filter node: {} + {} -> {} ({} filter), domain {}",
+        ros.topic_name("imu/data_raw"),
+        ros.topic_name("imu/mag"),
+        ros.topic_name("imu/data"),
+        params.str("filter"),
+        ros.domain_id
+    );
+    let s = trifuse::filter_mode::run(&params, &ros).context("filter node")?;
+    eprintln!(
+        "trifuse: filter: {} imu/data_raw and {} imu/mag in, {} imu/data out, {} restarts, {} dropped",
+        s.imu_in, s.mag_in, s.published, s.restarts, s.dropped
     );
     Ok(())
 }
@@ -706,6 +733,7 @@ fn main() {
             record,
             no_publish,
         } => cmd_run(port, baud, params_file, record, no_publish),
+        Cmd::Filter { params_file } => cmd_filter(params_file),
         Cmd::Sim {
             scenario,
             duration,

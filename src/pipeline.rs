@@ -71,6 +71,21 @@ pub enum FilterKind {
     Kalman,
 }
 
+/// The filter `cfg.filter` names, with its parameters (also `trifuse filter`'s).
+pub fn build_filter(cfg: &PipelineConfig) -> crate::fusion::Fusion {
+    match cfg.filter {
+        FilterKind::Complementary => {
+            crate::fusion::Fusion::Complementary(Complementary::new(cfg.complementary))
+        }
+        FilterKind::Kalman => crate::fusion::Fusion::Kalman(Box::new(crate::fusion::Kalman::new(
+            crate::fusion::KalmanParams {
+                declination_rad: cfg.complementary.declination_rad,
+                ..Default::default()
+            },
+        ))),
+    }
+}
+
 /// Where the pipeline is in its start-up.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Phase {
@@ -195,17 +210,7 @@ impl Pipeline {
             clock: ClockMapper::new(cfg.timestamp_source, 500.0),
             offset_est,
             gyro_offset,
-            filter: match cfg.filter {
-                FilterKind::Complementary => {
-                    crate::fusion::Fusion::Complementary(Complementary::new(cfg.complementary))
-                }
-                FilterKind::Kalman => crate::fusion::Fusion::Kalman(Box::new(
-                    crate::fusion::Kalman::new(crate::fusion::KalmanParams {
-                        declination_rad: cfg.complementary.declination_rad,
-                        ..Default::default()
-                    }),
-                )),
-            },
+            filter: build_filter(&cfg),
             last_mag_counter: None,
             last_mag_device_s: 0.0,
             init_acc: Vector3::zeros(),

@@ -480,3 +480,127 @@ fn tf_and_ned_frames_reach_a_cyclone_peer() {
     assert!((az + 9.81).abs() < 0.1, "NED/FRD specific force z {az}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `trifuse filter` as a drop-in for imu_filter_madgwick: a Cyclone DDS peer plays
+/// another driver (imu/data_raw 200 Hz, imu/mag 50 Hz, tilted and turning) under
+/// `/other`; trifuse (namespace from `--ros-args -r __ns:=/other`) answers on
+/// imu/data with the true orientation and the other fields unchanged.
+#[test]
+#[ignore = "needs the interop venv and unshare: scripts/test.sh runs it"]
+fn filter_mode_serves_another_driver() {
+    use serde_yaml::Value as Y;
+    if !common::enter_private_netns("filter_mode_serves_another_driver") {
+        return;
+    }
+    let mut filter = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args(["filter", "--ros-args", "-r", "__ns:=/other"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start trifuse filter");
+    let out = Command::new(common::python())
+        .arg(common::peers_dir().join("imu_pub.py"))
+        .args(["/other", "8"])
+        .current_dir(common::peers_dir())
+        .output()
+        .expect("run imu_pub.py");
+    // SAFETY: kill(2) of our own child: SIGINT ends the filter node cleanly.
+    unsafe { libc::kill(filter.id() as i32, libc::SIGINT) };
+    let f = filter.wait_with_output().expect("trifuse filter");
+    let ferr = String::from_utf8_lossy(&f.stderr);
+    assert!(f.status.success(), "filter node failed: {ferr}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "peer failed: {stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprintln!("{stdout}{ferr}");
+    let r: Y = serde_yaml::from_str(stdout.trim()).expect("json");
+    let (sent, got) = (r["sent"].as_u64().unwrap(), r["received"].as_u64().unwrap());
+    // Discovery takes the first few hundred ms; after that nothing should be lost.
+    assert!(
+        got * 10 >= sent * 8,
+        "{got} imu/data for {sent} imu/data_raw"
+    );
+    assert!(r["scored"].as_u64().unwrap() > 800);
+    let worst = r["max_error_deg"].as_f64().unwrap();
+    assert!(worst < 1.0, "orientation error up to {worst} deg");
+    assert_eq!(r["same_fields"].as_bool(), Some(true));
+    assert!(ferr.contains("imu/data out"), "{ferr}");
+}
+
+/// Two boards on one host under two namespaces (`-r __ns:=/left`, `/right`), at the same
+/// time: a Cyclone DDS subscriber per namespace receives only its own node's messages
+/// (every one equals a message of that node's bag, field for field), and enough of them.
+#[test]
+#[ignore = "needs the interop venv and unshare: scripts/test.sh runs it"]
+fn two_nodes_in_two_namespaces_do_not_collide() {
+    if !common::enter_private_netns("two_nodes_in_two_namespaces_do_not_collide") {
+        return;
+    }
+    let dir = common::tmp_dir("two_ns");
+    let mut subs = Vec::new();
+    for ns in ["left", "right"] {
+        let out = dir.join(format!("{ns}.jsonl"));
+        subs.push((
+            ns,
+            out.clone(),
+            common::start_peer(
+                "cyclone_sub.py",
+                &[out.as_os_str(), "12".as_ref(), format!("/{ns}").as_ref()],
+            ),
+        ));
+    }
+    let demos: Vec<_> = [("left", "seed_tilt", "1"), ("right", "fast_rotation", "2")]
+        .iter()
+        .map(|(ns, scenario, seed)| {
+            let child = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+                .args([
+                    "demo",
+                    "--duration",
+                    "6",
+                    "--scenario",
+                    scenario,
+                    "--seed",
+                    seed,
+                ])
+                .arg("--record")
+                .arg(dir.join(format!("{ns}.mcap")))
+                .args(["--ros-args", "-r", &format!("__ns:=/{ns}")])
+                .stdout(std::process::Stdio::piped())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .expect("start trifuse demo");
+            (*ns, child)
+        })
+        .collect();
+    for (ns, d) in demos {
+        let o = d.wait_with_output().unwrap();
+        assert!(
+            o.status.success(),
+            "{ns}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    for (ns, out, sub) in subs {
+        assert!(
+            sub.wait_with_output().unwrap().status.success(),
+            "{ns} subscriber"
+        );
+        let check = Command::new(common::python())
+            .arg(common::peers_dir().join("check_bag.py"))
+            .arg(dir.join(format!("{ns}.mcap")))
+            .arg(&out)
+            .args(["--frames", "4915"])
+            .output()
+            .expect("run check_bag.py");
+        assert!(
+            check.status.success(),
+            "{ns}: {}{}",
+            String::from_utf8_lossy(&check.stdout),
+            String::from_utf8_lossy(&check.stderr)
+        );
+        eprintln!("{ns}: {}", String::from_utf8_lossy(&check.stdout));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -2,6 +2,7 @@
 
 pub mod cdr;
 pub mod convert;
+pub mod filter_stage;
 pub mod msgs;
 pub mod node;
 pub mod param_services;

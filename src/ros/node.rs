@@ -141,53 +141,65 @@ fn create<T>(what: &str, r: Result<T, impl std::fmt::Debug>) -> Result<T, RosErr
     })
 }
 
+/// The DDS participant, context and node for `cfg` (domain, localhost-only, name);
+/// ros2-client's own parameter services are off (ours answer, `param_services`).
+pub fn open_node(cfg: &RosConfig) -> Result<(Context, Node), RosError> {
+    let participant = {
+        let mut b = rustdds::DomainParticipantBuilder::new(cfg.domain_id);
+        if cfg.localhost_only {
+            b = b.with_only_networks([Ipv4Addr::LOCALHOST]);
+        }
+        b.build().map_err(|e| RosError::Participant {
+            domain: cfg.domain_id,
+            reason: format!("{e:?}"),
+        })?
+    };
+    let context = create("context", Context::from_domain_participant(participant))?;
+    let node_name = NodeName::new(&cfg.namespace, &cfg.node_name).map_err(|e| RosError::Name {
+        name: cfg.node_name.clone(),
+        reason: format!("{e:?}"),
+    })?;
+    let node = create(
+        "node",
+        context.new_node(
+            node_name,
+            NodeOptions::new()
+                .enable_rosout(true)
+                .start_parameter_services(false),
+        ),
+    )?;
+    Ok((context, node))
+}
+
+/// A topic of the node's (relative `base`, remaps applied) with sensor-data QoS.
+pub fn sensor_topic(
+    node: &mut Node,
+    cfg: &RosConfig,
+    base: &str,
+    (pkg, ty): (&str, &str),
+) -> Result<rustdds::Topic, RosError> {
+    let full = cfg.topic_name(base);
+    let (parent, leaf) = full.rsplit_once('/').unwrap_or(("", &full));
+    let name = Name::new(if parent.is_empty() { "/" } else { parent }, leaf).map_err(|e| {
+        RosError::Name {
+            name: full.clone(),
+            reason: format!("{e:?}"),
+        }
+    })?;
+    create(
+        &full,
+        node.create_topic(&name, MessageTypeName::new(pkg, ty), &sensor_data_qos()),
+    )
+}
+
 impl RosNode {
     pub fn new(cfg: &RosConfig) -> Result<Self, RosError> {
-        let participant = {
-            let mut b = rustdds::DomainParticipantBuilder::new(cfg.domain_id);
-            if cfg.localhost_only {
-                b = b.with_only_networks([Ipv4Addr::LOCALHOST]);
-            }
-            b.build().map_err(|e| RosError::Participant {
-                domain: cfg.domain_id,
-                reason: format!("{e:?}"),
-            })?
-        };
-        let context = create("context", Context::from_domain_participant(participant))?;
-        let node_name =
-            NodeName::new(&cfg.namespace, &cfg.node_name).map_err(|e| RosError::Name {
-                name: cfg.node_name.clone(),
-                reason: format!("{e:?}"),
-            })?;
-        let mut node = create(
-            "node",
-            context.new_node(
-                node_name,
-                NodeOptions::new()
-                    .enable_rosout(true)
-                    .start_parameter_services(false),
-            ),
-        )?;
-        let qos = sensor_data_qos();
-        let topic = |base: &str, (pkg, ty): (&str, &str)| -> Result<rustdds::Topic, RosError> {
-            let full = cfg.topic_name(base);
-            let (parent, leaf) = full.rsplit_once('/').unwrap_or(("", &full));
-            let name =
-                Name::new(if parent.is_empty() { "/" } else { parent }, leaf).map_err(|e| {
-                    RosError::Name {
-                        name: full.clone(),
-                        reason: format!("{e:?}"),
-                    }
-                })?;
-            create(
-                &full,
-                node.create_topic(&name, MessageTypeName::new(pkg, ty), &qos),
-            )
-        };
-        let t_raw = topic("imu/data_raw", Imu::NAME)?;
-        let t_imu = topic("imu/data", Imu::NAME)?;
-        let t_mag = topic("imu/mag", MagneticField::NAME)?;
-        let t_temp = topic("imu/temperature", Temperature::NAME)?;
+        let (context, mut node) = open_node(cfg)?;
+        let topic = |node: &mut Node, base: &str, t: (&str, &str)| sensor_topic(node, cfg, base, t);
+        let t_raw = topic(&mut node, "imu/data_raw", Imu::NAME)?;
+        let t_imu = topic(&mut node, "imu/data", Imu::NAME)?;
+        let t_mag = topic(&mut node, "imu/mag", MagneticField::NAME)?;
+        let t_temp = topic(&mut node, "imu/temperature", Temperature::NAME)?;
         // /diagnostics: global, reliable, keep last 10 (as diagnostic_updater publishes it).
         let diag_qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
         let t_diag = create(
