@@ -492,7 +492,7 @@ fn filter_mode_serves_another_driver() {
     if !common::enter_private_netns("filter_mode_serves_another_driver") {
         return;
     }
-    let mut filter = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+    let filter = Command::new(env!("CARGO_BIN_EXE_trifuse"))
         .args(["filter", "--ros-args", "-r", "__ns:=/other"])
         .stderr(std::process::Stdio::piped())
         .spawn()
