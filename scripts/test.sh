@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs every test of trifuse. On a fresh machine it first installs what the tests need:
-# Debian packages (util-linux for unshare, iproute2 for the private network namespace)
+# Debian packages (util-linux for unshare, iproute2 for the private network namespace,
+# the AVR toolchain and simavr, Fast DDS for the C++ peer)
 # and a Python venv with the interop peers (tests/peers/requirements.txt).
 # Usage: scripts/test.sh        (CI: .ci/run calls this)
 set -euo pipefail
@@ -20,6 +21,9 @@ command -v avr-gcc >/dev/null || need+=(gcc-avr)
 command -v pkg-config >/dev/null || need+=(pkg-config)
 [ -f /usr/include/simavr/sim_avr.h ] || need+=(simavr libsimavr-dev)
 [ -f /usr/include/libelf.h ] || [ -f /usr/include/libelf/libelf.h ] || need+=(libelf-dev)
+# Fast DDS (eProsima, rmw_fastrtps's DDS) for the C++ interop peer, built by the test.
+command -v g++ >/dev/null || need+=(g++)
+[ -f /usr/include/fastdds/dds/domain/DomainParticipantFactory.hpp ] || need+=(libfastrtps-dev)
 if ((${#need[@]})); then
   log "installing ${need[*]}"
   if [ "$(id -u)" = 0 ]; then apt-get update -qq && apt-get install -y -qq "${need[@]}"

@@ -539,6 +539,20 @@ impl Params {
 
 #[cfg(test)]
 mod tests {
+
+    /// The README documents every parameter (a row of its parameter table).
+    #[test]
+    fn readme_documents_every_parameter() {
+        let readme = include_str!("../README.md");
+        for s in specs() {
+            assert!(
+                readme.contains(&format!("| `{}` |", s.name)),
+                "README.md has no row for parameter {}",
+                s.name
+            );
+        }
+    }
+
     use super::*;
 
     fn load(text: &str) -> Result<Params, ParamError> {

@@ -604,3 +604,128 @@ fn two_nodes_in_two_namespaces_do_not_collide() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A Fast DDS (eProsima, C++, Debian's libfastrtps-dev) subscriber built by this test
+/// receives imu/data_raw, imu/data, imu/mag and imu/temperature from `trifuse demo`;
+/// every message it got equals the bag's, field for field (check_bag.py).
+#[test]
+#[ignore = "needs libfastrtps-dev, the interop venv and unshare: scripts/test.sh runs it"]
+fn fast_dds_peer_agrees_with_the_demo() {
+    use std::io::BufRead;
+    if !common::enter_private_netns("fast_dds_peer_agrees_with_the_demo") {
+        return;
+    }
+    let dir = common::tmp_dir("fastdds");
+    let exe = build_fast_dds_peer("fastdds_sub", &dir);
+    let peer_out = dir.join("peer.jsonl");
+    let mut sub = Command::new(&exe)
+        .arg(&peer_out)
+        .arg("14")
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("start the Fast DDS peer");
+    let mut lines = std::io::BufReader::new(sub.stdout.take().unwrap()).lines();
+    assert_eq!(lines.next().and_then(Result::ok).as_deref(), Some("ready"));
+    let bag = dir.join("demo.mcap");
+    let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args(["demo", "--duration", "6", "--record"])
+        .arg(&bag)
+        .output()
+        .expect("run trifuse demo");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(sub.wait().unwrap().success(), "Fast DDS peer failed");
+    let received = lines.next().and_then(Result::ok).unwrap_or_default();
+    let check = Command::new(common::python())
+        .arg(common::peers_dir().join("check_bag.py"))
+        .arg(&bag)
+        .arg(&peer_out)
+        .args(["--frames", "4915"])
+        .output()
+        .expect("run check_bag.py");
+    assert!(
+        check.status.success(),
+        "Fast DDS peer vs bag: {}{}",
+        String::from_utf8_lossy(&check.stdout),
+        String::from_utf8_lossy(&check.stderr)
+    );
+    eprintln!("{received}: {}", String::from_utf8_lossy(&check.stdout));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Builds a C++ Fast DDS peer from tests/peers/NAME.cpp into `dir`.
+fn build_fast_dds_peer(name: &str, dir: &std::path::Path) -> std::path::PathBuf {
+    let exe = dir.join(name);
+    let build = Command::new("g++")
+        .args(["-std=c++17", "-O1"])
+        .arg(common::peers_dir().join(format!("{name}.cpp")))
+        .args(["-lfastrtps", "-lfastcdr", "-o"])
+        .arg(&exe)
+        .output()
+        .expect("g++ (scripts/test.sh installs g++ and libfastrtps-dev)");
+    assert!(
+        build.status.success(),
+        "building the Fast DDS peer {name}: {}",
+        String::from_utf8_lossy(&build.stderr)
+    );
+    exe
+}
+
+/// The Trigger services with the default `service_mapping: enhanced` answer a Fast DDS
+/// (C++) client that speaks rmw_fastrtps's request/reply mapping.
+#[test]
+#[ignore = "needs libfastrtps-dev and unshare: scripts/test.sh runs it"]
+fn trigger_services_answer_a_fast_dds_client() {
+    if !common::enter_private_netns("trigger_services_answer_a_fast_dds_client") {
+        return;
+    }
+    let dir = common::tmp_dir("fastdds_srv");
+    let exe = build_fast_dds_peer("fastdds_trigger", &dir);
+    let mut demo = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args([
+            "demo",
+            "--scenario",
+            "standstill",
+            "--duration",
+            "20",
+            "--record",
+        ])
+        .arg(dir.join("demo.mcap"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start trifuse demo");
+    let out = Command::new(&exe)
+        .args(["/trifuse/reset", "10", "/trifuse/calibrate_gyro", "12"])
+        .output()
+        .expect("run the Fast DDS client");
+    let _ = demo.kill();
+    let demo_err = demo
+        .wait_with_output()
+        .map(|o| o.stderr)
+        .unwrap_or_default();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "Fast DDS client failed: {stdout}{}\ndemo: {}",
+        String::from_utf8_lossy(&out.stderr),
+        String::from_utf8_lossy(&demo_err)
+    );
+    eprintln!("{stdout}");
+    let lines: Vec<&str> = stdout.lines().collect();
+    assert_eq!(lines.len(), 2, "{stdout}");
+    assert!(
+        lines[0].contains("\"success\": true") && lines[0].contains("filter restarted"),
+        "{}",
+        lines[0]
+    );
+    assert!(
+        lines[1].contains("\"success\": true") && lines[1].contains("gyro offset ["),
+        "{}",
+        lines[1]
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
