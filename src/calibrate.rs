@@ -1,7 +1,9 @@
 //! `trifuse calibrate`: calibration from recorded bags (seed section 2), written to a
 //! calibration file the node reads (`calib::Calibration`).
 //! - gyro: the standstill offset, mean of the temperature-compensated rate over the bag;
-//! - temp: the temperature coefficients (seed eq. 1, 3), fitted over a ramp.
+//! - temp: the temperature coefficients (seed eq. 1, 3), fitted over a ramp;
+//! - mag: hard and soft iron, an ellipsoid fit over a recording turned through every
+//!   orientation (`calib::mag_fit`).
 
 use crate::bag_read::{BagReadError, BagReader};
 use crate::calib::temperature::{fit, TempFit};
@@ -21,10 +23,10 @@ pub enum CalibrateError {
 }
 
 /// One raw sample: (temperature degC, gyro rad/s, accel m/s^2), body frame.
-type RawSample = (f64, Vector3<f64>, Vector3<f64>);
+pub type RawSample = (f64, Vector3<f64>, Vector3<f64>);
 
-/// Raw samples of a bag.
-fn samples(bag: &Path, params: &Params) -> Result<Vec<RawSample>, CalibrateError> {
+/// Raw samples of a bag (every frame, before any calibration).
+pub fn samples(bag: &Path, params: &Params) -> Result<Vec<RawSample>, CalibrateError> {
     let reader = BagReader::open(bag)?;
     let msgs = reader.messages(false)?;
     let board = params.pipeline_config().board;
@@ -37,6 +39,36 @@ fn samples(bag: &Path, params: &Params) -> Result<Vec<RawSample>, CalibrateError
         }
     }
     Ok(out)
+}
+
+/// Hard- and soft-iron fit of a bag's magnetometer samples (uncalibrated, body frame).
+pub fn magnetometer(
+    bag: &Path,
+    params: &Params,
+) -> Result<crate::calib::mag_fit::MagFit, CalibrateError> {
+    use crate::wire::StatusFlags;
+    let reader = BagReader::open(bag)?;
+    let msgs = reader.messages(false)?;
+    let board = params.pipeline_config().board;
+    let mut d = Decoder::new();
+    let mut last = None;
+    let mut samples = Vec::new();
+    for c in serial_chunks(&reader, &msgs)? {
+        for f in d.push(&c.data) {
+            let fr = &f.frame;
+            if fr.status.has(StatusFlags::MAG_VALID) && last != Some(fr.mag_counter) {
+                last = Some(fr.mag_counter);
+                let m = board.mag(fr).mag_t;
+                if m.iter().all(|x| x.is_finite()) && m.norm() > 1e-6 {
+                    samples.push(m);
+                }
+            }
+        }
+    }
+    crate::calib::mag_fit::fit_ellipsoid(&samples).map_err(|reason| CalibrateError::Unusable {
+        file: bag.display().to_string(),
+        reason,
+    })
 }
 
 /// Standstill gyro offset of a bag.

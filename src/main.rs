@@ -139,6 +139,18 @@ enum Cmd {
         #[arg(required = true)]
         trials: Vec<PathBuf>,
     },
+    /// Overlapping Allan deviation of the gyro and accelerometer axes of a still
+    /// recording (bag, or a trial file in the BROAD format): random walk, bias
+    /// instability and the best averaging time for the gyro offset (seed section 2).
+    Allan {
+        /// Bag (.mcap or rosbag2 directory) or trial file (.csv / .csv.gz).
+        input: PathBuf,
+        /// Write allan_gyro.svg and allan_accel.svg (log-log plots) into this folder.
+        #[arg(long)]
+        plots: Option<PathBuf>,
+        #[arg(long)]
+        params_file: Option<PathBuf>,
+    },
     /// Calibration from recorded bags, written to a calibration file the node reads.
     Calibrate {
         #[command(subcommand)]
@@ -164,6 +176,15 @@ enum CalibrateCmd {
     },
     /// Temperature coefficients (seed eq. 1 and 3) from a still warm-up or cool-down.
     Temp {
+        bag: PathBuf,
+        #[arg(long, default_value = "trifuse_calibration.yaml")]
+        out: PathBuf,
+        #[arg(long)]
+        params_file: Option<PathBuf>,
+    },
+    /// Magnetometer hard and soft iron (ellipsoid fit) from a recording turned through
+    /// every orientation (try `trifuse demo --scenario iron_tumble`).
+    Mag {
         bag: PathBuf,
         #[arg(long, default_value = "trifuse_calibration.yaml")]
         out: PathBuf,
@@ -573,6 +594,114 @@ fn cmd_info(bag: PathBuf) -> Result<()> {
     Ok(())
 }
 
+fn cmd_allan(input: PathBuf, plots: Option<PathBuf>, params_file: Option<PathBuf>) -> Result<()> {
+    use trifuse::calib::allan::{allan_deviation, svg_loglog, AllanCurve};
+    let name = input.to_string_lossy();
+    let is_trial = name.ends_with(".csv") || name.ends_with(".csv.gz");
+    let (rate_hz, gyr, acc): (
+        f64,
+        Vec<nalgebra::Vector3<f64>>,
+        Vec<nalgebra::Vector3<f64>>,
+    ) = if is_trial {
+        let t = trifuse::trial::load(&input)
+            .with_context(|| format!("reading the trial {}", input.display()))?;
+        (
+            t.rate_hz,
+            t.samples.iter().map(|s| s.gyr_rad_s).collect(),
+            t.samples.iter().map(|s| s.acc_m_s2).collect(),
+        )
+    } else {
+        let params = load_params(params_file.as_ref())?;
+        let s = trifuse::calibrate::samples(&input, &params)
+            .with_context(|| format!("reading {}", input.display()))?;
+        (
+            trifuse::wire::NOMINAL_FRAME_RATE_HZ,
+            s.iter().map(|x| x.1).collect(),
+            s.iter().map(|x| x.2).collect(),
+        )
+    };
+    if gyr.len() < 100 {
+        bail!(
+            "{}: {} samples; the Allan deviation needs a still recording of some seconds at least",
+            input.display(),
+            gyr.len()
+        );
+    }
+    let tau0 = 1.0 / rate_hz;
+    let axis = |v: &[nalgebra::Vector3<f64>], i: usize| -> AllanCurve {
+        let x: Vec<f64> = v.iter().map(|s| s[i]).collect();
+        allan_deviation(&x, tau0, 10)
+    };
+    let g: Vec<AllanCurve> = (0..3).map(|i| axis(&gyr, i)).collect();
+    let a: Vec<AllanCurve> = (0..3).map(|i| axis(&acc, i)).collect();
+    println!(
+        "allan: {} samples at {rate_hz} Hz ({:.0} s) from {}",
+        gyr.len(),
+        gyr.len() as f64 * tau0,
+        input.display()
+    );
+    println!("| axis | random walk | bias instability | best averaging time |");
+    println!("|---|---|---|---|");
+    for (i, c) in g.iter().enumerate() {
+        if let Some(f) = c.figures() {
+            // rad/s*sqrt(s) -> deg/sqrt(h); rad/s -> deg/h.
+            println!(
+                "| gyro {} | {:.4} deg/sqrt(h) | {:.2} deg/h | {:.1} s |",
+                ["x", "y", "z"][i],
+                f.random_walk.to_degrees() * 60.0,
+                f.bias_instability.to_degrees() * 3600.0,
+                f.best_tau_s
+            );
+        }
+    }
+    for (i, c) in a.iter().enumerate() {
+        if let Some(f) = c.figures() {
+            // m/s^2*sqrt(s) -> m/s/sqrt(h); m/s^2 -> mg.
+            println!(
+                "| accel {} | {:.4} m/s/sqrt(h) | {:.3} mg | {:.1} s |",
+                ["x", "y", "z"][i],
+                f.random_walk * 60.0,
+                f.bias_instability / 9.80665e-3,
+                f.best_tau_s
+            );
+        }
+    }
+    if let Some(best) = g
+        .iter()
+        .filter_map(|c| c.figures())
+        .map(|f| f.best_tau_s)
+        .reduce(f64::max)
+    {
+        println!(
+            "allan: average the gyro offset for about {best:.0} s (gyro_offset_window_s); the recording sets the upper limit ({:.0} s)",
+            gyr.len() as f64 * tau0 / 2.0
+        );
+    }
+    if let Some(dir) = plots {
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        let deg: Vec<AllanCurve> = g
+            .iter()
+            .map(|c| AllanCurve {
+                points: c.points.iter().map(|(t, d)| (*t, d.to_degrees())).collect(),
+            })
+            .collect();
+        let title = format!("Allan deviation, gyro ({})", input.display());
+        let svg = svg_loglog(
+            &title,
+            "deg/s",
+            &[("x", &deg[0]), ("y", &deg[1]), ("z", &deg[2])],
+        );
+        let p = dir.join("allan_gyro.svg");
+        std::fs::write(&p, svg).with_context(|| format!("writing {}", p.display()))?;
+        let title = format!("Allan deviation, accelerometer ({})", input.display());
+        let svg = svg_loglog(&title, "m/s^2", &[("x", &a[0]), ("y", &a[1]), ("z", &a[2])]);
+        let p2 = dir.join("allan_accel.svg");
+        std::fs::write(&p2, svg).with_context(|| format!("writing {}", p2.display()))?;
+        println!("allan: wrote {} and {}", p.display(), p2.display());
+    }
+    Ok(())
+}
+
 fn cmd_calibrate(cmd: CalibrateCmd) -> Result<()> {
     use trifuse::calib::Calibration;
     let (bag, out, params_file) = match &cmd {
@@ -582,6 +711,11 @@ fn cmd_calibrate(cmd: CalibrateCmd) -> Result<()> {
             params_file,
         }
         | CalibrateCmd::Temp {
+            bag,
+            out,
+            params_file,
+        }
+        | CalibrateCmd::Mag {
             bag,
             out,
             params_file,
@@ -627,6 +761,24 @@ fn cmd_calibrate(cmd: CalibrateCmd) -> Result<()> {
             );
             cal.gyro_temp_coeff_rad_s_per_c = Some(v(c.gyr_rad_s_per_c));
             cal.accel_temp_coeff_m_s2_per_c = Some(v(c.acc_m_s2_per_c));
+        }
+        CalibrateCmd::Mag { .. } => {
+            let f = trifuse::calibrate::magnetometer(bag, &params)
+                .with_context(|| format!("fitting the magnetometer iron from {}", bag.display()))?;
+            let h = f.hard_iron_t * 1e6;
+            println!(
+                "calibrate mag: {} samples (coverage {:.2}): hard iron {:.3} {:.3} {:.3} uT, field {:.2} uT, fit residual {:.3} % rms",
+                f.samples,
+                f.coverage,
+                h.x,
+                h.y,
+                h.z,
+                f.radius_t * 1e6,
+                f.residual_rms * 100.0
+            );
+            println!("calibrate mag: soft iron {:.5}", f.soft_iron);
+            cal.mag_hard_iron_t = Some(v(f.hard_iron_t));
+            cal.mag_soft_iron = Some(f.soft_iron.transpose().as_slice().to_vec());
         }
     }
     cal.save(out).context("writing the calibration file")?;
@@ -709,6 +861,12 @@ fn cmd_eval(
 }
 
 fn main() {
+    // A closed stdout (`trifuse info bag | head`) ends the program quietly, as for other
+    // Unix tools, instead of a panic in println!.
+    // SAFETY: setting a signal disposition to its default has no preconditions.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     // ROS arguments follow `--ros-args` (as `ros2 run` passes them); the rest is ours.
     let argv: Vec<String> = std::env::args().collect();
     let (ours, ros) = match argv.iter().position(|a| a == "--ros-args") {
@@ -760,6 +918,11 @@ fn main() {
         } => cmd_replay(bag, rate, publish, record, params_file, verify),
         Cmd::Info { bag } => cmd_info(bag),
         Cmd::Calibrate { cmd } => cmd_calibrate(cmd),
+        Cmd::Allan {
+            input,
+            plots,
+            params_file,
+        } => cmd_allan(input, plots, params_file),
         Cmd::Eval {
             filter,
             six_d,

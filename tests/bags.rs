@@ -330,3 +330,168 @@ fn calibrate_commands_write_a_file_the_node_uses() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `trifuse calibrate mag` on a recording of a board with iron turned through every
+/// orientation (the virtual board's iron_tumble, recorded through the pty): the fit finds
+/// the simulated hard and soft iron, a board that did not turn is refused with the
+/// reason, and the node using the file gets its heading back (19 deg RMSE without).
+#[test]
+fn calibrate_mag_recovers_the_iron_and_fixes_the_heading() {
+    use trifuse::board::BoardModel;
+    let dir = std::env::temp_dir().join(format!("trifuse-calmag-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rec = dir.join("tumble.mcap");
+    let demo = |params: Option<&std::path::Path>, out: &std::path::Path| {
+        let mut c = trifuse_cmd();
+        c.args([
+            "demo",
+            "--no-publish",
+            "--speed",
+            "0",
+            "--scenario",
+            "iron_tumble",
+            "--duration",
+            "25",
+        ]);
+        if let Some(p) = params {
+            c.arg("--params-file").arg(p);
+        }
+        let o = c.arg("--record").arg(out).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).to_string()
+    };
+    let before = demo(None, &rec);
+    let cal = dir.join("cal.yaml");
+    let out = trifuse_cmd()
+        .args(["calibrate", "mag"])
+        .arg(&rec)
+        .arg("--out")
+        .arg(&cal)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprintln!("{stdout}");
+    let c = trifuse::calib::Calibration::load(&cal).unwrap();
+    // The simulated iron acts in sensor axes; in the body frame it is M h and M S M^T.
+    let m = BoardModel::default().axes.mag_to_body;
+    let iron = trifuse::sim::scenario::IRON;
+    let h_true = m * nalgebra::Vector3::from(iron.hard_t);
+    let s_true = m * nalgebra::Matrix3::from_row_slice(&iron.soft) * m.transpose();
+    let h = c.mag_hard_iron_t.as_ref().unwrap();
+    let h = nalgebra::Vector3::new(h[0], h[1], h[2]);
+    assert!((h - h_true).norm() < 0.2e-6, "hard iron {h} vs {h_true}");
+    let s = nalgebra::Matrix3::from_row_slice(c.mag_soft_iron.as_ref().unwrap());
+    let err = (s * s_true / s_true.determinant().cbrt() - nalgebra::Matrix3::identity()).norm();
+    assert!(err < 0.01, "soft iron {s}: error {err}");
+
+    // A still board is refused, naming the bag and the reason.
+    let out = trifuse_cmd()
+        .args(["calibrate", "mag"])
+        .arg(bag("standstill"))
+        .arg("--out")
+        .arg(dir.join("x.yaml"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.code() == Some(1) && err.contains("standstill") && err.contains("orientations"),
+        "{err}"
+    );
+
+    // With the calibration the heading is right again.
+    let params = dir.join("p.yaml");
+    std::fs::write(
+        &params,
+        format!(
+            "trifuse:\n  ros__parameters:\n    calibration_file: {}\n",
+            cal.display()
+        ),
+    )
+    .unwrap();
+    let after = demo(Some(&params), &dir.join("calibrated.mcap"));
+    let rmse = |s: &str| -> f64 {
+        s.split("orientation RMSE ")
+            .nth(1)
+            .and_then(|r| r.split(' ').next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no RMSE in {s}"))
+    };
+    let (b, a) = (rmse(&before), rmse(&after));
+    eprintln!("iron_tumble RMSE {b} deg uncalibrated, {a} deg calibrated");
+    assert!(b > 5.0 && a < 1.0, "RMSE {b} -> {a} deg");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `trifuse allan` on the standstill bag: the angle and velocity random walk it reads
+/// off equal the virtual board's white noise (0.6 deg/s and 35 mg rms per sample at
+/// 819.2 Hz), the log-log plots are written, and a missing input is a clear error.
+#[test]
+fn allan_reads_the_simulated_noise_off_a_bag() {
+    let dir = std::env::temp_dir().join(format!("trifuse-allan-{}", std::process::id()));
+    let out = trifuse_cmd()
+        .arg("allan")
+        .arg(bag("standstill"))
+        .arg("--plots")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprintln!("{stdout}");
+    let m = SensorModel::default();
+    let tau0 = 1.0 / trifuse::wire::NOMINAL_FRAME_RATE_HZ;
+    let arw = m.gyr_noise_rad_s.to_degrees() * tau0.sqrt() * 60.0;
+    let vrw = m.acc_noise_m_s2 * tau0.sqrt() * 60.0;
+    let value = |row: &str| -> f64 {
+        let line = stdout
+            .lines()
+            .find(|l| l.starts_with(&format!("| {row} |")))
+            .unwrap_or_else(|| panic!("no row {row}"));
+        line.split('|')
+            .nth(2)
+            .unwrap()
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    for ax in ["x", "y", "z"] {
+        let g = value(&format!("gyro {ax}"));
+        assert!(
+            (g / arw - 1.0).abs() < 0.05,
+            "gyro {ax}: ARW {g} vs {arw} deg/sqrt(h)"
+        );
+        let a = value(&format!("accel {ax}"));
+        assert!(
+            (a / vrw - 1.0).abs() < 0.05,
+            "accel {ax}: VRW {a} vs {vrw} m/s/sqrt(h)"
+        );
+    }
+    for f in ["allan_gyro.svg", "allan_accel.svg"] {
+        let svg = std::fs::read_to_string(dir.join(f)).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.matches("<polyline").count() == 3,
+            "{f}"
+        );
+    }
+    let out = trifuse_cmd()
+        .args(["allan", "no/such/bag.mcap"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.code() == Some(1) && err.contains("no/such/bag.mcap"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

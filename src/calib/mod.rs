@@ -1,7 +1,9 @@
 //! Calibration (pure): temperature drift, gyro offset at standstill, magnetometer iron.
 
+pub mod allan;
 pub mod file;
 pub mod gyro_offset;
+pub mod mag_fit;
 pub mod mag_iron;
 pub mod temperature;
 

@@ -347,6 +347,29 @@ fn iron() -> Scenario {
     sc
 }
 
+/// Turned through every orientation (36 of them: pitch 0/+-60, roll 0/90/180/-90, yaw
+/// 0/120/240) on a board with `IRON`: the recording `trifuse calibrate mag` needs.
+fn iron_tumble() -> Scenario {
+    let mut moves = vec![hold([0.0; 3], 0.0, 3.0)];
+    for yaw in [0.0, 120.0, 240.0] {
+        for pitch in [0.0, 60.0, -60.0] {
+            for roll in [0.0, 90.0, 180.0, -90.0] {
+                moves.push(hold([yaw, pitch, roll], 0.5, 0.1));
+            }
+        }
+    }
+    Scenario {
+        name: "iron_tumble",
+        description:
+            "turned through 36 orientations on a board with hard and soft iron (for calibrate mag)",
+        moves,
+        shakes: vec![],
+        mag_disturbances: vec![],
+        temperature: ROOM,
+        iron: Some(IRON),
+    }
+}
+
 /// Every built-in scenario, the default first.
 pub fn all() -> Vec<Scenario> {
     vec![
@@ -358,6 +381,7 @@ pub fn all() -> Vec<Scenario> {
         mag_disturbance(),
         temperature_ramp(),
         iron(),
+        iron_tumble(),
     ]
 }
 
