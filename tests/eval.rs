@@ -98,34 +98,40 @@ fn bad_trial_files_are_named() {
 
 #[test]
 fn kalman_filter_regression_on_two_broad_trials() {
-    // The Kalman filter is work in progress (docs/fusion.md); on these two undisturbed
-    // trials it measured 1.33 and 1.06 deg (9D), below VQF's 1.38 and 0.99 + 0.07.
+    // A fast translation (15) and an attached magnet (33), 9D and 6D. Measured with the
+    // defaults (docs/fusion.md): 9D 1.16 and 3.96 deg (VQF 2.31, 3.75), 6D 1.42 and
+    // 2.20 deg (VQF 1.51, 2.31). Bounds: measured + 0.1 deg.
     let trials = [
-        broad("02_undisturbed_slow_rotation_B.csv.gz"),
-        broad("05_undisturbed_slow_rotation_with_breaks_B.csv.gz"),
+        broad("15_undisturbed_fast_translation_A.csv.gz"),
+        broad("33_disturbed_attached_magnet_2cm.csv.gz"),
     ];
-    let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
-        .args(["eval", "--filter", "kalman", "--json"])
-        .args(&trials)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let json = String::from_utf8_lossy(&out.stdout);
-    assert!(json.contains("\"filter\":\"kalman\""), "{json}");
-    let mean: f64 = json
-        .rsplit("\"mean_total_deg\":")
-        .next()
-        .unwrap()
-        .trim_end()
-        .trim_end_matches('}')
-        .parse()
-        .unwrap();
-    assert!(
-        mean <= 1.3,
-        "Kalman filter regressed on BROAD 02/05: {mean} deg (measured 1.20)"
-    );
+    let run = |six_d: bool| -> Vec<f64> {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_trifuse"));
+        c.args(["eval", "--filter", "kalman", "--json"]);
+        if six_d {
+            c.arg("--6d");
+        }
+        let out = c.args(&trials).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let json = String::from_utf8_lossy(&out.stdout).to_string();
+        assert!(json.contains("\"filter\":\"kalman\""), "{json}");
+        json.split("\"total_deg\":")
+            .skip(1)
+            .map(|s| s.split(',').next().unwrap().parse().unwrap())
+            .collect()
+    };
+    for (six_d, bounds) in [(false, [1.26, 4.06]), (true, [1.52, 2.30])] {
+        let got = run(six_d);
+        assert_eq!(got.len(), 2);
+        for (g, b) in got.iter().zip(bounds) {
+            assert!(
+                *g <= b,
+                "Kalman filter regressed (6D {six_d}): {got:?} vs bounds {bounds:?}"
+            );
+        }
+    }
 }

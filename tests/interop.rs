@@ -729,3 +729,49 @@ fn trigger_services_answer_a_fast_dds_client() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// /diagnostics reaches a Cyclone DDS peer and reflects faults injected on the virtual
+/// board's link (`demo --corrupt`: bit errors, dropped bytes, noise, outages): warnings
+/// naming link errors, CRC errors and lost frames counted.
+#[test]
+#[ignore = "needs the interop venv and unshare: scripts/test.sh runs it"]
+fn diagnostics_reach_a_peer_and_reflect_link_faults() {
+    use serde_yaml::Value as Y;
+    if !common::enter_private_netns("diagnostics_reach_a_peer_and_reflect_link_faults") {
+        return;
+    }
+    let dir = common::tmp_dir("diag");
+    let sub = common::start_peer("diag_sub.py", &["11".as_ref()]);
+    let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args(["demo", "--corrupt", "--duration", "9", "--record"])
+        .arg(dir.join("demo.mcap"))
+        .output()
+        .expect("run trifuse demo");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let peer = sub.wait_with_output().expect("diag_sub.py");
+    let stdout = String::from_utf8_lossy(&peer.stdout);
+    let line = stdout.lines().last().expect("peer output");
+    eprintln!("{line}");
+    let r: Y = serde_yaml::from_str(line).expect("json");
+    let reports = r["counts"]["trifuse: board"].as_u64().unwrap_or(0);
+    assert!(reports >= 6, "{reports} board reports in 9 s");
+    let warned = r["messages"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .filter_map(Y::as_str)
+        .any(|m| m.contains("link errors"));
+    assert!(warned, "no warning about link errors: {line}");
+    let n = |k: &str| {
+        r["last"][k]
+            .as_str()
+            .and_then(|v| v.parse::<u64>().ok())
+            .unwrap_or(0)
+    };
+    assert!(n("crc_errors") > 0 && n("lost_frames") > 0, "{line}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -20,30 +20,38 @@
 use super::absolute::{heading_rad, tilt_rad, wrap_pi};
 use nalgebra::{Matrix3, Matrix6, SMatrix, UnitQuaternion, Vector3, Vector6};
 
-/// Parameters (independent of the sample rate).
+/// Parameters (independent of the sample rate: every noise is a density or a time
+/// constant). Defaults: one set for every BROAD trial (docs/fusion.md has the scores and
+/// how they were chosen).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KalmanParams {
     /// Gyro noise density, rad/s/sqrt(Hz). Range (0, 1]. Default 0.004.
     pub gyr_noise_rad_s_sqrt_hz: f64,
-    /// Gyro bias random walk, rad/s/sqrt(s). Range [0, 0.1]. Default 2e-4 (with the gyro
-    /// noise: bias time constant Ng/Nb = 20 s at rest).
+    /// Gyro bias random walk, rad/s/sqrt(s): how fast the bias may wander. Range
+    /// [0, 0.1]. Default 5e-5 (0.05 deg/s over 20 minutes).
     pub bias_walk_rad_s_sqrt_s: f64,
     /// Initial gyro bias uncertainty, rad/s. Range (0, 1]. Default 0.01 (0.6 deg/s).
     pub bias_init_rad_s: f64,
-    /// Gravity-direction noise density of the accelerometer, rad*sqrt(s) (its ratio to
-    /// the gyro noise is the tilt time constant, here 3 s). Range (0, 10]. Default 0.012.
+    /// Gravity-direction noise density of the (low-passed) accelerometer, rad*sqrt(s)
+    /// (its ratio to the gyro noise is the tilt time constant, here 3 s). Range (0, 10].
+    /// Default 0.012.
     pub acc_noise_rad_sqrt_s: f64,
     /// Largest deviation of |specific force| from g that is still used, m/s^2.
     /// Range (0, 100]. Default 2.0.
     pub acc_reject_m_s2: f64,
-    /// Heading noise density of the magnetometer, rad*sqrt(s) (time constant 9 s).
-    /// Range (0, 100]. Default 0.036.
+    /// Time constant of the world-frame low-pass of the specific force, s (0: off):
+    /// accelerations of a translation average out, gravity stays (VQF's tauAcc).
+    /// Range [0, 10]. Default 3.
+    pub acc_lowpass_tau_s: f64,
+    /// Heading noise density of the magnetometer, rad*sqrt(s) (time constant
+    /// 0.15 / 0.004 = 37 s against the gyro). Range (0, 100]. Default 0.15.
     pub mag_noise_rad_sqrt_s: f64,
-    /// Field norm change (fraction) and dip change (rad) that mark a disturbance.
-    /// Defaults 0.1 and 0.0873 (5 deg); 0 disables either.
+    /// Field norm change (fraction) and dip change (rad) from the reference that mark a
+    /// disturbance. Defaults 0.06 and 0.0873 (5 deg); 0 disables either.
     pub mag_norm_tolerance: f64,
     pub mag_dip_tolerance_rad: f64,
-    /// After this long rejecting, the field is taken as the new reference, s. Default 20.
+    /// After this long rejecting, the field is taken as the new reference, s.
+    /// Range (0, inf). Default 60 (VQF's magRejectionTime).
     pub mag_reject_timeout_s: f64,
     /// Magnetic declination (east positive), rad. Default 0.
     pub declination_rad: f64,
@@ -52,24 +60,29 @@ pub struct KalmanParams {
     pub rest_gyr_rad_s: f64,
     pub rest_acc_m_s2: f64,
     pub rest_time_s: f64,
+    /// Keep heading and inclination apart: the accelerometer's correction has no part
+    /// about the vertical, the magnetometer's only that part. Default true.
+    pub decouple_heading: bool,
 }
 
 impl Default for KalmanParams {
     fn default() -> Self {
         KalmanParams {
             gyr_noise_rad_s_sqrt_hz: 0.004,
-            bias_walk_rad_s_sqrt_s: 2e-4,
+            bias_walk_rad_s_sqrt_s: 5e-5,
             bias_init_rad_s: 0.01,
             acc_noise_rad_sqrt_s: 0.012,
             acc_reject_m_s2: 2.0,
-            mag_noise_rad_sqrt_s: 0.036,
-            mag_norm_tolerance: 0.1,
+            acc_lowpass_tau_s: 3.0,
+            mag_noise_rad_sqrt_s: 0.15,
+            mag_norm_tolerance: 0.06,
             mag_dip_tolerance_rad: 5f64.to_radians(),
-            mag_reject_timeout_s: 20.0,
+            mag_reject_timeout_s: 60.0,
             declination_rad: 0.0,
             rest_gyr_rad_s: 2f64.to_radians(),
             rest_acc_m_s2: 0.5,
             rest_time_s: 1.0,
+            decouple_heading: true,
         }
     }
 }
@@ -77,6 +90,20 @@ impl Default for KalmanParams {
 const G: f64 = 9.80665;
 /// Gated-out time after which the tilt is taken from the accelerometer again, s.
 const ACC_RECOVER_S: f64 = 1.0;
+
+/// `Exp(v)` as a quaternion, cos(|v|/2) + sin(|v|/2) v/|v|: by its series for the small
+/// angles of one sample (error below 1e-14 for |v| < 0.05 rad, 61 rad/s at 819 Hz; the
+/// caller normalises), exactly beyond.
+fn exp_half(v: &Vector3<f64>) -> nalgebra::Quaternion<f64> {
+    let t2 = v.norm_squared();
+    if t2 < 2.5e-3 {
+        let c = 1.0 - t2 / 8.0 + t2 * t2 / 384.0;
+        let s = 0.5 * (1.0 - t2 / 24.0 + t2 * t2 / 1920.0);
+        nalgebra::Quaternion::new(c, s * v.x, s * v.y, s * v.z)
+    } else {
+        UnitQuaternion::from_scaled_axis(*v).into_inner()
+    }
+}
 
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
@@ -90,11 +117,16 @@ pub struct Kalman {
     cov: Matrix6<f64>,
     initialised: bool,
     have_heading: bool,
-    mag_ref: Option<(f64, f64)>,
+    /// Field reference: norm T, and the sines bounding the accepted dip.
+    mag_ref: Option<(f64, f64, f64)>,
     rejecting_s: f64,
     rest_s: f64,
     /// Time the accelerometer innovation has been gated out in a row, s.
     acc_gated_s: f64,
+    /// Low-passed specific force in the world frame (`acc_lowpass_tau_s`).
+    acc_lp_world: Option<Vector3<f64>>,
+    /// Gyro-only strapdown orientation: the almost-inertial frame of that low-pass.
+    q_gyro: UnitQuaternion<f64>,
     last_gyr: Vector3<f64>,
     /// Counters: accelerometer and magnetometer samples rejected.
     pub acc_rejected: u64,
@@ -114,6 +146,8 @@ impl Kalman {
             rejecting_s: 0.0,
             rest_s: 0.0,
             acc_gated_s: 0.0,
+            acc_lp_world: None,
+            q_gyro: UnitQuaternion::identity(),
             last_gyr: Vector3::zeros(),
             acc_rejected: 0,
             mag_rejected: 0,
@@ -144,7 +178,7 @@ impl Kalman {
         self.initialised = true;
         self.init_cov();
         if let Some(m) = mag {
-            self.mag_ref = Some(self.norm_dip(m));
+            self.mag_ref = Some(self.reference(m));
         }
     }
 
@@ -166,7 +200,7 @@ impl Kalman {
         let w = gyr - self.bias;
         self.last_gyr = *gyr;
         // Predict.
-        self.q *= UnitQuaternion::from_scaled_axis(w * dt);
+        self.q = UnitQuaternion::new_normalize(self.q.into_inner() * exp_half(&(w * dt)));
         self.predict_cov(&w, dt);
 
         // Rest: the rate is the bias.
@@ -178,10 +212,32 @@ impl Kalman {
             let pht: SMatrix<f64, 6, 3> = self.cov.fixed_columns::<3>(3).into();
             let r = (self.p.gyr_noise_rad_s_sqrt_hz.powi(2) / dt) * Matrix3::identity();
             let s_mat = pht.fixed_rows::<3>(3) + r;
-            self.update3(&(gyr - self.bias), &pht, &s_mat, f64::INFINITY);
+            self.update3(&(gyr - self.bias), &pht, &s_mat, f64::INFINITY, None);
         }
 
-        // Accelerometer: gravity direction.
+        // Accelerometer: gravity direction. Low-pass filtered in the world frame (the
+        // specific force turned by the current estimate, as VQF does): accelerations of
+        // a translation average out, gravity stays. tau = 0 uses the raw sample.
+        let acc = if self.p.acc_lowpass_tau_s > 0.0 && dt > 0.0 {
+            // The frame is the gyro's own strapdown integration (bias removed), not the
+            // corrected estimate: corrections must not feed back through the filter.
+            // Second order without sin/cos: this frame only has to hold still for a few
+            // time constants, not to be exact.
+            let h = w * (0.5 * dt);
+            self.q_gyro = UnitQuaternion::new_normalize(
+                self.q_gyro.into_inner() * nalgebra::Quaternion::new(1.0, h.x, h.y, h.z),
+            );
+            let aw = self.q_gyro * acc;
+            let lp = match self.acc_lp_world {
+                Some(lp) => lp + (aw - lp) * (dt / (self.p.acc_lowpass_tau_s + dt)),
+                None => aw,
+            };
+            self.acc_lp_world = Some(lp);
+            self.q_gyro.inverse_transform_vector(&lp)
+        } else {
+            *acc
+        };
+        let acc = &acc;
         let n = acc.norm();
         if n < 1e-6 || (n - G).abs() > self.p.acc_reject_m_s2 || dt <= 0.0 {
             self.acc_rejected += 1;
@@ -191,10 +247,19 @@ impl Kalman {
         let resid = acc / n - hv;
         // H = [[h x], 0]: only the attitude columns of P enter.
         let s_hv = skew(&hv);
-        let pht = self.cov.fixed_columns::<3>(0) * s_hv.transpose();
+        // Row i of P_att [h x]^T is h x (row i of P_att): six cross products.
+        let mut pht = SMatrix::<f64, 6, 3>::zeros();
+        for i in 0..6 {
+            let r = Vector3::new(self.cov[(i, 0)], self.cov[(i, 1)], self.cov[(i, 2)]);
+            let c = hv.cross(&r);
+            pht[(i, 0)] = c.x;
+            pht[(i, 1)] = c.y;
+            pht[(i, 2)] = c.z;
+        }
         let s_mat = s_hv * pht.fixed_rows::<3>(0);
         let r = (self.p.acc_noise_rad_sqrt_s.powi(2) / dt) * Matrix3::identity();
-        if self.update3(&resid, &pht, &(s_mat + r), 25.0) {
+        let vertical = self.p.decouple_heading.then_some(&hv);
+        if self.update3(&resid, &pht, &(s_mat + r), 25.0, vertical) {
             self.acc_gated_s = 0.0;
         } else {
             self.acc_rejected += 1;
@@ -208,6 +273,9 @@ impl Kalman {
                     let (_, _, yaw) = self.q.euler_angles();
                     let (roll, pitch) = tilt_rad(acc);
                     self.q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+                    // The field's reference dip was measured with the wrong tilt:
+                    // take it again from the next sample.
+                    self.mag_ref = None;
                 }
                 let a = resid.norm_squared().max(5f64.to_radians().powi(2));
                 self.cov[(0, 0)] += a;
@@ -219,15 +287,21 @@ impl Kalman {
 
     /// `P <- F P F^T + Q` with `F = [[Phi, -I dt], [0, I]]`, `Phi = I - [w x] dt`, by
     /// blocks (`P = [[A, B], [B^T, C]]`): `B' = Phi B - C dt`,
-    /// `A' = (Phi A - B^T dt) Phi^T - B' dt`, `C' = C`. A fifth of the dense product's
-    /// work (benches/trifuse.rs, filter_9d).
+    /// `A' = (Phi A - B^T dt) Phi^T - B' dt`, `C' = C`. `Phi X = X - dt (w x X)` is
+    /// a cross product per column (benches/trifuse.rs, filter_9d).
     fn predict_cov(&mut self, w: &Vector3<f64>, dt: f64) {
-        let phi = Matrix3::identity() - skew(w) * dt;
         let a: Matrix3<f64> = self.cov.fixed_view::<3, 3>(0, 0).into();
         let b: Matrix3<f64> = self.cov.fixed_view::<3, 3>(0, 3).into();
         let c: Matrix3<f64> = self.cov.fixed_view::<3, 3>(3, 3).into();
-        let b2 = phi * b - c * dt;
-        let mut a2 = (phi * a - b.transpose() * dt) * phi.transpose() - b2 * dt;
+        let wx = |m: &Matrix3<f64>| -> Matrix3<f64> {
+            let col = |i: usize| -> Vector3<f64> { w.cross(&m.column(i).clone_owned()) };
+            Matrix3::from_columns(&[col(0), col(1), col(2)])
+        };
+        let b2 = b - (wx(&b) + c) * dt;
+        let m = a - (wx(&a) + b.transpose()) * dt;
+        // M Phi^T = (Phi M^T)^T.
+        let mt = m.transpose();
+        let mut a2 = (mt - wx(&mt) * dt).transpose() - b2 * dt;
         let ng = self.p.gyr_noise_rad_s_sqrt_hz.powi(2) * dt;
         let nb = self.p.bias_walk_rad_s_sqrt_s.powi(2) * dt;
         a2 = (a2 + a2.transpose()) * 0.5;
@@ -254,6 +328,7 @@ impl Kalman {
         pht: &SMatrix<f64, 6, 3>,
         s: &Matrix3<f64>,
         gate: f64,
+        vertical: Option<&Vector3<f64>>,
     ) -> bool {
         let Some(si) = s.try_inverse() else {
             return false;
@@ -262,9 +337,25 @@ impl Kalman {
             return false;
         }
         let k = pht * si;
-        let dx = k * resid;
-        let p = self.cov - k * pht.transpose();
-        self.cov = (p + p.transpose()) * 0.5;
+        let mut dx = k * resid;
+        // Heading decoupling: the accelerometer carries no heading information, so the
+        // part of its attitude correction about the vertical (which reaches it only
+        // through the covariance's correlations, and carries every unmodelled
+        // acceleration into the heading) is dropped.
+        if let Some(v) = vertical {
+            let a: Vector3<f64> = dx.fixed_rows::<3>(0).into();
+            let a = a - v * a.dot(v);
+            dx.fixed_rows_mut::<3>(0).copy_from(&a);
+        }
+        // P - K (P H^T)^T, which is symmetric: the upper triangle, mirrored.
+        for i in 0..6 {
+            for j in i..6 {
+                let d = k[(i, 0)] * pht[(j, 0)] + k[(i, 1)] * pht[(j, 1)] + k[(i, 2)] * pht[(j, 2)];
+                let v = self.cov[(i, j)] - d;
+                self.cov[(i, j)] = v;
+                self.cov[(j, i)] = v;
+            }
+        }
         self.correct(&dx);
         true
     }
@@ -274,30 +365,44 @@ impl Kalman {
         (mag.norm(), (-mw.z).atan2(mw.xy().norm()))
     }
 
+    /// The reference of `mag`: its norm and the sines of dip -+ the tolerance.
+    fn reference(&self, mag: &Vector3<f64>) -> (f64, f64, f64) {
+        use std::f64::consts::FRAC_PI_2;
+        let (n, d) = self.norm_dip(mag);
+        let t = self.p.mag_dip_tolerance_rad;
+        (
+            n,
+            (d - t).max(-FRAC_PI_2).sin(),
+            (d + t).min(FRAC_PI_2).sin(),
+        )
+    }
+
     /// Magnetometer step (heading only); `dt` since the previous magnetometer sample.
     pub fn update_mag(&mut self, mag: &Vector3<f64>, dt: f64) {
         if !self.initialised || mag.norm() < 1e-12 {
             return;
         }
-        let (norm, dip) = self.norm_dip(mag);
+        let mw = self.q * mag;
+        let norm = mag.norm();
         let p = self.p;
-        if let Some((rn, rd)) = self.mag_ref {
+        if let Some((rn, lo, hi)) = self.mag_ref {
+            // The dip test on sines (monotonic on [-90, 90] deg): no atan2 per sample.
+            let sin_dip = -mw.z / norm;
             let bad = (p.mag_norm_tolerance > 0.0
                 && (norm / rn - 1.0).abs() > p.mag_norm_tolerance)
-                || (p.mag_dip_tolerance_rad > 0.0 && (dip - rd).abs() > p.mag_dip_tolerance_rad);
+                || (p.mag_dip_tolerance_rad > 0.0 && !(lo..=hi).contains(&sin_dip));
             if bad {
                 self.rejecting_s += dt.max(1e-6);
                 if self.rejecting_s < p.mag_reject_timeout_s {
                     self.mag_rejected += 1;
                     return;
                 }
-                self.mag_ref = Some((norm, dip));
+                self.mag_ref = Some(self.reference(mag));
             }
         } else {
-            self.mag_ref = Some((norm, dip));
+            self.mag_ref = Some(self.reference(mag));
         }
         self.rejecting_s = 0.0;
-        let mw = self.q * mag;
         // Yaw error (true - estimate) of the world frame: north should lie at 90 deg - D.
         let resid = wrap_pi(std::f64::consts::FRAC_PI_2 - p.declination_rad - mw.y.atan2(mw.x));
         if !self.have_heading {
@@ -315,9 +420,15 @@ impl Kalman {
             self.mag_rejected += 1;
         }
         let k = pht / s;
-        let dx = k * resid;
-        let p = self.cov - k * pht.transpose();
-        self.cov = (p + p.transpose()) * 0.5;
+        let mut dx = k * resid;
+        // P - K H P = P - (P H^T)(P H^T)^T / s: an outer product, symmetric as computed.
+        let p_new = self.cov - pht * pht.transpose() / s;
+        // Heading only: the attitude correction is kept about the vertical alone.
+        if self.p.decouple_heading {
+            let a: Vector3<f64> = dx.fixed_rows::<3>(0).into();
+            dx.fixed_rows_mut::<3>(0).copy_from(&(hz * a.dot(&hz)));
+        }
+        self.cov = p_new;
         self.correct(&dx);
     }
 
@@ -330,8 +441,15 @@ impl Kalman {
     }
 
     /// Orientation error covariance (body frame, rad^2).
+    /// Covariance of the attitude error in the body frame, rad^2.
     pub fn orientation_covariance(&self) -> Matrix3<f64> {
         self.cov.fixed_view::<3, 3>(0, 0).into_owned()
+    }
+
+    /// The same about the world (ENU) axes, `R P R^T`: what `imu/data` reports.
+    pub fn orientation_covariance_world(&self) -> Matrix3<f64> {
+        let r = self.q.to_rotation_matrix();
+        r.matrix() * self.orientation_covariance() * r.matrix().transpose()
     }
 
     pub fn mag_disturbed(&self) -> bool {
@@ -382,11 +500,19 @@ mod tests {
         );
         let drift = Vector3::new(1e-4, 0.0, -1e-4);
         let (k, _) = run(bias, drift, 60.0);
-        // A drifting bias is followed with a lag of drift x (Ng/Nb = 20 s): 2e-3 rad/s here.
+        // A drifting bias is followed with at most the steady-state lag of a first-order
+        // tracker of time constant Ng/Nb (80 s with the defaults): |drift| Ng/Nb.
+        let p = KalmanParams::default();
+        let lag = drift.norm() * p.gyr_noise_rad_s_sqrt_hz / p.bias_walk_rad_s_sqrt_s;
+        let err = (k.bias() - (bias + drift * 60.0)).norm();
         assert!(
-            (k.bias() - (bias + drift * 60.0)).norm() < 3e-3,
-            "drifting bias {:?}",
+            err < lag,
+            "drifting bias {:?}: error {err} > lag {lag}",
             k.bias()
+        );
+        assert!(
+            err < 0.4 * (drift * 60.0).norm() + 1e-3,
+            "the drift was not followed"
         );
     }
 

@@ -63,6 +63,14 @@ impl Fusion {
             Fusion::Kalman(f) => f.orientation(),
         }
     }
+    /// Orientation error covariance about the world (ENU) axes, rad^2, where the filter
+    /// has one (Kalman); the complementary filter has none (`orientation_stddev` then).
+    pub fn orientation_covariance(&self) -> Option<nalgebra::Matrix3<f64>> {
+        match self {
+            Fusion::Complementary(_) => None,
+            Fusion::Kalman(f) => f.orientation().map(|_| f.orientation_covariance_world()),
+        }
+    }
     pub fn mag_disturbed(&self) -> bool {
         match self {
             Fusion::Complementary(f) => f.mag_disturbed(),

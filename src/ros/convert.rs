@@ -180,7 +180,15 @@ pub fn messages(o: &Output, c: &MessageConfig) -> Messages {
     };
     let imu = o.orientation.map(|q| Imu {
         orientation: c.frames.orientation(&q),
-        orientation_covariance: diag(c.orientation_stddev),
+        orientation_covariance: match o.orientation_cov {
+            // The filter's own, about the published world axes.
+            Some(p) => {
+                let w = c.frames.world_from_enu.to_rotation_matrix();
+                let m = w.matrix() * p * w.matrix().transpose();
+                std::array::from_fn(|i| m[(i / 3, i % 3)])
+            }
+            None => diag(c.orientation_stddev),
+        },
         ..imu_raw.clone()
     });
     let temperature = o.temperature_c.map(|t| Temperature {

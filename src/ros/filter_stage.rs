@@ -7,7 +7,8 @@
 //! restarts the filter from the next sample's accelerometer and newest field (as the
 //! node does after a gap). No gyro offset is removed here (the Kalman filter estimates
 //! its own bias). The output is the input message with `orientation` (body to ENU) and
-//! a diagonal `orientation_covariance` (`orientation_stddev^2`).
+//! `orientation_covariance`: the Kalman filter's own (about the ENU axes), or a diagonal
+//! `orientation_stddev^2` for the complementary filter.
 
 use super::msgs::{Imu, MagneticField};
 use crate::fusion::Fusion;
@@ -92,9 +93,13 @@ impl FilterStage {
         }
         let q = self.fusion.orientation()?;
         let v = self.orientation_var;
+        let cov = match self.fusion.orientation_covariance() {
+            Some(m) => std::array::from_fn(|i| m[(i / 3, i % 3)]),
+            None => [v, 0.0, 0.0, 0.0, v, 0.0, 0.0, 0.0, v],
+        };
         Some(Imu {
             orientation: q.into(),
-            orientation_covariance: [v, 0.0, 0.0, 0.0, v, 0.0, 0.0, 0.0, v],
+            orientation_covariance: cov,
             ..raw.clone()
         })
     }
