@@ -85,6 +85,37 @@
     complementary_heading_tau_s: 4.0
     # Magnetic declination, east positive, rad (-pi..pi). 0: yaw relative to magnetic north.
     magnetic_declination_rad: 0.0
+    # Kalman filter (filter: kalman) parameters; all rate-independent (densities and time
+    # constants), documented in src/fusion/kalman.rs; defaults chosen on BROAD
+    # (docs/fusion.md). The declination above applies to it too.
+    # Kalman filter: gyro noise density, rad/s/sqrt(Hz) (1e-6..1.0).
+    kalman_gyr_noise_rad_s_sqrt_hz: 0.004
+    # Kalman filter: gyro bias random walk, rad/s/sqrt(s) (how fast the bias may wander) (0.0..0.1).
+    kalman_bias_walk_rad_s_sqrt_s: 5e-5
+    # Kalman filter: initial gyro bias uncertainty, rad/s (1e-6..1.0).
+    kalman_bias_init_rad_s: 0.01
+    # Kalman filter: gravity-direction noise density of the low-passed accelerometer, rad*sqrt(s) (tilt time constant = this / gyro noise) (1e-6..10.0).
+    kalman_acc_noise_rad_sqrt_s: 0.012
+    # Kalman filter: largest deviation of |specific force| from g still used, m/s^2 (0.01..100.0).
+    kalman_acc_reject_m_s2: 2.0
+    # Kalman filter: time constant of the specific force's low-pass in the gyro frame, s (0 = off) (0.0..10.0).
+    kalman_acc_lowpass_tau_s: 3.0
+    # Kalman filter: heading noise density of the magnetometer, rad*sqrt(s) (1e-6..100.0).
+    kalman_mag_noise_rad_sqrt_s: 0.15
+    # Kalman filter: magnetic disturbance gate, largest relative change of the field norm (0 = off) (0.0..10.0).
+    kalman_mag_norm_tolerance: 0.06
+    # Kalman filter: magnetic disturbance gate, largest change of the dip angle, deg (0 = off) (0.0..90.0).
+    kalman_mag_dip_tolerance_deg: 5.0
+    # Kalman filter: after this long rejecting, the field is taken as the new reference, s (0.001..1e6).
+    kalman_mag_reject_timeout_s: 60.0
+    # Kalman filter: rest detection, largest rate, deg/s (0.0..100.0).
+    kalman_rest_gyr_dps: 2.0
+    # Kalman filter: rest detection, largest deviation of |specific force| from g, m/s^2 (0.0..10.0).
+    kalman_rest_acc_m_s2: 0.5
+    # Kalman filter: rest detection, time the board must stay still, s (0.01..600.0).
+    kalman_rest_time_s: 1.0
+    # The accelerometer corrects no heading, the magnetometer nothing but the heading (bool).
+    kalman_decouple_heading: true
     # Age of a magnetometer sample when its frame arrives, s (0..0.5). The six AD7706
     # conversions of one sample are spread over the ~40 ms cycle, so the field is that of
     # mid-cycle: 16 frames. The heading is corrected against the attitude of that time.

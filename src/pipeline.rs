@@ -30,6 +30,8 @@ pub struct PipelineConfig {
     pub mag_cal: MagCalibration,
     pub gyro_offset: GyroOffsetMode,
     pub complementary: ComplementaryParams,
+    /// The Kalman filter's parameters (`kalman_*`; declination shared).
+    pub kalman: crate::fusion::KalmanParams,
     /// Which filter runs (`filter` parameter).
     pub filter: FilterKind,
     pub timestamp_source: TimestampSource,
@@ -53,6 +55,7 @@ impl Default for PipelineConfig {
                 max_rms_rad_s: 3f64.to_radians(),
             },
             complementary: ComplementaryParams::default(),
+            kalman: crate::fusion::KalmanParams::default(),
             filter: FilterKind::Complementary,
             timestamp_source: TimestampSource::Device,
             line_byte_time_s: 10.0 / f64::from(crate::wire::BAUD_RATE),
@@ -77,12 +80,9 @@ pub fn build_filter(cfg: &PipelineConfig) -> crate::fusion::Fusion {
         FilterKind::Complementary => {
             crate::fusion::Fusion::Complementary(Complementary::new(cfg.complementary))
         }
-        FilterKind::Kalman => crate::fusion::Fusion::Kalman(Box::new(crate::fusion::Kalman::new(
-            crate::fusion::KalmanParams {
-                declination_rad: cfg.complementary.declination_rad,
-                ..Default::default()
-            },
-        ))),
+        FilterKind::Kalman => {
+            crate::fusion::Fusion::Kalman(Box::new(crate::fusion::Kalman::new(cfg.kalman)))
+        }
     }
 }
 
