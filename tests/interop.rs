@@ -225,46 +225,24 @@ fn trigger_services_answer_a_cyclone_client() {
         return;
     }
     let dir = common::tmp_dir("services");
-    let params = dir.join("params.yaml");
-    let yaml = std::fs::read_to_string(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/trifuse.yaml"),
-    )
-    .unwrap()
-    .replace("service_mapping: enhanced", "service_mapping: cyclone");
-    std::fs::write(&params, yaml).unwrap();
-    let mut demo = Command::new(env!("CARGO_BIN_EXE_trifuse"))
-        .args([
-            "demo",
-            "--scenario",
-            "standstill",
-            "--duration",
-            "20",
-            "--params-file",
-        ])
-        .arg(&params)
-        .arg("--record")
-        .arg(dir.join("demo.mcap"))
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("start trifuse demo");
+    let params = params_with(
+        &dir,
+        &[("service_mapping: enhanced", "service_mapping: cyclone")],
+    );
+    let demo = standstill_demo(&dir, 20, Some(&params));
     let out = Command::new(common::python())
         .arg(common::peers_dir().join("trigger_client.py"))
         .args(["/trifuse/reset", "10", "/trifuse/calibrate_gyro", "12"])
         .current_dir(common::peers_dir())
         .output()
         .expect("run trigger_client.py");
-    let _ = demo.kill();
-    let demo_err = demo
-        .wait_with_output()
-        .map(|o| o.stderr)
-        .unwrap_or_default();
+    let demo_err = stop_demo(demo);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
         "client failed: {stdout}{}\ndemo: {}",
         String::from_utf8_lossy(&out.stderr),
-        String::from_utf8_lossy(&demo_err)
+        demo_err
     );
     let lines: Vec<&str> = stdout.lines().collect();
     assert_eq!(lines.len(), 2, "{stdout}");
@@ -308,46 +286,24 @@ fn parameter_services_answer_a_cyclone_client() {
         return;
     }
     let dir = common::tmp_dir("params");
-    let params = dir.join("params.yaml");
-    let yaml = std::fs::read_to_string(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/trifuse.yaml"),
-    )
-    .unwrap()
-    .replace("service_mapping: enhanced", "service_mapping: cyclone");
-    std::fs::write(&params, yaml).unwrap();
-    let mut demo = Command::new(env!("CARGO_BIN_EXE_trifuse"))
-        .args([
-            "demo",
-            "--scenario",
-            "standstill",
-            "--duration",
-            "25",
-            "--params-file",
-        ])
-        .arg(&params)
-        .arg("--record")
-        .arg(dir.join("demo.mcap"))
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("start trifuse demo");
+    let params = params_with(
+        &dir,
+        &[("service_mapping: enhanced", "service_mapping: cyclone")],
+    );
+    let demo = standstill_demo(&dir, 25, Some(&params));
     let out = Command::new(common::python())
         .arg(common::peers_dir().join("param_client.py"))
         .arg("/trifuse")
         .current_dir(common::peers_dir())
         .output()
         .expect("run param_client.py");
-    let _ = demo.kill();
-    let demo_err = demo
-        .wait_with_output()
-        .map(|o| o.stderr)
-        .unwrap_or_default();
+    let demo_err = stop_demo(demo);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
         "client failed: {stdout}{}\ndemo: {}",
         String::from_utf8_lossy(&out.stderr),
-        String::from_utf8_lossy(&demo_err)
+        demo_err
     );
     eprintln!("{stdout}");
     // JSON is YAML.
@@ -424,15 +380,14 @@ fn tf_and_ned_frames_reach_a_cyclone_peer() {
         return;
     }
     let dir = common::tmp_dir("tf");
-    let params = dir.join("params.yaml");
-    let yaml = std::fs::read_to_string(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/trifuse.yaml"),
-    )
-    .unwrap()
-    .replace("publish_tf: false", "publish_tf: true")
-    .replace("world_frame: enu", "world_frame: ned")
-    .replace("fixed_frame: odom", "fixed_frame: map");
-    std::fs::write(&params, yaml).unwrap();
+    let params = params_with(
+        &dir,
+        &[
+            ("publish_tf: false", "publish_tf: true"),
+            ("world_frame: enu", "world_frame: ned"),
+            ("fixed_frame: odom", "fixed_frame: map"),
+        ],
+    );
     let sub = common::start_peer("tf_sub.py", &["9".as_ref()]);
     let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
         .args([
@@ -684,35 +639,18 @@ fn trigger_services_answer_a_fast_dds_client() {
     }
     let dir = common::tmp_dir("fastdds_srv");
     let exe = build_fast_dds_peer("fastdds_trigger", &dir);
-    let mut demo = Command::new(env!("CARGO_BIN_EXE_trifuse"))
-        .args([
-            "demo",
-            "--scenario",
-            "standstill",
-            "--duration",
-            "20",
-            "--record",
-        ])
-        .arg(dir.join("demo.mcap"))
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("start trifuse demo");
+    let demo = standstill_demo(&dir, 20, None);
     let out = Command::new(&exe)
         .args(["/trifuse/reset", "10", "/trifuse/calibrate_gyro", "12"])
         .output()
         .expect("run the Fast DDS client");
-    let _ = demo.kill();
-    let demo_err = demo
-        .wait_with_output()
-        .map(|o| o.stderr)
-        .unwrap_or_default();
+    let demo_err = stop_demo(demo);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
         "Fast DDS client failed: {stdout}{}\ndemo: {}",
         String::from_utf8_lossy(&out.stderr),
-        String::from_utf8_lossy(&demo_err)
+        demo_err
     );
     eprintln!("{stdout}");
     let lines: Vec<&str> = stdout.lines().collect();
@@ -774,4 +712,55 @@ fn diagnostics_reach_a_peer_and_reflect_link_faults() {
     };
     assert!(n("crc_errors") > 0 && n("lost_frames") > 0, "{line}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// config/trifuse.yaml with `edits` (whole-line substitutions), written into `dir`.
+fn params_with(dir: &std::path::Path, edits: &[(&str, &str)]) -> std::path::PathBuf {
+    let mut yaml = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/trifuse.yaml"),
+    )
+    .unwrap();
+    for (from, to) in edits {
+        assert!(
+            yaml.contains(from),
+            "config/trifuse.yaml has no line {from:?}"
+        );
+        yaml = yaml.replace(from, to);
+    }
+    let p = dir.join("params.yaml");
+    std::fs::write(&p, yaml).unwrap();
+    p
+}
+
+/// `trifuse demo` of the standstill scenario in the background, recording into `dir`.
+fn standstill_demo(
+    dir: &std::path::Path,
+    seconds: u32,
+    params: Option<&std::path::Path>,
+) -> std::process::Child {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_trifuse"));
+    c.args([
+        "demo",
+        "--scenario",
+        "standstill",
+        "--duration",
+        &seconds.to_string(),
+    ]);
+    if let Some(p) = params {
+        c.arg("--params-file").arg(p);
+    }
+    c.arg("--record")
+        .arg(dir.join("demo.mcap"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start trifuse demo")
+}
+
+/// Stops a background demo; returns what it wrote on stderr.
+fn stop_demo(mut demo: std::process::Child) -> String {
+    let _ = demo.kill();
+    demo.wait_with_output()
+        .map(|o| String::from_utf8_lossy(&o.stderr).into_owned())
+        .unwrap_or_default()
 }
