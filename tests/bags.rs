@@ -287,15 +287,7 @@ fn calibrate_commands_write_a_file_the_node_uses() {
 
     // The node uses the file: no start-up wait (imu/data from the first frame), and the
     // calibration travels in the bag, so the golden replay still holds.
-    let params = dir.join("p.yaml");
-    std::fs::write(
-        &params,
-        format!(
-            "trifuse:\n  ros__parameters:\n    calibration_file: {}\n",
-            cal.display()
-        ),
-    )
-    .unwrap();
+    let params = params_naming_calibration(&dir, &cal);
     let rec = dir.join("calibrated.mcap");
     let out = trifuse_cmd()
         .args(["demo", "--no-publish", "--duration", "3", "--params-file"])
@@ -404,15 +396,7 @@ fn calibrate_mag_recovers_the_iron_and_fixes_the_heading() {
     );
 
     // With the calibration the heading is right again.
-    let params = dir.join("p.yaml");
-    std::fs::write(
-        &params,
-        format!(
-            "trifuse:\n  ros__parameters:\n    calibration_file: {}\n",
-            cal.display()
-        ),
-    )
-    .unwrap();
+    let params = params_naming_calibration(&dir, &cal);
     let after = demo(Some(&params), &dir.join("calibrated.mcap"));
     let rmse = |s: &str| -> f64 {
         s.split("orientation RMSE ")
@@ -494,4 +478,18 @@ fn allan_reads_the_simulated_noise_off_a_bag() {
         "{err}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A parameter file in `dir` that sets `calibration_file` to `cal`.
+fn params_naming_calibration(dir: &std::path::Path, cal: &std::path::Path) -> PathBuf {
+    let params = dir.join("p.yaml");
+    std::fs::write(
+        &params,
+        format!(
+            "trifuse:\n  ros__parameters:\n    calibration_file: {}\n",
+            cal.display()
+        ),
+    )
+    .unwrap();
+    params
 }

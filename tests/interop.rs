@@ -308,12 +308,7 @@ fn parameter_services_answer_a_cyclone_client() {
     eprintln!("{stdout}");
     // JSON is YAML.
     let r: Y = serde_yaml::from_str(&stdout).expect("client output");
-    let listed: Vec<&str> = r["list"]
-        .as_sequence()
-        .unwrap()
-        .iter()
-        .filter_map(Y::as_str)
-        .collect();
+    let listed = strings(&r["list"]);
     for s in trifuse::params::specs() {
         assert!(listed.contains(&s.name), "{} not listed", s.name);
     }
@@ -346,22 +341,12 @@ fn parameter_services_answer_a_cyclone_client() {
     );
     assert!(ok(4), "integer array refused: {}", reason(4));
     assert_eq!(r["get_after"].as_str(), Some("base_imu"));
-    let frames: Vec<&str> = r["frame_ids_seen"]
-        .as_sequence()
-        .unwrap()
-        .iter()
-        .filter_map(Y::as_str)
-        .collect();
+    let frames = strings(&r["frame_ids_seen"]);
     assert!(
         frames.contains(&"base_imu"),
         "published frame_ids {frames:?}"
     );
-    let logs: Vec<&str> = r["rosout"]
-        .as_sequence()
-        .unwrap()
-        .iter()
-        .filter_map(Y::as_str)
-        .collect();
+    let logs = strings(&r["rosout"]);
     assert!(
         logs.iter().any(|l| l.contains("parameter frame_id set to")),
         "/rosout: {logs:?}"
@@ -697,11 +682,8 @@ fn diagnostics_reach_a_peer_and_reflect_link_faults() {
     let r: Y = serde_yaml::from_str(line).expect("json");
     let reports = r["counts"]["trifuse: board"].as_u64().unwrap_or(0);
     assert!(reports >= 6, "{reports} board reports in 9 s");
-    let warned = r["messages"]
-        .as_sequence()
-        .unwrap()
+    let warned = strings(&r["messages"])
         .iter()
-        .filter_map(Y::as_str)
         .any(|m| m.contains("link errors"));
     assert!(warned, "no warning about link errors: {line}");
     let n = |k: &str| {
@@ -763,4 +745,13 @@ fn stop_demo(mut demo: std::process::Child) -> String {
     demo.wait_with_output()
         .map(|o| String::from_utf8_lossy(&o.stderr).into_owned())
         .unwrap_or_default()
+}
+
+/// The strings of a JSON (YAML) list, from a peer's report.
+fn strings(v: &serde_yaml::Value) -> Vec<&str> {
+    v.as_sequence()
+        .expect("a list")
+        .iter()
+        .filter_map(serde_yaml::Value::as_str)
+        .collect()
 }
