@@ -133,7 +133,7 @@ fn run_filter(name: &str, nine_d: bool, s: &[(Vector3<f64>, Vector3<f64>, Vector
             for (g, a, m) in s {
                 f.update_imu(g, a, DT_S);
                 if nine_d {
-                    f.update_mag(m, DT_S);
+                    f.update_mag(m, DT_S, 0.0);
                 }
             }
             f.orientation().map_or(0.0, |q| q.w)

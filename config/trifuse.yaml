@@ -98,16 +98,20 @@
     kalman_acc_noise_rad_sqrt_s: 0.012
     # Kalman filter: largest deviation of |specific force| from g still used, m/s^2 (0.01..100.0).
     kalman_acc_reject_m_s2: 2.0
-    # Kalman filter: time constant of the specific force's low-pass in the gyro frame, s (0 = off) (0.0..10.0).
+    # Kalman filter: time constant of the specific force's low-pass in the world frame, s (0 = off) (0.0..10.0).
     kalman_acc_lowpass_tau_s: 3.0
     # Kalman filter: heading noise density of the magnetometer, rad*sqrt(s) (1e-6..100.0).
     kalman_mag_noise_rad_sqrt_s: 0.15
     # Kalman filter: magnetic disturbance gate, largest relative change of the field norm (0 = off) (0.0..10.0).
-    kalman_mag_norm_tolerance: 0.06
+    kalman_mag_norm_tolerance: 0.1
     # Kalman filter: magnetic disturbance gate, largest change of the dip angle, deg (0 = off) (0.0..90.0).
-    kalman_mag_dip_tolerance_deg: 5.0
-    # Kalman filter: after this long rejecting, the field is taken as the new reference, s (0.001..1e6).
+    kalman_mag_dip_tolerance_deg: 10.0
+    # Kalman filter: longest time a disturbed field is left out, s; after it the field is used with its noise doubled (0.001..1e6).
     kalman_mag_reject_timeout_s: 60.0
+    # Kalman filter: rotation time a new field must keep its norm and dip before it becomes the reference, s (0.001..1e6).
+    kalman_mag_new_time_s: 20.0
+    # Kalman filter: time constant with which the field's reference norm and dip follow the accepted field, s (0 = the first field stays the reference) (0.0..1e6).
+    kalman_mag_ref_tau_s: 10.0
     # Kalman filter: rest detection, largest rate, deg/s (0.0..100.0).
     kalman_rest_gyr_dps: 2.0
     # Kalman filter: rest detection, largest deviation of |specific force| from g, m/s^2 (0.0..10.0).

@@ -763,9 +763,9 @@ mod tests {
         };
         let (total, _, _) = run_scenario("seed_tilt", cfg);
         eprintln!("seed_tilt kalman RMSE {total:.3} deg");
-        // Measured 0.93 deg: the accelerometer low-pass (tau 3 s, chosen on the BROAD
-        // trials) costs accuracy on this scenario (0.33 deg without it); docs/fusion.md.
-        assert!(total < 1.0, "RMSE {total} deg");
+        // Measured 0.33 deg (0.19..0.40 over noise seeds 1-5); the goal is 0.5 deg
+        // (docs/fusion.md).
+        assert!(total < 0.5, "RMSE {total} deg");
     }
 
     /// With the Kalman filter, imu/data carries the filter's covariance (REP-145: known,

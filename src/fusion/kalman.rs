@@ -7,9 +7,12 @@
 //! - predict: `q <- q Exp((w - b) dt)`, `F = [[I - [w x] dt, -I dt], [0, I]]`,
 //!   `Q = diag(Ng^2 dt, Nb^2 dt)`;
 //! - accelerometer: the gravity direction `h = R^T e_z` against the normalised specific
-//!   force, `H = [[h x], 0]`, gated by the norm of the force and the innovation;
+//!   force (low-passed in the world frame), `H = [[h x], 0]`, gated by the norm of the
+//!   force and the innovation; its correction keeps no part about the vertical;
 //! - magnetometer, heading only: the yaw error of the horizontal field in the world
-//!   frame, `H = [(R^T e_z)^T, 0]`, gated by field norm and dip angle with a time-out;
+//!   frame, `H = [(R^T e_z)^T, 0]`, turned forward by its latency, and used as
+//!   `fusion::mag_gate` decides (field norm and dip against a reference that follows
+//!   the field, a candidate for a new field, a time-out);
 //! - rest: when the rate and the force stay still, `w - b = 0` as a measurement, which
 //!   learns the bias at standstill (it is also observable in motion through the
 //!   cross-covariances).
@@ -18,6 +21,7 @@
 //! behaves the same at any rate.
 
 use super::absolute::{heading_rad, tilt_rad, wrap_pi};
+use super::mag_gate::{MagGate, MagGateParams, MagUse};
 use nalgebra::{Matrix3, Matrix6, SMatrix, UnitQuaternion, Vector3, Vector6};
 
 /// Parameters (independent of the sample rate: every noise is a density or a time
@@ -47,11 +51,19 @@ pub struct KalmanParams {
     /// 0.15 / 0.004 = 37 s against the gyro). Range (0, 100]. Default 0.15.
     pub mag_noise_rad_sqrt_s: f64,
     /// Field norm change (fraction) and dip change (rad) from the reference that mark a
-    /// disturbance. Defaults 0.06 and 0.0873 (5 deg); 0 disables either.
+    /// disturbance (`fusion::mag_gate`). Defaults 0.1 and 0.1745 (10 deg), VQF's
+    /// magNormTh and magDipTh; 0 disables either.
     pub mag_norm_tolerance: f64,
     pub mag_dip_tolerance_rad: f64,
-    /// After this long rejecting, the field is taken as the new reference, s.
-    /// Range (0, inf). Default 60 (VQF's magRejectionTime).
+    /// Time constant with which the reference norm and dip follow the accepted field, s
+    /// (0: the reference stays the first field). Range [0, inf). Default 10 (VQF uses
+    /// 20; on BROAD 10 is 0.04 deg better, and the neighbourhood is flat).
+    pub mag_ref_tau_s: f64,
+    /// Rotation time a new field must keep its norm and dip before it becomes the
+    /// reference, s (`fusion::mag_gate`). Range (0, inf). Default 20 (VQF's magNewTime).
+    pub mag_new_time_s: f64,
+    /// Longest time a disturbed field is left out, s; after it the field is used with
+    /// its noise doubled. Range (0, inf). Default 60 (VQF's magMaxRejectionTime).
     pub mag_reject_timeout_s: f64,
     /// Magnetic declination (east positive), rad. Default 0.
     pub declination_rad: f64,
@@ -75,14 +87,28 @@ impl Default for KalmanParams {
             acc_reject_m_s2: 2.0,
             acc_lowpass_tau_s: 3.0,
             mag_noise_rad_sqrt_s: 0.15,
-            mag_norm_tolerance: 0.06,
-            mag_dip_tolerance_rad: 5f64.to_radians(),
+            mag_norm_tolerance: 0.1,
+            mag_dip_tolerance_rad: 10f64.to_radians(),
             mag_reject_timeout_s: 60.0,
+            mag_ref_tau_s: 10.0,
+            mag_new_time_s: 20.0,
             declination_rad: 0.0,
-            rest_gyr_rad_s: 2f64.to_radians(),
+            rest_gyr_rad_s: 2.0f64.to_radians(),
             rest_acc_m_s2: 0.5,
             rest_time_s: 1.0,
             decouple_heading: true,
+        }
+    }
+}
+
+impl KalmanParams {
+    fn mag_gate(&self) -> MagGateParams {
+        MagGateParams {
+            norm_tolerance: self.mag_norm_tolerance,
+            dip_tolerance_rad: self.mag_dip_tolerance_rad,
+            ref_tau_s: self.mag_ref_tau_s,
+            new_time_s: self.mag_new_time_s,
+            reject_timeout_s: self.mag_reject_timeout_s,
         }
     }
 }
@@ -117,17 +143,18 @@ pub struct Kalman {
     cov: Matrix6<f64>,
     initialised: bool,
     have_heading: bool,
-    /// Field reference: norm T, and the sines bounding the accepted dip.
-    mag_ref: Option<(f64, f64, f64)>,
-    rejecting_s: f64,
+    /// Magnetic disturbance detection (reference field, candidate, time-out).
+    mag_gate: MagGate,
     rest_s: f64,
     /// Time the accelerometer innovation has been gated out in a row, s.
     acc_gated_s: f64,
     /// Low-passed specific force in the world frame (`acc_lowpass_tau_s`).
     acc_lp_world: Option<Vector3<f64>>,
-    /// Gyro-only strapdown orientation: the almost-inertial frame of that low-pass.
-    q_gyro: UnitQuaternion<f64>,
-    last_gyr: Vector3<f64>,
+    /// Samples in that low-pass since its start (its equal-weight start).
+    acc_lp_n: u64,
+    /// `w - b` of the last gyro sample, rad/s (the gate's "turning" test, and the
+    /// magnetometer's latency).
+    w_rad_s: Vector3<f64>,
     /// Counters: accelerometer and magnetometer samples rejected.
     pub acc_rejected: u64,
     pub mag_rejected: u64,
@@ -142,13 +169,12 @@ impl Kalman {
             cov: Matrix6::identity(),
             initialised: false,
             have_heading: false,
-            mag_ref: None,
-            rejecting_s: 0.0,
+            mag_gate: MagGate::new(p.mag_gate()),
             rest_s: 0.0,
             acc_gated_s: 0.0,
             acc_lp_world: None,
-            q_gyro: UnitQuaternion::identity(),
-            last_gyr: Vector3::zeros(),
+            acc_lp_n: 0,
+            w_rad_s: Vector3::zeros(),
             acc_rejected: 0,
             mag_rejected: 0,
         }
@@ -176,9 +202,12 @@ impl Kalman {
         self.q = UnitQuaternion::from_euler_angles(r, p, y);
         self.have_heading = mag.is_some();
         self.initialised = true;
+        self.acc_lp_world = None;
+        self.acc_lp_n = 0;
         self.init_cov();
         if let Some(m) = mag {
-            self.mag_ref = Some(self.reference(m));
+            let (n, sd) = self.norm_sin_dip(m);
+            self.mag_gate.set_reference(n, sd);
         }
     }
 
@@ -198,12 +227,12 @@ impl Kalman {
             return;
         }
         let w = gyr - self.bias;
-        self.last_gyr = *gyr;
         // Predict.
         self.q = UnitQuaternion::new_normalize(self.q.into_inner() * exp_half(&(w * dt)));
         self.predict_cov(&w, dt);
 
         // Rest: the rate is the bias.
+        self.w_rad_s = w;
         let still =
             w.norm() < self.p.rest_gyr_rad_s && (acc.norm() - G).abs() < self.p.rest_acc_m_s2;
         self.rest_s = if still { self.rest_s + dt } else { 0.0 };
@@ -215,25 +244,27 @@ impl Kalman {
             self.update3(&(gyr - self.bias), &pht, &s_mat, f64::INFINITY, None);
         }
 
-        // Accelerometer: gravity direction. Low-pass filtered in the world frame (the
-        // specific force turned by the current estimate, as VQF does): accelerations of
-        // a translation average out, gravity stays. tau = 0 uses the raw sample.
+        // Accelerometer: gravity direction, from the specific force low-passed in the
+        // world frame (turned by the current estimate): the accelerations of a
+        // translation average out, gravity stays. tau = 0 uses the raw sample.
+        //
+        // Which world frame was measured (docs/fusion.md): the corrected estimate beats
+        // the gyro's own strapdown frame (VQF's choice) on BROAD (9D 1.91 against
+        // 2.04 deg, 6D 2.29 against 2.37), since the strapdown frame drifts with every
+        // error of the bias estimate and the low-pass turns that drift into a tilt
+        // error of tau times the drift. The first samples are averaged with equal
+        // weights (gain 1/n until it falls below dt/tau), so the start does not keep
+        // one noisy sample for several time constants.
         let acc = if self.p.acc_lowpass_tau_s > 0.0 && dt > 0.0 {
-            // The frame is the gyro's own strapdown integration (bias removed), not the
-            // corrected estimate: corrections must not feed back through the filter.
-            // Second order without sin/cos: this frame only has to hold still for a few
-            // time constants, not to be exact.
-            let h = w * (0.5 * dt);
-            self.q_gyro = UnitQuaternion::new_normalize(
-                self.q_gyro.into_inner() * nalgebra::Quaternion::new(1.0, h.x, h.y, h.z),
-            );
-            let aw = self.q_gyro * acc;
+            let aw = self.q * acc;
+            self.acc_lp_n += 1;
+            let k = (dt / (self.p.acc_lowpass_tau_s + dt)).max(1.0 / self.acc_lp_n as f64);
             let lp = match self.acc_lp_world {
-                Some(lp) => lp + (aw - lp) * (dt / (self.p.acc_lowpass_tau_s + dt)),
+                Some(lp) => lp + (aw - lp) * k,
                 None => aw,
             };
             self.acc_lp_world = Some(lp);
-            self.q_gyro.inverse_transform_vector(&lp)
+            self.q.inverse_transform_vector(&lp)
         } else {
             *acc
         };
@@ -275,7 +306,10 @@ impl Kalman {
                     self.q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
                     // The field's reference dip was measured with the wrong tilt:
                     // take it again from the next sample.
-                    self.mag_ref = None;
+                    self.mag_gate.clear_reference();
+                    // The low-passed force is in the old estimate's frame: restart it.
+                    self.acc_lp_world = None;
+                    self.acc_lp_n = 0;
                 }
                 let a = resid.norm_squared().max(5f64.to_radians().powi(2));
                 self.cov[(0, 0)] += a;
@@ -360,49 +394,35 @@ impl Kalman {
         true
     }
 
-    fn norm_dip(&self, mag: &Vector3<f64>) -> (f64, f64) {
+    /// Norm and sine of the dip of `mag` (the dip below the horizontal, positive down).
+    fn norm_sin_dip(&self, mag: &Vector3<f64>) -> (f64, f64) {
         let mw = self.q * mag;
-        (mag.norm(), (-mw.z).atan2(mw.xy().norm()))
+        let n = mag.norm();
+        (n, -mw.z / n)
     }
 
-    /// The reference of `mag`: its norm and the sines of dip -+ the tolerance.
-    fn reference(&self, mag: &Vector3<f64>) -> (f64, f64, f64) {
-        use std::f64::consts::FRAC_PI_2;
-        let (n, d) = self.norm_dip(mag);
-        let t = self.p.mag_dip_tolerance_rad;
-        (
-            n,
-            (d - t).max(-FRAC_PI_2).sin(),
-            (d + t).min(FRAC_PI_2).sin(),
-        )
-    }
-
-    /// Magnetometer step (heading only); `dt` since the previous magnetometer sample.
-    pub fn update_mag(&mut self, mag: &Vector3<f64>, dt: f64) {
+    /// Magnetometer step (heading only); `dt` since the previous magnetometer sample,
+    /// `age_s` the sample's age against the last gyro sample (its acquisition latency).
+    pub fn update_mag(&mut self, mag: &Vector3<f64>, dt: f64, age_s: f64) {
         if !self.initialised || mag.norm() < 1e-12 {
             return;
         }
+        // The field is fixed in the world, so in the body it turns by -w over the age:
+        // first order is enough for the few ms of the board's SET/RESET cycle.
+        let mag = &(mag - self.w_rad_s.cross(mag) * age_s);
         let mw = self.q * mag;
         let norm = mag.norm();
         let p = self.p;
-        if let Some((rn, lo, hi)) = self.mag_ref {
-            // The dip test on sines (monotonic on [-90, 90] deg): no atan2 per sample.
-            let sin_dip = -mw.z / norm;
-            let bad = (p.mag_norm_tolerance > 0.0
-                && (norm / rn - 1.0).abs() > p.mag_norm_tolerance)
-                || (p.mag_dip_tolerance_rad > 0.0 && !(lo..=hi).contains(&sin_dip));
-            if bad {
-                self.rejecting_s += dt.max(1e-6);
-                if self.rejecting_s < p.mag_reject_timeout_s {
-                    self.mag_rejected += 1;
-                    return;
-                }
-                self.mag_ref = Some(self.reference(mag));
+        let scale = match self
+            .mag_gate
+            .step(norm, -mw.z / norm, self.w_rad_s.norm(), dt)
+        {
+            MagUse::Reject => {
+                self.mag_rejected += 1;
+                return;
             }
-        } else {
-            self.mag_ref = Some(self.reference(mag));
-        }
-        self.rejecting_s = 0.0;
+            MagUse::Use(f) => f,
+        };
         // Yaw error (true - estimate) of the world frame: north should lie at 90 deg - D.
         let resid = wrap_pi(std::f64::consts::FRAC_PI_2 - p.declination_rad - mw.y.atan2(mw.x));
         if !self.have_heading {
@@ -413,12 +433,8 @@ impl Kalman {
         // H = [(R^T e_z)^T, 0].
         let hz = self.q.inverse_transform_vector(&Vector3::z());
         let pht = self.cov.fixed_columns::<3>(0) * hz;
-        let r = p.mag_noise_rad_sqrt_s.powi(2) / dt.max(1e-6);
+        let r = (scale * p.mag_noise_rad_sqrt_s).powi(2) / dt.max(1e-6);
         let s = hz.dot(&pht.fixed_rows::<3>(0)) + r;
-        if resid * resid / s > 16.0 && self.rejecting_s == 0.0 && s < 0.01 {
-            // A jump the covariance does not explain: count it, correct gently.
-            self.mag_rejected += 1;
-        }
         let k = pht / s;
         let mut dx = k * resid;
         // P - K H P = P - (P H^T)(P H^T)^T / s: an outer product, symmetric as computed.
@@ -453,7 +469,7 @@ impl Kalman {
     }
 
     pub fn mag_disturbed(&self) -> bool {
-        self.rejecting_s > 0.0
+        self.mag_gate.disturbed()
     }
 }
 
@@ -481,7 +497,7 @@ mod tests {
                 dt,
             );
             if i % 4 == 0 {
-                k.update_mag(&(q.inverse() * field + n(&mut r, 1e-7)), 0.04);
+                k.update_mag(&(q.inverse() * field + n(&mut r, 1e-7)), 0.04, 0.0);
             }
         }
         (k, q)
@@ -516,6 +532,57 @@ mod tests {
         );
     }
 
+    /// Still, level, heading 0.7 rad; a magnet adds 30 uT from 10 s to 20 s. Returns the
+    /// largest heading error, deg, and the filter.
+    fn magnet_run(p: KalmanParams) -> (f64, Kalman) {
+        let q = UnitQuaternion::from_euler_angles(0.0, 0.0, 0.7);
+        let field = Vector3::new(0.0, 20e-6, -44e-6);
+        let magnet = Vector3::new(25e-6, -10e-6, 12e-6);
+        let acc = q.inverse() * Vector3::new(0.0, 0.0, G);
+        let mut k = Kalman::new(p);
+        k.initialise(&acc, Some(&(q.inverse() * field)));
+        let mut worst: f64 = 0.0;
+        for i in 0..4000 {
+            k.update_imu(&Vector3::zeros(), &acc, 0.01);
+            let t = i as f64 * 0.01;
+            let disturbed = (10.0..20.0).contains(&t);
+            if i % 4 == 0 {
+                let b = field + if disturbed { magnet } else { Vector3::zeros() };
+                k.update_mag(&(q.inverse() * b), 0.04, 0.0);
+            }
+            if disturbed && t > 10.2 && p.mag_norm_tolerance > 0.0 {
+                assert!(k.mag_disturbed(), "the magnet at {t} s was not detected");
+            }
+            let e = (k.orientation().unwrap().inverse() * q)
+                .angle()
+                .to_degrees();
+            worst = worst.max(e);
+        }
+        (worst, k)
+    }
+
+    #[test]
+    fn a_magnet_is_rejected_without_a_heading_jump() {
+        let (worst, k) = magnet_run(KalmanParams::default());
+        // The first 0.1 s of the magnet pass before the low-passed norm leaves the
+        // tolerance: a small step, against many degrees without the gate.
+        assert!(worst < 0.5, "heading moved by {worst} deg");
+        assert!(
+            !k.mag_disturbed(),
+            "the field after the magnet is not used again"
+        );
+        assert!(k.mag_rejected > 200);
+        let (ungated, _) = magnet_run(KalmanParams {
+            mag_norm_tolerance: 0.0,
+            mag_dip_tolerance_rad: 0.0,
+            ..KalmanParams::default()
+        });
+        assert!(
+            ungated > 10.0 * worst,
+            "without the gate {ungated} deg, with {worst}"
+        );
+    }
+
     #[test]
     fn stationary_convergence_in_six_axis_up_orientations() {
         let field_w = Vector3::new(0.0, 20e-6, -44e-6);
@@ -536,7 +603,7 @@ mod tests {
             for i in 0..6000 {
                 k.update_imu(&Vector3::zeros(), &acc, 0.01);
                 if i % 4 == 0 {
-                    k.update_mag(&mag, 0.04);
+                    k.update_mag(&mag, 0.04, 0.0);
                 }
             }
             let err = (k.orientation().unwrap().inverse() * q)

@@ -3,6 +3,7 @@
 pub mod absolute;
 pub mod complementary;
 pub mod kalman;
+pub mod mag_gate;
 
 pub use complementary::{Complementary, ComplementaryParams};
 pub use kalman::{Kalman, KalmanParams};
@@ -49,7 +50,7 @@ impl Fusion {
     pub fn update_mag(&mut self, mag: &Vector3<f64>, dt_s: f64, age_s: f64) {
         match self {
             Fusion::Complementary(f) => f.update_mag(mag, dt_s, age_s),
-            Fusion::Kalman(f) => f.update_mag(mag, dt_s),
+            Fusion::Kalman(f) => f.update_mag(mag, dt_s, age_s),
         }
     }
     pub fn record(&mut self, t_s: f64) {
