@@ -118,7 +118,7 @@ enum Cmd {
     Info { bag: PathBuf },
     /// Score a filter on trial files with ground truth (the BROAD format and metric).
     Eval {
-        /// Filter (complementary; the Kalman filter is issue 4's).
+        /// Filter: complementary (the seed's) or kalman; parameters from --params-file.
         #[arg(long, default_value = "complementary")]
         filter: String,
         /// Gyro + accelerometer only; one heading offset per trial is removed.
@@ -804,7 +804,7 @@ fn cmd_eval(
     let params = load_params(params_file.as_ref())?;
     let choice = match filter.as_str() {
         "complementary" => FilterChoice::Complementary(params.pipeline_config().complementary),
-        "kalman" => FilterChoice::Kalman(trifuse::fusion::KalmanParams::default()),
+        "kalman" => FilterChoice::Kalman(params.pipeline_config().kalman),
         other => bail!("--filter {other}: choose complementary or kalman"),
     };
     for d in plots.iter().chain(export.iter()) {

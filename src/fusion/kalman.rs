@@ -1,28 +1,35 @@
-//! Multiplicative extended Kalman filter (the seed's "next step"): orientation and gyro
-//! bias, 6D (gyro + accelerometer) or 9D (+ magnetometer, heading only).
+//! Multiplicative extended Kalman filter (the seed's "next step"): orientation, gyro bias
+//! and gyro scale factors, 6D (gyro + accelerometer) or 9D (+ magnetometer, heading only).
 //!
-//! State: body-to-ENU quaternion `q` and gyro bias `b`; the error state is a body-frame
-//! rotation `dtheta` (R_true = R_est Exp(dtheta)) and `db`, covariance 6x6 (Markley,
-//! "Attitude Error Representations for Kalman Filtering", JGCD 26(2), 2003).
-//! - predict: `q <- q Exp((w - b) dt)`, `F = [[I - [w x] dt, -I dt], [0, I]]`,
-//!   `Q = diag(Ng^2 dt, Nb^2 dt)`;
+//! State: body-to-ENU quaternion `q`, gyro bias `b` and scale-factor errors `s` (the rate
+//! is `(1 + s) (gyr - b)` per axis); the error state is a body-frame rotation `dtheta`
+//! (R_true = R_est Exp(dtheta)), `db` and `ds`, covariance 9x9 (Markley, "Attitude Error
+//! Representations for Kalman Filtering", JGCD 26(2), 2003).
+//! - predict, every sample: `q <- q Exp(w dt)`,
+//!   `F = [[I - [w x] dt, -I dt, diag(gyr - b) dt], [0, I, 0], [0, 0, I]]`,
+//!   `Q = diag(Ng^2 dt, Nb^2 dt, 0)`;
 //! - accelerometer: the gravity direction `h = R^T e_z` against the normalised specific
-//!   force (low-passed in the world frame), `H = [[h x], 0]`, gated by the norm of the
-//!   force and the innovation; its correction keeps no part about the vertical;
+//!   force (low-passed in the world frame), `H = [[h x], 0, 0]`, gated by the norm of
+//!   the force and the innovation; its correction keeps no part about the vertical;
 //! - magnetometer, heading only: the yaw error of the horizontal field in the world
-//!   frame, `H = [(R^T e_z)^T, 0]`, turned forward by its latency, and used as
+//!   frame, `H = [(R^T e_z)^T, 0, 0]`, turned forward by its latency, and used as
 //!   `fusion::mag_gate` decides (field norm and dip against a reference that follows
 //!   the field, a candidate for a new field, a time-out);
-//! - rest: when the rate and the force stay still, `w - b = 0` as a measurement, which
-//!   learns the bias at standstill (it is also observable in motion through the
-//!   cross-covariances).
+//! - rest: when the rate and the force stay still, the mean of `gyr - b` is a
+//!   measurement of `db` (the bias is also observable in motion through the
+//!   cross-covariances, and so are the scale factors, once the rate changes);
+//! - the measurement updates run at most at 100 Hz ([`MEAS_PERIOD_S`]).
 //!
 //! Every noise is a density, so the discrete noises follow from dt and the filter
 //! behaves the same at any rate.
 
 use super::absolute::{heading_rad, tilt_rad, wrap_pi};
 use super::mag_gate::{MagGate, MagGateParams, MagUse};
-use nalgebra::{Matrix3, Matrix6, SMatrix, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
+
+/// Error-state covariance: attitude, gyro bias, gyro scale factor (3 each).
+type Cov = SMatrix<f64, 9, 9>;
+type State = SVector<f64, 9>;
 
 /// Parameters (independent of the sample rate: every noise is a density or a time
 /// constant). Defaults: one set for every BROAD trial (docs/fusion.md has the scores and
@@ -75,6 +82,10 @@ pub struct KalmanParams {
     /// Keep heading and inclination apart: the accelerometer's correction has no part
     /// about the vertical, the magnetometer's only that part. Default true.
     pub decouple_heading: bool,
+    /// Largest gyro scale-factor error the filter estimates, per axis (fraction; it is
+    /// also the prior standard deviation of that error). 0 switches scale estimation
+    /// off. Range [0, 0.1]. Default 0.003 (0.3 %): docs/fusion.md.
+    pub gyr_scale_max: f64,
 }
 
 impl Default for KalmanParams {
@@ -97,6 +108,7 @@ impl Default for KalmanParams {
             rest_acc_m_s2: 0.5,
             rest_time_s: 1.0,
             decouple_heading: true,
+            gyr_scale_max: 0.003,
         }
     }
 }
@@ -114,6 +126,12 @@ impl KalmanParams {
 }
 
 const G: f64 = 9.80665;
+/// Measurement updates (rest, accelerometer, magnetometer) run at most every this long,
+/// s (100 Hz). The specific force is low-passed over seconds and the heading corrects
+/// over tens of seconds, so a faster update adds cost, not information; the gyro still
+/// predicts every sample. Each update's noise follows from the time it covers, so the
+/// filter stays independent of the sample rate.
+const MEAS_PERIOD_S: f64 = 0.01;
 /// Gated-out time after which the tilt is taken from the accelerometer again, s.
 const ACC_RECOVER_S: f64 = 1.0;
 
@@ -140,12 +158,20 @@ pub struct Kalman {
     p: KalmanParams,
     q: UnitQuaternion<f64>,
     bias: Vector3<f64>,
-    cov: Matrix6<f64>,
+    /// Gyro scale-factor error per axis: the rate is `(1 + scale) (gyr - bias)`.
+    scale: Vector3<f64>,
+    cov: Cov,
     initialised: bool,
     have_heading: bool,
     /// Magnetic disturbance detection (reference field, candidate, time-out).
     mag_gate: MagGate,
     rest_s: f64,
+    /// Sum and count of the gyro samples since the last rest update.
+    rest_gyr_sum: Vector3<f64>,
+    rest_gyr_n: u32,
+    /// Time since the last accelerometer and magnetometer update, s.
+    acc_due_s: f64,
+    mag_due_s: f64,
     /// Time the accelerometer innovation has been gated out in a row, s.
     acc_gated_s: f64,
     /// Low-passed specific force in the world frame (`acc_lowpass_tau_s`).
@@ -166,11 +192,16 @@ impl Kalman {
             p,
             q: UnitQuaternion::identity(),
             bias: Vector3::zeros(),
-            cov: Matrix6::identity(),
+            scale: Vector3::zeros(),
+            cov: Cov::identity(),
             initialised: false,
             have_heading: false,
             mag_gate: MagGate::new(p.mag_gate()),
             rest_s: 0.0,
+            rest_gyr_sum: Vector3::zeros(),
+            rest_gyr_n: 0,
+            acc_due_s: 0.0,
+            mag_due_s: 0.0,
             acc_gated_s: 0.0,
             acc_lp_world: None,
             acc_lp_n: 0,
@@ -181,9 +212,10 @@ impl Kalman {
     }
 
     pub fn reset(&mut self) {
-        let bias = self.bias;
+        let (bias, scale) = (self.bias, self.scale);
         *self = Self::new(self.p);
         self.bias = bias;
+        self.scale = scale;
     }
 
     fn init_cov(&mut self) {
@@ -192,7 +224,8 @@ impl Kalman {
         // The heading gets the same small variance without a magnetometer: its value is
         // arbitrary then, and a large variance in an unobservable direction makes the
         // linearised filter "learn" it from tilt as the body turns (false observability).
-        self.cov = Matrix6::from_diagonal(&Vector6::new(a, a, a, b, b, b));
+        let s = self.p.gyr_scale_max.powi(2);
+        self.cov = Cov::from_diagonal(&State::from_column_slice(&[a, a, a, b, b, b, s, s, s]));
     }
 
     /// Starts from the gravity and (9D) field vectors.
@@ -211,13 +244,19 @@ impl Kalman {
         }
     }
 
-    fn correct(&mut self, dx: &Vector6<f64>) {
+    fn correct(&mut self, dx: &State) {
         // Corrections are small (gated): q Exp(dtheta) to second order, renormalised
         // (Markley 2003, the Gibbs-vector reset), without sin/cos.
         let h = 0.5 * Vector3::new(dx[0], dx[1], dx[2]);
         let dq = UnitQuaternion::new_normalize(nalgebra::Quaternion::new(1.0, h.x, h.y, h.z));
         self.q *= dq;
         self.bias += Vector3::new(dx[3], dx[4], dx[5]);
+        // The scale factor is held within its bound by projecting the estimate back
+        // (the "estimate projection" of constrained Kalman filtering, D. Simon, IET
+        // Control Theory Appl. 4(8), 2010): the correlated errors of the low-passed
+        // force make an unconstrained estimate wander far past any real gyro's error.
+        let m = self.p.gyr_scale_max;
+        self.scale = (self.scale + Vector3::new(dx[6], dx[7], dx[8])).map(|v| v.clamp(-m, m));
     }
 
     /// Gyro + accelerometer step.
@@ -226,10 +265,11 @@ impl Kalman {
             self.initialise(acc, None);
             return;
         }
-        let w = gyr - self.bias;
+        let wm = gyr - self.bias;
+        let w = wm + wm.component_mul(&self.scale);
         // Predict.
         self.q = UnitQuaternion::new_normalize(self.q.into_inner() * exp_half(&(w * dt)));
-        self.predict_cov(&w, dt);
+        self.predict_cov(&w, &wm, dt);
 
         // Rest: the rate is the bias.
         self.w_rad_s = w;
@@ -237,19 +277,34 @@ impl Kalman {
             w.norm() < self.p.rest_gyr_rad_s && (acc.norm() - G).abs() < self.p.rest_acc_m_s2;
         self.rest_s = if still { self.rest_s + dt } else { 0.0 };
         if self.rest_s >= self.p.rest_time_s && dt > 0.0 {
-            // H = [0, I]: P H^T is the bias columns of P.
-            let pht: SMatrix<f64, 6, 3> = self.cov.fixed_columns::<3>(3).into();
-            let r = (self.p.gyr_noise_rad_s_sqrt_hz.powi(2) / dt) * Matrix3::identity();
+            // The mean rate over the update period is the measurement.
+            self.rest_gyr_sum += gyr;
+            self.rest_gyr_n += 1;
+        } else {
+            self.rest_gyr_sum = Vector3::zeros();
+            self.rest_gyr_n = 0;
+        }
+        self.acc_due_s += dt;
+        let due = self.acc_due_s >= MEAS_PERIOD_S;
+        if due && self.rest_gyr_n > 0 {
+            let n = f64::from(self.rest_gyr_n);
+            let mean = self.rest_gyr_sum / n;
+            let period = dt * n;
+            self.rest_gyr_sum = Vector3::zeros();
+            self.rest_gyr_n = 0;
+            // H = [0, I, 0]: P H^T is the bias columns of P.
+            let pht: SMatrix<f64, 9, 3> = self.cov.fixed_columns::<3>(3).into();
+            let r = (self.p.gyr_noise_rad_s_sqrt_hz.powi(2) / period) * Matrix3::identity();
             let s_mat = pht.fixed_rows::<3>(3) + r;
-            self.update3(&(gyr - self.bias), &pht, &s_mat, f64::INFINITY, None);
+            self.update3(&(mean - self.bias), &pht, &s_mat, f64::INFINITY, None);
         }
 
         // Accelerometer: gravity direction, from the specific force low-passed in the
         // world frame (turned by the current estimate): the accelerations of a
         // translation average out, gravity stays. tau = 0 uses the raw sample.
         //
-        // Which world frame was measured (docs/fusion.md): the corrected estimate beats
-        // the gyro's own strapdown frame (VQF's choice) on BROAD (9D 1.91 against
+        // Which world frame was measured (docs/fusion.md, step 6): the corrected estimate
+        // beats the gyro's own strapdown frame (VQF's choice) on BROAD (9D 1.91 against
         // 2.04 deg, 6D 2.29 against 2.37), since the strapdown frame drifts with every
         // error of the bias estimate and the low-pass turns that drift into a tilt
         // error of tau times the drift. The first samples are averaged with equal
@@ -268,6 +323,10 @@ impl Kalman {
         } else {
             *acc
         };
+        if !due {
+            return;
+        }
+        let dt = std::mem::take(&mut self.acc_due_s);
         let acc = &acc;
         let n = acc.norm();
         if n < 1e-6 || (n - G).abs() > self.p.acc_reject_m_s2 || dt <= 0.0 {
@@ -278,9 +337,9 @@ impl Kalman {
         let resid = acc / n - hv;
         // H = [[h x], 0]: only the attitude columns of P enter.
         let s_hv = skew(&hv);
-        // Row i of P_att [h x]^T is h x (row i of P_att): six cross products.
-        let mut pht = SMatrix::<f64, 6, 3>::zeros();
-        for i in 0..6 {
+        // Row i of P_att [h x]^T is h x (row i of P_att): nine cross products.
+        let mut pht = SMatrix::<f64, 9, 3>::zeros();
+        for i in 0..9 {
             let r = Vector3::new(self.cov[(i, 0)], self.cov[(i, 1)], self.cov[(i, 2)]);
             let c = hv.cross(&r);
             pht[(i, 0)] = c.x;
@@ -319,23 +378,40 @@ impl Kalman {
         }
     }
 
-    /// `P <- F P F^T + Q` with `F = [[Phi, -I dt], [0, I]]`, `Phi = I - [w x] dt`, by
-    /// blocks (`P = [[A, B], [B^T, C]]`): `B' = Phi B - C dt`,
-    /// `A' = (Phi A - B^T dt) Phi^T - B' dt`, `C' = C`. `Phi X = X - dt (w x X)` is
-    /// a cross product per column (benches/trifuse.rs, filter_9d).
-    fn predict_cov(&mut self, w: &Vector3<f64>, dt: f64) {
+    /// `P <- F P F^T + Q` with `F = [[Phi, -I dt, W dt], [0, I, 0], [0, 0, I]]`,
+    /// `Phi = I - [w x] dt`, `W = diag(gyr - b)`, by blocks
+    /// (`P = [[A, B, C], [B^T, D, E], [C^T, E^T, G]]`):
+    /// `B' = Phi B - D dt + W E^T dt`, `C' = Phi C - E dt + W G dt`,
+    /// `A' = (Phi A - B^T dt + W C^T dt) Phi^T - B' dt + C' W dt`; D, E, G stay.
+    /// `Phi X = X - dt (w x X)` is a cross product per column (benches/trifuse.rs).
+    fn predict_cov(&mut self, w: &Vector3<f64>, wm: &Vector3<f64>, dt: f64) {
         let a: Matrix3<f64> = self.cov.fixed_view::<3, 3>(0, 0).into();
         let b: Matrix3<f64> = self.cov.fixed_view::<3, 3>(0, 3).into();
-        let c: Matrix3<f64> = self.cov.fixed_view::<3, 3>(3, 3).into();
+        let c: Matrix3<f64> = self.cov.fixed_view::<3, 3>(0, 6).into();
+        let d: Matrix3<f64> = self.cov.fixed_view::<3, 3>(3, 3).into();
+        let e: Matrix3<f64> = self.cov.fixed_view::<3, 3>(3, 6).into();
+        let g: Matrix3<f64> = self.cov.fixed_view::<3, 3>(6, 6).into();
         let wx = |m: &Matrix3<f64>| -> Matrix3<f64> {
             let col = |i: usize| -> Vector3<f64> { w.cross(&m.column(i).clone_owned()) };
             Matrix3::from_columns(&[col(0), col(1), col(2)])
         };
-        let b2 = b - (wx(&b) + c) * dt;
-        let m = a - (wx(&a) + b.transpose()) * dt;
-        // M Phi^T = (Phi M^T)^T.
+        // W X scales the rows of X.
+        let wrows = |m: &Matrix3<f64>| -> Matrix3<f64> {
+            let mut r = *m;
+            for i in 0..3 {
+                for j in 0..3 {
+                    r[(i, j)] *= wm[i];
+                }
+            }
+            r
+        };
+        let b2 = b - (wx(&b) + d - wrows(&e.transpose())) * dt;
+        let c2 = c - (wx(&c) + e - wrows(&g)) * dt;
+        let m = a - (wx(&a) + b.transpose() - wrows(&c.transpose())) * dt;
+        // M Phi^T = (Phi M^T)^T; C' W = (W C'^T)^T.
         let mt = m.transpose();
-        let mut a2 = (mt - wx(&mt) * dt).transpose() - b2 * dt;
+        let mut a2 =
+            (mt - wx(&mt) * dt).transpose() - (b2 - wrows(&c2.transpose()).transpose()) * dt;
         let ng = self.p.gyr_noise_rad_s_sqrt_hz.powi(2) * dt;
         let nb = self.p.bias_walk_rad_s_sqrt_s.powi(2) * dt;
         a2 = (a2 + a2.transpose()) * 0.5;
@@ -347,6 +423,10 @@ impl Kalman {
         self.cov
             .fixed_view_mut::<3, 3>(3, 0)
             .copy_from(&b2.transpose());
+        self.cov.fixed_view_mut::<3, 3>(0, 6).copy_from(&c2);
+        self.cov
+            .fixed_view_mut::<3, 3>(6, 0)
+            .copy_from(&c2.transpose());
         for i in 3..6 {
             self.cov[(i, i)] += nb;
         }
@@ -359,7 +439,7 @@ impl Kalman {
     fn update3(
         &mut self,
         resid: &Vector3<f64>,
-        pht: &SMatrix<f64, 6, 3>,
+        pht: &SMatrix<f64, 9, 3>,
         s: &Matrix3<f64>,
         gate: f64,
         vertical: Option<&Vector3<f64>>,
@@ -382,8 +462,8 @@ impl Kalman {
             dx.fixed_rows_mut::<3>(0).copy_from(&a);
         }
         // P - K (P H^T)^T, which is symmetric: the upper triangle, mirrored.
-        for i in 0..6 {
-            for j in i..6 {
+        for i in 0..9 {
+            for j in i..9 {
                 let d = k[(i, 0)] * pht[(j, 0)] + k[(i, 1)] * pht[(j, 1)] + k[(i, 2)] * pht[(j, 2)];
                 let v = self.cov[(i, j)] - d;
                 self.cov[(i, j)] = v;
@@ -407,6 +487,11 @@ impl Kalman {
         if !self.initialised || mag.norm() < 1e-12 {
             return;
         }
+        self.mag_due_s += dt;
+        if self.mag_due_s < MEAS_PERIOD_S {
+            return;
+        }
+        let dt = std::mem::take(&mut self.mag_due_s);
         // The field is fixed in the world, so in the body it turns by -w over the age:
         // first order is enough for the few ms of the board's SET/RESET cycle.
         let mag = &(mag - self.w_rad_s.cross(mag) * age_s);
@@ -432,7 +517,7 @@ impl Kalman {
         }
         // H = [(R^T e_z)^T, 0].
         let hz = self.q.inverse_transform_vector(&Vector3::z());
-        let pht = self.cov.fixed_columns::<3>(0) * hz;
+        let pht: SVector<f64, 9> = self.cov.fixed_columns::<3>(0) * hz;
         let r = (scale * p.mag_noise_rad_sqrt_s).powi(2) / dt.max(1e-6);
         let s = hz.dot(&pht.fixed_rows::<3>(0)) + r;
         let k = pht / s;
@@ -454,6 +539,11 @@ impl Kalman {
 
     pub fn bias(&self) -> Vector3<f64> {
         self.bias
+    }
+
+    /// Estimated gyro scale-factor error per axis (fraction).
+    pub fn gyr_scale(&self) -> Vector3<f64> {
+        self.scale
     }
 
     /// Orientation error covariance (body frame, rad^2).
@@ -580,6 +670,66 @@ mod tests {
         assert!(
             ungated > 10.0 * worst,
             "without the gate {ungated} deg, with {worst}"
+        );
+    }
+
+    /// Swings about the vertical (+-230 deg, up to 70 deg/s: a scale error is then not a
+    /// constant bias), tilted and nodding, with a gyro whose scale factors are off by
+    /// `scale`; returns the filter and the RMS error over the second half, deg.
+    fn scaled_gyro_run(p: KalmanParams, scale: Vector3<f64>) -> (Kalman, f64) {
+        let field = Vector3::new(0.0, 20e-6, -44e-6);
+        let g = Vector3::new(0.0, 0.0, G);
+        let dt = 0.01;
+        let att = |t: f64| {
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 4.0 * (0.3 * t).sin())
+                * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.5 + 0.3 * (0.5 * t).sin())
+        };
+        let mut k = Kalman::new(p);
+        k.initialise(
+            &(att(0.0).inverse() * g),
+            Some(&(att(0.0).inverse() * field)),
+        );
+        let (mut se, mut n) = (0.0, 0.0);
+        for i in 1..(240.0 / dt) as usize {
+            let t = i as f64 * dt;
+            let (q0, q1) = (att(t - dt), att(t));
+            let w = (q0.inverse() * q1).scaled_axis() / dt;
+            k.update_imu(
+                &w.component_div(&(Vector3::repeat(1.0) + scale)),
+                &(q1.inverse() * g),
+                dt,
+            );
+            if i % 4 == 0 {
+                k.update_mag(&(q1.inverse() * field), 4.0 * dt, 0.0);
+            }
+            if t > 120.0 {
+                se += (k.orientation().unwrap().inverse() * q1).angle().powi(2);
+                n += 1.0;
+            }
+        }
+        (k, (se / n).sqrt().to_degrees())
+    }
+
+    #[test]
+    fn a_gyro_scale_error_is_estimated() {
+        let scale = Vector3::new(0.0, -0.002, 0.002);
+        let (k, err) = scaled_gyro_run(KalmanParams::default(), scale);
+        let (_, err_off) = scaled_gyro_run(
+            KalmanParams {
+                gyr_scale_max: 0.0,
+                ..KalmanParams::default()
+            },
+            scale,
+        );
+        let est = k.gyr_scale();
+        // Measured: half of the error learned in 240 s (the heading corrects over tens
+        // of seconds), the error about halved (0.12 against 0.23 deg).
+        let learned = est.dot(&scale) / scale.norm_squared();
+        assert!(learned > 0.4, "scale {est:?} against {scale:?}");
+        assert!(est.x.abs() < 5e-4, "scale {est:?}: the exact axis moved");
+        assert!(
+            err < 0.6 * err_off,
+            "error {err} deg, {err_off} without the scale"
         );
     }
 
