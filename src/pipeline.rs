@@ -763,7 +763,7 @@ mod tests {
         };
         let (total, _, _) = run_scenario("seed_tilt", cfg);
         eprintln!("seed_tilt kalman RMSE {total:.3} deg");
-        // Measured 0.33 deg (0.19..0.40 over noise seeds 1-5); the goal is 0.5 deg
+        // Measured 0.30 deg (0.21..0.40 over noise seeds 1-5); the goal is 0.5 deg
         // (docs/fusion.md).
         assert!(total < 0.5, "RMSE {total} deg");
     }

@@ -455,11 +455,16 @@ impl Kalman {
         // Heading decoupling: the accelerometer carries no heading information, so the
         // part of its attitude correction about the vertical (which reaches it only
         // through the covariance's correlations, and carries every unmodelled
-        // acceleration into the heading) is dropped.
+        // acceleration into the heading) is dropped; so is the part of its bias
+        // correction about the vertical, which is the heading's drift rate (virtual
+        // board, 8 s of shaking: 1.50 -> 1.02 deg; BROAD 6D 1.81 -> 1.76 deg). That
+        // component is learnt at rest, from the magnetometer, and from the accelerometer
+        // once the body has turned it away from the vertical.
         if let Some(v) = vertical {
             let a: Vector3<f64> = dx.fixed_rows::<3>(0).into();
-            let a = a - v * a.dot(v);
-            dx.fixed_rows_mut::<3>(0).copy_from(&a);
+            dx.fixed_rows_mut::<3>(0).copy_from(&(a - v * a.dot(v)));
+            let b: Vector3<f64> = dx.fixed_rows::<3>(3).into();
+            dx.fixed_rows_mut::<3>(3).copy_from(&(b - v * b.dot(v)));
         }
         // P - K (P H^T)^T, which is symmetric: the upper triangle, mirrored.
         for i in 0..9 {
