@@ -78,9 +78,26 @@ pub struct GyroOffset {
     /// Standard error of the mean, rad/s (white noise assumed).
     pub standard_error_rad_s: Vector3<f64>,
     pub samples: usize,
+    /// The averaging time used, s: the end of the recording this long.
+    pub window_s: f64,
+    /// Length of the still recording, s.
+    pub recording_s: f64,
+    /// Where the gyro's Allan deviation is lowest (the largest of the three axes), s;
+    /// `None` when a window was asked for.
+    pub best_tau_s: Option<f64>,
 }
 
-pub fn gyro_offset(bag: &Path, params: &Params) -> Result<GyroOffset, CalibrateError> {
+/// The standstill gyro offset (seed section 2): the mean of the last `window_s` of the
+/// recording, or, without a window, of the last tau* seconds, where tau* minimises the
+/// gyro's Allan deviation (the seed's 300 s). Averaging longer than tau* adds the bias's
+/// own wander, not precision; the end of the recording is nearest to the use. When the
+/// minimum is the curve's last point (the deviation still falls), the whole recording
+/// is averaged.
+pub fn gyro_offset(
+    bag: &Path,
+    params: &Params,
+    window_s: Option<f64>,
+) -> Result<GyroOffset, CalibrateError> {
     let s = samples(bag, params)?;
     let unusable = |reason: String| CalibrateError::Unusable {
         file: bag.display().to_string(),
@@ -110,11 +127,47 @@ pub fn gyro_offset(bag: &Path, params: &Params) -> Result<GyroOffset, CalibrateE
             limit.to_degrees()
         )));
     }
+    let tau0 = 1.0 / crate::wire::NOMINAL_FRAME_RATE_HZ;
+    let (window, best_tau_s) = averaging_window(&g, tau0, window_s);
+    let take = ((window / tau0).round() as usize).clamp(1, g.len());
+    let last = &g[g.len() - take..];
+    let k = take as f64;
+    let offset = last.iter().sum::<Vector3<f64>>() / k;
     Ok(GyroOffset {
-        offset_rad_s: mean,
-        standard_error_rad_s: rms / n.sqrt(),
-        samples: g.len(),
+        offset_rad_s: offset,
+        standard_error_rad_s: rms / k.sqrt(),
+        samples: take,
+        window_s: k * tau0,
+        recording_s: n * tau0,
+        best_tau_s,
     })
+}
+
+/// The averaging time for a gyro offset from still samples `g` (every `tau0_s`): the
+/// asked-for window, or the tau that minimises the largest axis's Allan deviation, or
+/// the whole recording when that minimum is the curve's last point (the curve ends at
+/// half the recording, so the deviation was still falling). Returns (window s, tau*).
+pub fn averaging_window(
+    g: &[Vector3<f64>],
+    tau0_s: f64,
+    window_s: Option<f64>,
+) -> (f64, Option<f64>) {
+    let length_s = g.len() as f64 * tau0_s;
+    if let Some(w) = window_s {
+        return (w, None);
+    }
+    let best = (0..3)
+        .filter_map(|i| {
+            let x: Vec<f64> = g.iter().map(|v| v[i]).collect();
+            crate::calib::allan::allan_deviation(&x, tau0_s, 10)
+                .figures()
+                .map(|f| f.best_tau_s)
+        })
+        .reduce(f64::max);
+    match best {
+        Some(t) if t < 0.4 * length_s => (t, best),
+        _ => (length_s, best),
+    }
 }
 
 pub fn temperature(bag: &Path, params: &Params) -> Result<TempFit, CalibrateError> {
@@ -125,4 +178,37 @@ pub fn temperature(bag: &Path, params: &Params) -> Result<TempFit, CalibrateErro
             "temperature spans less than 2 degC (or too few samples): record a warm-up or cool-down"
                 .into(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::Rng;
+
+    #[test]
+    fn the_averaging_time_is_the_allan_minimum_or_all_of_a_short_recording() {
+        let tau0 = 0.01;
+        let mut r = Rng::new(3);
+        // White noise only: the deviation falls to the end, so all of it is averaged.
+        let white: Vec<Vector3<f64>> = (0..20_000)
+            .map(|_| Vector3::new(r.normal(), r.normal(), r.normal()) * 0.01)
+            .collect();
+        let (w, best) = averaging_window(&white, tau0, None);
+        assert!(
+            (w - 200.0).abs() < 1e-9 && best.unwrap() > 80.0,
+            "{w} {best:?}"
+        );
+        // With a bias that wanders (random walk), the minimum is inside: that window.
+        let mut b = 0.0;
+        let walking: Vec<Vector3<f64>> = white
+            .iter()
+            .map(|v| {
+                b += r.normal() * 2e-4;
+                v.add_scalar(b)
+            })
+            .collect();
+        let (w, best) = averaging_window(&walking, tau0, None);
+        assert!(w < 60.0 && Some(w) == best, "{w} {best:?}");
+        assert_eq!(averaging_window(&walking, tau0, Some(5.0)), (5.0, None));
+    }
 }

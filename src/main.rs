@@ -165,9 +165,13 @@ enum Cmd {
 
 #[derive(Subcommand)]
 enum CalibrateCmd {
-    /// Gyro offset from a standstill recording (seed section 2).
+    /// Gyro offset from a standstill recording (seed section 2): the mean over the
+    /// averaging time that minimises the gyro's Allan deviation, at the recording's end.
     Gyro {
         bag: PathBuf,
+        /// Average the last this many seconds instead, s.
+        #[arg(long)]
+        window: Option<f64>,
         /// Calibration file to write (updated if it exists).
         #[arg(long, default_value = "trifuse_calibration.yaml")]
         out: PathBuf,
@@ -709,6 +713,7 @@ fn cmd_calibrate(cmd: CalibrateCmd) -> Result<()> {
             bag,
             out,
             params_file,
+            ..
         }
         | CalibrateCmd::Temp {
             bag,
@@ -729,15 +734,25 @@ fn cmd_calibrate(cmd: CalibrateCmd) -> Result<()> {
     };
     let v = |x: nalgebra::Vector3<f64>| vec![x.x, x.y, x.z];
     match cmd {
-        CalibrateCmd::Gyro { .. } => {
-            let g = trifuse::calibrate::gyro_offset(bag, &params)
+        CalibrateCmd::Gyro { window, .. } => {
+            let g = trifuse::calibrate::gyro_offset(bag, &params, window)
                 .with_context(|| format!("calibrating the gyro from {}", bag.display()))?;
+            let why = match g.best_tau_s {
+                // The curve ends at half the recording: a minimum there means the
+                // deviation was still falling.
+                Some(t) if t >= 0.4 * g.recording_s => format!(
+                    "the Allan deviation still falls at {t:.1} s, its longest time: all of it is averaged, and a longer standstill gives a better offset"
+                ),
+                Some(t) => format!("the Allan deviation's minimum at {t:.1} s"),
+                None => "--window".to_string(),
+            };
             println!(
-                "calibrate gyro: offset {:.5} {:.5} {:.5} deg/s (standard error {:.5} deg/s) from {} samples",
+                "calibrate gyro: offset {:.5} {:.5} {:.5} deg/s (standard error {:.5} deg/s) from the last {:.1} s ({} samples; {why})",
                 g.offset_rad_s.x.to_degrees(),
                 g.offset_rad_s.y.to_degrees(),
                 g.offset_rad_s.z.to_degrees(),
                 g.standard_error_rad_s.max().to_degrees(),
+                g.window_s,
                 g.samples
             );
             cal.gyro_offset_rad_s = Some(v(g.offset_rad_s));

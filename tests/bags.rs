@@ -248,6 +248,13 @@ fn calibrate_commands_write_a_file_the_node_uses() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // The averaging time comes from the Allan deviation (15 s of standstill: its curve
+    // still falls at its end, half the recording, so all 15 s are averaged).
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        said.contains("Allan deviation still falls") && said.contains("from the last 15.0 s"),
+        "{said}"
+    );
     let out = trifuse_cmd()
         .args(["calibrate", "temp"])
         .arg(bag("temperature_ramp"))
