@@ -28,9 +28,9 @@
     fixed_frame: odom
     # Orientation filter (string): complementary = the seed's filter (Skula, Fig. 9), the
     # best on this board's use (tilt up to 45 deg: 0.25 deg on the seed scenario);
-    # kalman = multiplicative EKF with gyro-bias states, for free 3D motion (no gimbal
-    # lock; BROAD 9D 2.16 deg, 6D 2.37 deg, VQF 2.36/2.43; docs/fusion.md). Its
-    # parameters are the documented defaults of src/fusion/kalman.rs.
+    # kalman = multiplicative EKF with gyro bias and scale states, for free 3D motion
+    # (no gimbal lock; BROAD 9D 1.79 deg, 6D 1.76 deg, VQF 2.36/2.43; seed scenario
+    # 0.30 deg; docs/fusion.md). Its parameters are the kalman_* below.
     filter: complementary
     # Stamp source (string): device = board sample clock mapped to host time (jitter
     # filtered); receive = host time at the read.

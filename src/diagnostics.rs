@@ -163,6 +163,20 @@ impl Diagnostics {
             ("host_clock_jumps", stats.host_clock_jumps.to_string()),
             ("saturated", o.imu.saturated.to_string()),
         ];
+        let mut values: Vec<(String, String)> = values
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect();
+        // The Kalman filter's own estimates (absent with the complementary filter, so
+        // the bags recorded with it keep their bytes).
+        if let Some((b, sc)) = o.filter_gyro {
+            for (i, a) in ["x", "y", "z"].iter().enumerate() {
+                values.push((format!("filter_gyro_bias_{a}_rad_s"), f(b[i])));
+            }
+            for (i, a) in ["x", "y", "z"].iter().enumerate() {
+                values.push((format!("filter_gyro_scale_{a}"), f(sc[i])));
+            }
+        }
         self.period_start_s = Some(o.time.device_s);
         self.frames = 0;
         self.jitter_sum_sq = 0.0;
@@ -172,10 +186,7 @@ impl Diagnostics {
             stamp_s: o.time.stamp_s,
             level,
             message,
-            values: values
-                .into_iter()
-                .map(|(k, v)| (k.to_string(), v))
-                .collect(),
+            values,
         })
     }
 }

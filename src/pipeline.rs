@@ -112,6 +112,8 @@ pub struct Output {
     /// Its error covariance about the ENU axes, rad^2, from the filter (Kalman); `None`:
     /// `orientation_stddev` is published.
     pub orientation_cov: Option<nalgebra::Matrix3<f64>>,
+    /// The filter's own gyro estimates (Kalman): residual bias rad/s, scale errors.
+    pub filter_gyro: Option<(Vector3<f64>, Vector3<f64>)>,
     pub phase: Phase,
     /// Gyro offset in use, rad/s, once known.
     pub gyro_offset_rad_s: Option<Vector3<f64>>,
@@ -438,6 +440,7 @@ impl Pipeline {
             gyro_offset_rad_s: self.gyro_offset,
             mag_disturbed: self.filter.mag_disturbed(),
             orientation_cov: orientation.and(self.filter.orientation_covariance()),
+            filter_gyro: orientation.and(self.filter.gyro_estimates()),
             report: None,
             temperature_c,
         };
@@ -806,6 +809,30 @@ mod tests {
             .imu
             .unwrap();
         assert_eq!(imu.orientation_covariance[0], v);
+    }
+
+    /// /diagnostics carries the Kalman filter's gyro estimates; with the complementary
+    /// filter the report keeps its keys (and the recorded bags their bytes).
+    #[test]
+    fn diagnostics_carry_the_kalman_gyro_estimates() {
+        let fs = frames(6000, |_, _| {});
+        let key = |outs: &[Output], k: &str| -> Option<f64> {
+            let r = outs.iter().rev().find_map(|o| o.report.clone())?;
+            r.values.iter().find(|(n, _)| n == k)?.1.parse().ok()
+        };
+        let cfg = PipelineConfig {
+            filter: FilterKind::Kalman,
+            ..PipelineConfig::default()
+        };
+        let (_, outs) = run_frames(cfg, &fs);
+        // At rest after the start-up offset: the residual bias is small, the scale unmoved.
+        let b = key(&outs, "filter_gyro_bias_z_rad_s").expect("bias in the report");
+        assert!(b.abs() < 0.01, "residual bias {b} rad/s");
+        let s = key(&outs, "filter_gyro_scale_x").expect("scale in the report");
+        assert!(s.abs() <= 0.003, "scale {s}");
+        let (_, outs) = run_frames(PipelineConfig::default(), &fs);
+        assert!(key(&outs, "filter_gyro_bias_z_rad_s").is_none());
+        assert!(key(&outs, "frames_ok").is_some());
     }
 
     #[test]

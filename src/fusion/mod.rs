@@ -72,6 +72,14 @@ impl Fusion {
             Fusion::Kalman(f) => f.orientation().map(|_| f.orientation_covariance_world()),
         }
     }
+    /// The gyro errors the filter estimates in motion, where it does (Kalman): the
+    /// bias left after the pipeline's offset, rad/s, and the scale-factor errors.
+    pub fn gyro_estimates(&self) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        match self {
+            Fusion::Complementary(_) => None,
+            Fusion::Kalman(f) => f.orientation().map(|_| (f.bias(), f.gyr_scale())),
+        }
+    }
     pub fn mag_disturbed(&self) -> bool {
         match self {
             Fusion::Complementary(f) => f.mag_disturbed(),
