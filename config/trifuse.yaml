@@ -29,7 +29,7 @@
     # Orientation filter (string): complementary = the seed's filter (Skula, Fig. 9), the
     # best on this board's use (tilt up to 45 deg: 0.25 deg on the seed scenario);
     # kalman = multiplicative EKF with gyro bias and scale states, for free 3D motion
-    # (no gimbal lock; BROAD 9D 1.79 deg, 6D 1.76 deg, VQF 2.36/2.43; seed scenario
+    # (no gimbal lock; BROAD 9D 1.68 deg, 6D 1.71 deg, VQF 2.36/2.43; seed scenario
     # 0.30 deg; docs/fusion.md). Its parameters are the kalman_* below.
     filter: complementary
     # Stamp source (string): device = board sample clock mapped to host time (jitter

@@ -119,7 +119,7 @@ pub fn specs() -> Vec<Spec> {
         Spec { name: "fixed_frame", kind: Kind::Str { allowed: &[] }, default: Value::Str("odom".into()),
             description: "parent frame of the /tf transform (as imu_filter_madgwick's fixed_frame)" },
         Spec { name: "filter", kind: Kind::Str { allowed: &["complementary", "kalman"] }, default: Value::Str("complementary".into()),
-            description: "orientation filter: complementary (the seed's, Fig. 9; best on this board's tilt-up-to-45-deg use) or kalman (MEKF with gyro bias and scale, for free 3D motion; BROAD 1.79 deg, docs/fusion.md)" },
+            description: "orientation filter: complementary (the seed's, Fig. 9; best on this board's tilt-up-to-45-deg use) or kalman (MEKF with gyro bias and scale, for free 3D motion; BROAD 1.68 deg, docs/fusion.md)" },
         Spec { name: "timestamp_source", kind: Kind::Str { allowed: &["device", "receive"] }, default: Value::Str("device".into()),
             description: "stamps from the board's sample clock mapped to host time (device) or the host receive time (receive)" },
         Spec { name: "use_sim_time", kind: Kind::Bool, default: Value::Bool(false),

@@ -99,8 +99,8 @@ fn bad_trial_files_are_named() {
 #[test]
 fn kalman_filter_regression_on_two_broad_trials() {
     // A fast translation (15) and an attached magnet (33), 9D and 6D. Measured with the
-    // defaults (docs/fusion.md, session 3): 9D 2.39 and 1.42 deg (VQF 2.31, 3.75), 6D
-    // 1.41 and 1.10 deg (VQF 1.51, 2.31). Bounds: measured + 0.1 deg.
+    // defaults (docs/fusion.md, session 3): 9D 2.35 and 1.27 deg (VQF 2.31, 3.75), 6D
+    // 1.41 and 1.11 deg (VQF 1.51, 2.31). Bounds: measured + 0.1 deg.
     let trials = [
         broad("15_undisturbed_fast_translation_A.csv.gz"),
         broad("33_disturbed_attached_magnet_2cm.csv.gz"),
@@ -124,13 +124,55 @@ fn kalman_filter_regression_on_two_broad_trials() {
             .map(|s| s.split(',').next().unwrap().parse().unwrap())
             .collect()
     };
-    for (six_d, bounds) in [(false, [2.49, 1.52]), (true, [1.51, 1.20])] {
+    for (six_d, bounds) in [(false, [2.45, 1.37]), (true, [1.51, 1.21])] {
         let got = run(six_d);
         assert_eq!(got.len(), 2);
         for (g, b) in got.iter().zip(bounds) {
             assert!(
                 *g <= b,
                 "Kalman filter regressed (6D {six_d}): {got:?} vs bounds {bounds:?}"
+            );
+        }
+    }
+}
+
+/// The Kalman filter's parameters are densities and time constants, so a trial taken at
+/// a third of its rate scores the same. The slower trial is what an IMU at 95 Hz would
+/// send: each gyro sample the rotation of its three fine samples (delta angle, so no
+/// coning error enters), the accelerometer and magnetometer the block's last sample (a
+/// block mean would lag by a sample and a half).
+#[test]
+fn kalman_scores_do_not_depend_on_the_sample_rate() {
+    use nalgebra::UnitQuaternion;
+    use trifuse::eval::{estimate, score, FilterChoice};
+    use trifuse::fusion::KalmanParams;
+    for name in [
+        "08_undisturbed_fast_rotation_with_breaks_A.csv.gz",
+        "33_disturbed_attached_magnet_2cm.csv.gz",
+    ] {
+        let fine = trifuse::trial::load(&broad(name)).unwrap();
+        let dt = 1.0 / fine.rate_hz;
+        let mut coarse = trifuse::trial::Trial {
+            rate_hz: fine.rate_hz / 3.0,
+            samples: Vec::new(),
+            ..fine.clone()
+        };
+        for block in fine.samples.chunks_exact(3) {
+            let q = block.iter().fold(UnitQuaternion::identity(), |q, s| {
+                q * UnitQuaternion::from_scaled_axis(s.gyr_rad_s * dt)
+            });
+            let mut s = block[2];
+            s.gyr_rad_s = q.scaled_axis() / (3.0 * dt);
+            coarse.samples.push(s);
+        }
+        for six_d in [false, true] {
+            let f = FilterChoice::Kalman(KalmanParams::default());
+            let a = score(&fine, &estimate(&fine, f, six_d), six_d).total_deg;
+            let b = score(&coarse, &estimate(&coarse, f, six_d), six_d).total_deg;
+            eprintln!("{name} 6D {six_d}: {a:.3} deg at 285.7 Hz, {b:.3} deg at 95.2 Hz");
+            assert!(
+                (a - b).abs() < 0.1 * a.max(1.0),
+                "{name} (6D {six_d}): {a} deg at the full rate, {b} at a third"
             );
         }
     }

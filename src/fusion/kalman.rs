@@ -379,11 +379,13 @@ impl Kalman {
     }
 
     /// `P <- F P F^T + Q` with `F = [[Phi, -I dt, W dt], [0, I, 0], [0, 0, I]]`,
-    /// `Phi = I - [w x] dt`, `W = diag(gyr - b)`, by blocks
+    /// `Phi = I - [w x] dt + ([w x] dt)^2 / 2` (Exp(-[w x] dt) to second order),
+    /// `W = diag(gyr - b)`, by blocks
     /// (`P = [[A, B, C], [B^T, D, E], [C^T, E^T, G]]`):
     /// `B' = Phi B - D dt + W E^T dt`, `C' = Phi C - E dt + W G dt`,
     /// `A' = (Phi A - B^T dt + W C^T dt) Phi^T - B' dt + C' W dt`; D, E, G stay.
-    /// `Phi X = X - dt (w x X)` is a cross product per column (benches/trifuse.rs).
+    /// `Phi X = X - dt (w x X) + dt^2/2 (w x (w x X))`: cross products per column
+    /// (benches/trifuse.rs).
     fn predict_cov(&mut self, w: &Vector3<f64>, wm: &Vector3<f64>, dt: f64) {
         let a: Matrix3<f64> = self.cov.fixed_view::<3, 3>(0, 0).into();
         let b: Matrix3<f64> = self.cov.fixed_view::<3, 3>(0, 3).into();
@@ -405,13 +407,18 @@ impl Kalman {
             }
             r
         };
-        let b2 = b - (wx(&b) + d - wrows(&e.transpose())) * dt;
-        let c2 = c - (wx(&c) + e - wrows(&g)) * dt;
-        let m = a - (wx(&a) + b.transpose() - wrows(&c.transpose())) * dt;
+        // Phi to second order: at BROAD's rates turned down to 95 Hz the first order
+        // cost 6D 2.07 -> 2.52 deg, at 285.7 Hz 1.71 -> 1.76 (docs/fusion.md, step 11).
+        let phi = |m: &Matrix3<f64>| -> Matrix3<f64> {
+            let wm1 = wx(m);
+            m - wm1 * dt + wx(&wm1) * (0.5 * dt * dt)
+        };
+        let b2 = phi(&b) - (d - wrows(&e.transpose())) * dt;
+        let c2 = phi(&c) - (e - wrows(&g)) * dt;
+        let m = phi(&a) - (b.transpose() - wrows(&c.transpose())) * dt;
         // M Phi^T = (Phi M^T)^T; C' W = (W C'^T)^T.
-        let mt = m.transpose();
         let mut a2 =
-            (mt - wx(&mt) * dt).transpose() - (b2 - wrows(&c2.transpose()).transpose()) * dt;
+            phi(&m.transpose()).transpose() - (b2 - wrows(&c2.transpose()).transpose()) * dt;
         let ng = self.p.gyr_noise_rad_s_sqrt_hz.powi(2) * dt;
         let nb = self.p.bias_walk_rad_s_sqrt_s.powi(2) * dt;
         a2 = (a2 + a2.transpose()) * 0.5;
