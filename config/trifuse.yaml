@@ -29,7 +29,7 @@
     # Orientation filter (string): complementary = the seed's filter (Skula, Fig. 9), the
     # best on this board's use (tilt up to 45 deg: 0.25 deg on the seed scenario);
     # kalman = multiplicative EKF with gyro bias and scale states, for free 3D motion
-    # (no gimbal lock; BROAD 9D 1.68 deg, 6D 1.71 deg, VQF 2.36/2.43; seed scenario
+    # (no gimbal lock; BROAD 9D 1.68 deg, 6D 1.75 deg, VQF 2.36/2.43; seed scenario
     # 0.30 deg; docs/fusion.md). Its parameters are the kalman_* below.
     filter: complementary
     # Stamp source (string): device = board sample clock mapped to host time (jitter
@@ -98,6 +98,8 @@
     kalman_acc_noise_rad_sqrt_s: 0.012
     # Kalman filter: largest deviation of |specific force| from g still used, m/s^2 (0.01..100.0).
     kalman_acc_reject_m_s2: 2.0
+    # Kalman filter: the accelerometer corrects the gyro bias only while the rms of |specific force| - g over 1 s stays below this, m/s^2 (0 = always) (0.0..100.0).
+    kalman_bias_acc_max_m_s2: 0.5
     # Kalman filter: time constant of the specific force's low-pass in the world frame, s (0 = off) (0.0..10.0).
     kalman_acc_lowpass_tau_s: 3.0
     # Kalman filter: heading noise density of the magnetometer, rad*sqrt(s) (1e-6..100.0).

@@ -771,6 +771,28 @@ mod tests {
         assert!(total < 0.5, "RMSE {total} deg");
     }
 
+    /// The seed's test shaken (3 m/s^2, 2 Hz, 8 s): the Kalman filter keeps the bias out
+    /// of it (`bias_acc_max_m_s2`); measured 0.45 deg, and 1.02 deg when the bias may
+    /// learn the shaking.
+    #[test]
+    fn kalman_filter_is_not_taught_by_shaking() {
+        let run = |bias_acc_max_m_s2: f64| {
+            let cfg = PipelineConfig {
+                filter: FilterKind::Kalman,
+                kalman: crate::fusion::KalmanParams {
+                    bias_acc_max_m_s2,
+                    ..crate::fusion::KalmanParams::default()
+                },
+                ..PipelineConfig::default()
+            };
+            run_scenario("shaking", cfg).0
+        };
+        let (with, without) = (run(0.5), run(0.0));
+        eprintln!("shaking: kalman {with:.3} deg, {without:.3} deg learning the bias");
+        assert!(with < 0.6, "RMSE {with} deg");
+        assert!(without > 1.5 * with, "{without} deg without the test");
+    }
+
     /// With the Kalman filter, imu/data carries the filter's covariance (REP-145: known,
     /// so not a made-up diagonal): symmetric, positive, a fraction of a degree at rest.
     #[test]

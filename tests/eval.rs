@@ -99,8 +99,8 @@ fn bad_trial_files_are_named() {
 #[test]
 fn kalman_filter_regression_on_two_broad_trials() {
     // A fast translation (15) and an attached magnet (33), 9D and 6D. Measured with the
-    // defaults (docs/fusion.md, session 3): 9D 2.35 and 1.27 deg (VQF 2.31, 3.75), 6D
-    // 1.41 and 1.11 deg (VQF 1.51, 2.31). Bounds: measured + 0.1 deg.
+    // defaults (docs/fusion.md, session 3): 9D 2.15 and 1.32 deg (VQF 2.31, 3.75), 6D
+    // 1.65 and 1.13 deg (VQF 1.51, 2.31). Bounds: measured + 0.1 deg.
     let trials = [
         broad("15_undisturbed_fast_translation_A.csv.gz"),
         broad("33_disturbed_attached_magnet_2cm.csv.gz"),
@@ -124,7 +124,7 @@ fn kalman_filter_regression_on_two_broad_trials() {
             .map(|s| s.split(',').next().unwrap().parse().unwrap())
             .collect()
     };
-    for (six_d, bounds) in [(false, [2.45, 1.37]), (true, [1.51, 1.21])] {
+    for (six_d, bounds) in [(false, [2.25, 1.42]), (true, [1.75, 1.23])] {
         let got = run(six_d);
         assert_eq!(got.len(), 2);
         for (g, b) in got.iter().zip(bounds) {

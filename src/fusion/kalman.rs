@@ -50,6 +50,12 @@ pub struct KalmanParams {
     /// Largest deviation of |specific force| from g that is still used, m/s^2.
     /// Range (0, 100]. Default 2.0.
     pub acc_reject_m_s2: f64,
+    /// The accelerometer corrects the gyro bias only while the rms of |specific force|
+    /// minus g over the last second ([`FORCE_RMS_TAU_S`]) stays below this, m/s^2: shaking
+    /// and vibration pass the low-pass as a small tilt error, which the bias would
+    /// learn and keep (virtual board, 3 m/s^2 shaking: 1.02 -> 0.45 deg; BROAD 6D
+    /// 1.71 -> 1.75). 0 switches the test off. Range [0, 100]. Default 0.5.
+    pub bias_acc_max_m_s2: f64,
     /// Time constant of the world-frame low-pass of the specific force, s (0: off):
     /// accelerations of a translation average out, gravity stays (VQF's tauAcc).
     /// Range [0, 10]. Default 3.
@@ -96,6 +102,7 @@ impl Default for KalmanParams {
             bias_init_rad_s: 0.01,
             acc_noise_rad_sqrt_s: 0.012,
             acc_reject_m_s2: 2.0,
+            bias_acc_max_m_s2: 0.5,
             acc_lowpass_tau_s: 3.0,
             mag_noise_rad_sqrt_s: 0.15,
             mag_norm_tolerance: 0.1,
@@ -132,6 +139,8 @@ const G: f64 = 9.80665;
 /// predicts every sample. Each update's noise follows from the time it covers, so the
 /// filter stays independent of the sample rate.
 const MEAS_PERIOD_S: f64 = 0.01;
+/// Time constant of the rms of |specific force| minus g (`bias_acc_max_m_s2`), s.
+pub const FORCE_RMS_TAU_S: f64 = 1.0;
 /// Gated-out time after which the tilt is taken from the accelerometer again, s.
 const ACC_RECOVER_S: f64 = 1.0;
 
@@ -178,6 +187,8 @@ pub struct Kalman {
     acc_lp_world: Option<Vector3<f64>>,
     /// Samples in that low-pass since its start (its equal-weight start).
     acc_lp_n: u64,
+    /// Mean square of |specific force| minus g over [`FORCE_RMS_TAU_S`], (m/s^2)^2.
+    force_dev_ms: f64,
     /// `w - b` of the last gyro sample, rad/s (the gate's "turning" test, and the
     /// magnetometer's latency).
     w_rad_s: Vector3<f64>,
@@ -205,6 +216,7 @@ impl Kalman {
             acc_gated_s: 0.0,
             acc_lp_world: None,
             acc_lp_n: 0,
+            force_dev_ms: 0.0,
             w_rad_s: Vector3::zeros(),
             acc_rejected: 0,
             mag_rejected: 0,
@@ -296,7 +308,7 @@ impl Kalman {
             let pht: SMatrix<f64, 9, 3> = self.cov.fixed_columns::<3>(3).into();
             let r = (self.p.gyr_noise_rad_s_sqrt_hz.powi(2) / period) * Matrix3::identity();
             let s_mat = pht.fixed_rows::<3>(3) + r;
-            self.update3(&(mean - self.bias), &pht, &s_mat, f64::INFINITY, None);
+            self.update3(&(mean - self.bias), &pht, &s_mat, f64::INFINITY, None, true);
         }
 
         // Accelerometer: gravity direction, from the specific force low-passed in the
@@ -310,6 +322,8 @@ impl Kalman {
         // error of tau times the drift. The first samples are averaged with equal
         // weights (gain 1/n until it falls below dt/tau), so the start does not keep
         // one noisy sample for several time constants.
+        let dev = acc.norm() - G;
+        self.force_dev_ms += (dev * dev - self.force_dev_ms) * (dt / (FORCE_RMS_TAU_S + dt));
         let acc = if self.p.acc_lowpass_tau_s > 0.0 && dt > 0.0 {
             let aw = self.q * acc;
             self.acc_lp_n += 1;
@@ -349,7 +363,9 @@ impl Kalman {
         let s_mat = s_hv * pht.fixed_rows::<3>(0);
         let r = (self.p.acc_noise_rad_sqrt_s.powi(2) / dt) * Matrix3::identity();
         let vertical = self.p.decouple_heading.then_some(&hv);
-        if self.update3(&resid, &pht, &(s_mat + r), 25.0, vertical) {
+        let shaken = self.p.bias_acc_max_m_s2 > 0.0
+            && self.force_dev_ms > self.p.bias_acc_max_m_s2 * self.p.bias_acc_max_m_s2;
+        if self.update3(&resid, &pht, &(s_mat + r), 25.0, vertical, !shaken) {
             self.acc_gated_s = 0.0;
         } else {
             self.acc_rejected += 1;
@@ -450,6 +466,7 @@ impl Kalman {
         s: &Matrix3<f64>,
         gate: f64,
         vertical: Option<&Vector3<f64>>,
+        learn_bias: bool,
     ) -> bool {
         let Some(si) = s.try_inverse() else {
             return false;
@@ -472,6 +489,9 @@ impl Kalman {
             dx.fixed_rows_mut::<3>(0).copy_from(&(a - v * a.dot(v)));
             let b: Vector3<f64> = dx.fixed_rows::<3>(3).into();
             dx.fixed_rows_mut::<3>(3).copy_from(&(b - v * b.dot(v)));
+        }
+        if !learn_bias {
+            dx.fixed_rows_mut::<3>(3).fill(0.0);
         }
         // P - K (P H^T)^T, which is symmetric: the upper triangle, mirrored.
         for i in 0..9 {
