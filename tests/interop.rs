@@ -653,6 +653,59 @@ fn trigger_services_answer_a_fast_dds_client() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The parameter services with the default `service_mapping: enhanced` answer a Fast
+/// DDS (C++) client on rmw_fastrtps's mapping: get, a runtime set that takes, a set of a
+/// read-only parameter that is refused with the reason, and the new value read back.
+#[test]
+#[ignore = "needs libfastrtps-dev and unshare: scripts/test.sh runs it"]
+fn parameter_services_answer_a_fast_dds_client() {
+    use serde_yaml::Value as Y;
+    if !common::enter_private_netns("parameter_services_answer_a_fast_dds_client") {
+        return;
+    }
+    let dir = common::tmp_dir("fastdds_params");
+    let exe = build_fast_dds_peer("fastdds_params", &dir);
+    let demo = standstill_demo(&dir, 20, None);
+    let out = Command::new(&exe)
+        .args(["/trifuse", "12"])
+        .output()
+        .expect("run the Fast DDS client");
+    let demo_err = stop_demo(demo);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "Fast DDS client failed: {stdout}{}\ndemo: {}",
+        String::from_utf8_lossy(&out.stderr),
+        demo_err
+    );
+    eprintln!("{stdout}");
+    let calls: Vec<Y> = stdout
+        .lines()
+        .map(|l| serde_yaml::from_str(l).expect("json line"))
+        .collect();
+    assert_eq!(calls.len(), 4, "{stdout}");
+    let got = &calls[0]["values"];
+    assert_eq!(
+        got[0][0].as_u64(),
+        Some(4),
+        "frame_id is a string: {stdout}"
+    );
+    assert_eq!(got[0][1].as_str(), Some("imu_link"));
+    assert_eq!(got[1][0].as_u64(), Some(2), "gyro_range_dps is an integer");
+    assert_eq!(got[1][1].as_i64(), Some(300));
+    let set = |i: usize| {
+        (
+            calls[i]["results"][0][0].as_bool(),
+            calls[i]["results"][0][1].as_str().unwrap_or("").to_string(),
+        )
+    };
+    assert_eq!(set(1).0, Some(true), "frame_id refused: {}", set(1).1);
+    assert_eq!(set(2).0, Some(false));
+    assert!(set(2).1.contains("read-only"), "{}", set(2).1);
+    assert_eq!(calls[3]["values"][0][1].as_str(), Some("fast_imu"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// /diagnostics reaches a Cyclone DDS peer and reflects faults injected on the virtual
 /// board's link (`demo --corrupt`: bit errors, dropped bytes, noise, outages): warnings
 /// naming link errors, CRC errors and lost frames counted.
