@@ -138,7 +138,7 @@ const G: f64 = 9.80665;
 /// over tens of seconds, so a faster update adds cost, not information; the gyro still
 /// predicts every sample. Each update's noise follows from the time it covers, so the
 /// filter stays independent of the sample rate.
-const MEAS_PERIOD_S: f64 = 0.01;
+pub const MEAS_PERIOD_S: f64 = 0.01;
 /// Time constant of the rms of |specific force| minus g (`bias_acc_max_m_s2`), s.
 pub const FORCE_RMS_TAU_S: f64 = 1.0;
 /// Gated-out time after which the tilt is taken from the accelerometer again, s.
