@@ -285,8 +285,8 @@ impl Kalman {
 
         // Rest: the rate is the bias.
         self.w_rad_s = w;
-        let still =
-            w.norm() < self.p.rest_gyr_rad_s && (acc.norm() - G).abs() < self.p.rest_acc_m_s2;
+        let force_dev = acc.norm() - G;
+        let still = w.norm() < self.p.rest_gyr_rad_s && force_dev.abs() < self.p.rest_acc_m_s2;
         self.rest_s = if still { self.rest_s + dt } else { 0.0 };
         if self.rest_s >= self.p.rest_time_s && dt > 0.0 {
             // The mean rate over the update period is the measurement.
@@ -322,8 +322,8 @@ impl Kalman {
         // error of tau times the drift. The first samples are averaged with equal
         // weights (gain 1/n until it falls below dt/tau), so the start does not keep
         // one noisy sample for several time constants.
-        let dev = acc.norm() - G;
-        self.force_dev_ms += (dev * dev - self.force_dev_ms) * (dt / (FORCE_RMS_TAU_S + dt));
+        self.force_dev_ms +=
+            (force_dev * force_dev - self.force_dev_ms) * (dt / (FORCE_RMS_TAU_S + dt));
         let acc = if self.p.acc_lowpass_tau_s > 0.0 && dt > 0.0 {
             let aw = self.q * acc;
             self.acc_lp_n += 1;
