@@ -109,7 +109,7 @@ fn main() {
             NodeOptions::new().enable_rosout(false),
         )
         .expect("node");
-    let qos = trifuse::ros::node::sensor_data_qos();
+    let qos = trifuse::ros::qos::sensor_subscription_qos();
     let topic = node
         .create_topic(
             &Name::new("/imu", "data_raw").expect("topic name"),

@@ -281,7 +281,8 @@ fn mcap_write(c: &mut Criterion, d: &Data) {
                 let mut total = Duration::ZERO;
                 for _ in 0..iters {
                     let mut w = BagWriter::create_with(&path, comp).expect("bag");
-                    w.add_topic::<Imu>("imu/data").expect("topic");
+                    w.add_topic::<Imu>("imu/data", &trifuse::bag::qos_yaml(true, false, Some(10)))
+                        .expect("topic");
                     let t0 = Instant::now();
                     for (i, m) in imu.iter().enumerate() {
                         let t = 1_000_000_000 + i as u64 * 1_220_703;

@@ -114,10 +114,10 @@
     kalman_mag_new_time_s: 20.0
     # Kalman filter: time constant with which the field's reference norm and dip follow the accepted field, s (0 = the first field stays the reference) (0.0..1e6).
     kalman_mag_ref_tau_s: 10.0
-    # Kalman filter: rest detection, largest rate, deg/s (0.0..100.0).
+    # Kalman filter: rest detection, largest rms deviation of the rate from its 0.5 s mean, deg/s (variation, not size: any bias is found at rest) (0.0..100.0).
     kalman_rest_gyr_dps: 2.0
-    # Kalman filter: rest detection, largest deviation of |specific force| from g, m/s^2 (0.0..10.0).
-    kalman_rest_acc_m_s2: 0.5
+    # Kalman filter: rest detection, largest rms deviation of the specific force from its 0.5 s mean, m/s^2 (0.0..10.0).
+    kalman_rest_acc_m_s2: 1.0
     # Kalman filter: rest detection, time the board must stay still, s (0.01..600.0).
     kalman_rest_time_s: 1.0
     # Kalman filter: largest gyro scale-factor error estimated per axis, fraction (also its prior standard deviation; 0 = no scale estimation) (0.0..0.1).

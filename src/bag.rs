@@ -33,9 +33,18 @@ pub enum BagError {
     Finished { file: PathBuf },
 }
 
-/// rosbag2's YAML for one offered QoS profile: sensor data (keep last 5, best effort,
-/// volatile, automatic liveliness, infinite durations).
-pub const SENSOR_DATA_QOS_YAML: &str = "- history: 1\n  depth: 5\n  reliability: 2\n  durability: 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions: false\n";
+/// rosbag2's YAML for one offered QoS profile (`offered_qos_profiles`): the rmw enum
+/// values (history 1 keep last, 2 keep all; reliability 1 reliable, 2 best effort;
+/// durability 1 transient local, 2 volatile), automatic liveliness, infinite durations.
+pub fn qos_yaml(reliable: bool, transient_local: bool, keep_last_depth: Option<usize>) -> String {
+    let (history, depth) = keep_last_depth.map_or((2, 0), |d| (1, d));
+    let reliability = if reliable { 1 } else { 2 };
+    let durability = if transient_local { 1 } else { 2 };
+    let inf = "    sec: 2147483647\n    nsec: 4294967295\n";
+    format!(
+        "- history: {history}\n  depth: {depth}\n  reliability: {reliability}\n  durability: {durability}\n  deadline:\n{inf}  lifespan:\n{inf}  liveliness: 1\n  liveliness_lease_duration:\n{inf}  avoid_ros_namespace_conventions: false\n"
+    )
+}
 
 /// Chunk size before compression. Small enough that a SIGKILL loses under a second.
 const CHUNK_BYTES: u64 = 128 * 1024;
@@ -184,12 +193,10 @@ impl BagWriter {
         Ok(channel)
     }
 
-    /// Declares `topic` carrying `T` with sensor-data QoS.
-    pub fn add_topic<T: RosType>(&mut self, topic: &str) -> Result<(), BagError> {
-        let meta = BTreeMap::from([(
-            "offered_qos_profiles".to_string(),
-            SENSOR_DATA_QOS_YAML.to_string(),
-        )]);
+    /// Declares `topic` carrying `T`, offered with the QoS `qos_yaml` describes
+    /// ([`qos_yaml`]).
+    pub fn add_topic<T: RosType>(&mut self, topic: &str, qos_yaml: &str) -> Result<(), BagError> {
+        let meta = BTreeMap::from([("offered_qos_profiles".to_string(), qos_yaml.to_string())]);
         self.add_topic_raw(
             topic,
             &T::type_name(),

@@ -37,9 +37,17 @@ fn create<T>(what: &str, r: Result<T, impl std::fmt::Debug>) -> Result<T, Filter
 
 pub fn run(params: &Params, ros: &RosConfig) -> Result<FilterSummary, FilterModeError> {
     let (_context, mut node) = open_node(ros)?;
-    let t_raw = sensor_topic(&mut node, ros, "imu/data_raw", Imu::NAME)?;
-    let t_mag = sensor_topic(&mut node, ros, "imu/mag", MagneticField::NAME)?;
-    let t_out = sensor_topic(&mut node, ros, "imu/data", Imu::NAME)?;
+    use crate::ros::qos::{sensor_publisher_qos, sensor_subscription_qos};
+    let sub = sensor_subscription_qos;
+    let t_raw = sensor_topic(&mut node, ros, "imu/data_raw", Imu::NAME, sub())?;
+    let t_mag = sensor_topic(&mut node, ros, "imu/mag", MagneticField::NAME, sub())?;
+    let t_out = sensor_topic(
+        &mut node,
+        ros,
+        "imu/data",
+        Imu::NAME,
+        sensor_publisher_qos(),
+    )?;
     let raw = create(
         "imu/data_raw subscription",
         node.create_subscription::<Imu>(&t_raw, None),
@@ -79,7 +87,7 @@ pub fn run(params: &Params, ros: &RosConfig) -> Result<FilterSummary, FilterMode
             std::thread::sleep(Duration::from_micros(200));
         }
     }
-    s.restarts = stage.restarts;
-    s.dropped = stage.dropped;
+    s.restarts = stage.restarts();
+    s.dropped = stage.dropped();
     Ok(s)
 }

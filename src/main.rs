@@ -297,7 +297,8 @@ fn cmd_run(
 
 fn cmd_filter(params_file: Option<PathBuf>) -> Result<()> {
     let params = load_params(params_file.as_ref())?;
-    let ros = ros_config()?;
+    let mut ros = ros_config()?;
+    ros.qos_overrides = params.qos_overrides();
     trifuse::signals::install();
     eprintln!(
         "trifuse: filter node: {} + {} -> {} ({} filter), domain {}",
@@ -815,17 +816,17 @@ fn cmd_eval(
     trials: Vec<PathBuf>,
 ) -> Result<()> {
     use std::io::Write;
-    use trifuse::eval::{estimate, score, svg_plot, FilterChoice};
-    let params = load_params(params_file.as_ref())?;
-    let choice = match filter.as_str() {
-        "complementary" => FilterChoice::Complementary(params.pipeline_config().complementary),
-        "kalman" => FilterChoice::Kalman(params.pipeline_config().kalman),
-        other => bail!("--filter {other}: choose complementary or kalman"),
-    };
+    use trifuse::eval::{report_json, report_table, svg_plot, TrialReport};
+    let mut params = load_params(params_file.as_ref())?;
+    // The filter is chosen as the node chooses it: the `filter` parameter.
+    params
+        .set("filter", &trifuse::params::Value::Str(filter.clone()))
+        .map_err(|e| anyhow::anyhow!("--filter {filter}: {e}"))?;
+    let cfg = params.pipeline_config();
     for d in plots.iter().chain(export.iter()) {
         std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
     }
-    let mut scores = Vec::new();
+    let mut reports = Vec::new();
     for (i, path) in trials.iter().enumerate() {
         eprint!(
             "\reval: [{}/{}] {:<60}",
@@ -835,42 +836,44 @@ fn cmd_eval(
         );
         let t = trifuse::trial::load(path)
             .with_context(|| format!("reading trial {}", path.display()))?;
-        let est = estimate(&t, choice, six_d);
-        let s = score(&t, &est, six_d);
-        if let Some(d) = &plots {
-            let f = d.join(format!("{}.svg", t.name));
-            std::fs::write(&f, svg_plot(&s)).with_context(|| format!("writing {}", f.display()))?;
-        }
+        let est = trifuse::eval::run(&t, trifuse::pipeline::build_filter(&cfg), six_d);
         if let Some(d) = &export {
             let f = d.join(format!("{}.csv", t.name));
             let mut w = std::io::BufWriter::new(
                 std::fs::File::create(&f).with_context(|| format!("creating {}", f.display()))?,
             );
             writeln!(w, "w,x,y,z")?;
-            for q in &est {
+            for q in &est.orientation {
                 writeln!(w, "{},{},{},{}", q.w, q.i, q.j, q.k)?;
             }
         }
-        scores.push(s);
+        let r = TrialReport::from_estimate(&t, &est, six_d);
+        if let Some(d) = &plots {
+            let f = d.join(format!("{}.svg", t.name));
+            std::fs::write(&f, svg_plot(&r.score))
+                .with_context(|| format!("writing {}", f.display()))?;
+        }
+        reports.push(r);
     }
     eprintln!();
-    let mean = scores.iter().map(|s| s.total_deg).sum::<f64>() / scores.len() as f64;
+    for w in reports.iter().flat_map(|r| r.warnings()) {
+        eprintln!("trifuse: warning: {w}");
+    }
     if json {
-        let trials: Vec<String> = scores
-            .iter()
-            .map(|s| format!("{{\"name\":{:?},\"total_deg\":{:.4},\"heading_deg\":{:.4},\"inclination_deg\":{:.4}}}", s.name, s.total_deg, s.heading_deg, s.inclination_deg))
-            .collect();
-        println!("{{\"filter\":{filter:?},\"six_d\":{six_d},\"trials\":[{}],\"mean_total_deg\":{mean:.4}}}", trials.join(","));
+        println!("{}", report_json(&filter, six_d, &reports));
     } else {
-        println!("| trial | total (deg) | heading (deg) | inclination (deg) | samples |");
-        println!("|---|---|---|---|---|");
-        for s in &scores {
-            println!(
-                "| {} | {:.2} | {:.2} | {:.2} | {} |",
-                s.name, s.total_deg, s.heading_deg, s.inclination_deg, s.scored
-            );
-        }
-        println!("| **mean** | **{mean:.2}** | | | |");
+        println!("{}", report_table(&reports));
+    }
+    let unscored: Vec<&str> = reports
+        .iter()
+        .filter(|r| r.unscored())
+        .map(|r| r.score.name.as_str())
+        .collect();
+    if !unscored.is_empty() {
+        bail!(
+            "no score for {} (no ground truth while moving)",
+            unscored.join(", ")
+        );
     }
     Ok(())
 }

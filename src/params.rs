@@ -194,9 +194,9 @@ pub fn specs() -> Vec<Spec> {
         d("kalman_mag_ref_tau_s", 0.0, 1e6, 10.0,
             "Kalman filter: time constant with which the field's reference norm and dip follow the accepted field, s (0 = the first field stays the reference)"),
         d("kalman_rest_gyr_dps", 0.0, 100.0, 2.0,
-            "Kalman filter: rest detection, largest rate, deg/s"),
-        d("kalman_rest_acc_m_s2", 0.0, 10.0, 0.5,
-            "Kalman filter: rest detection, largest deviation of |specific force| from g, m/s^2"),
+            "Kalman filter: rest detection, largest rms deviation of the rate from its 0.5 s mean, deg/s (variation, not size: any bias is found at rest)"),
+        d("kalman_rest_acc_m_s2", 0.0, 10.0, 1.0,
+            "Kalman filter: rest detection, largest rms deviation of the specific force from its 0.5 s mean, m/s^2"),
         d("kalman_rest_time_s", 0.01, 600.0, 1.0,
             "Kalman filter: rest detection, time the board must stay still, s"),
         d("kalman_gyr_scale_max", 0.0, 0.1, 0.003,
@@ -237,12 +237,15 @@ pub enum ParamError {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Params {
     values: BTreeMap<&'static str, Value>,
+    /// `qos_overrides.<topic>.publisher.<policy>` (rclcpp's names; `ros::qos`), checked.
+    qos: BTreeMap<String, Value>,
 }
 
 impl Default for Params {
     fn default() -> Self {
         Params {
             values: specs().into_iter().map(|s| (s.name, s.default)).collect(),
+            qos: BTreeMap::new(),
         }
     }
 }
@@ -358,6 +361,11 @@ fn from_yaml(y: &serde_yaml::Value) -> Result<Value, String> {
 impl Params {
     /// Sets one parameter by name (from a file, `-p name:=value` or a remote set).
     pub fn set(&mut self, name: &str, v: &Value) -> Result<(), String> {
+        if name.starts_with(crate::ros::qos::PREFIX) {
+            crate::ros::qos::parse_override(name, v)?;
+            self.qos.insert(name.to_string(), v.clone());
+            return Ok(());
+        }
         let spec = specs()
             .into_iter()
             .find(|s| s.name == name)
@@ -367,6 +375,13 @@ impl Params {
         Ok(())
     }
 
+    /// The QoS override parameters, parsed (each was checked when it was set).
+    pub fn qos_overrides(&self) -> Vec<crate::ros::qos::Override> {
+        self.qos
+            .iter()
+            .filter_map(|(k, v)| crate::ros::qos::parse_override(k, v).ok())
+            .collect()
+    }
     /// Sets one parameter from a YAML value (`-p name:=value`).
     pub fn set_yaml(&mut self, name: &str, v: &serde_yaml::Value) -> Result<(), String> {
         let v = from_yaml(v)?;
@@ -462,7 +477,8 @@ impl Params {
     pub fn to_yaml(&self) -> String {
         use serde_yaml::{Mapping, Value as Y};
         let mut m = Mapping::new();
-        for (k, v) in &self.values {
+        let qos = self.qos.iter().map(|(k, v)| (k.as_str(), v));
+        for (k, v) in self.values.iter().map(|(k, v)| (*k, v)).chain(qos) {
             let y = match v {
                 Value::Bool(b) => Y::Bool(*b),
                 Value::Int(i) => Y::Number((*i).into()),
@@ -472,7 +488,7 @@ impl Params {
                     Y::Sequence(xs.iter().map(|x| Y::Number((*x).into())).collect())
                 }
             };
-            m.insert(Y::String((*k).into()), y);
+            m.insert(Y::String(k.into()), y);
         }
         let mut inner = Mapping::new();
         inner.insert(Y::String("ros__parameters".into()), Y::Mapping(m));

@@ -164,10 +164,9 @@ pub struct PipelineStats {
 pub const MAG_MIN_T: f64 = 1e-6;
 pub const MAG_MAX_T: f64 = 1e-3;
 
-/// Longest gap (device time) the filter bridges by integrating the gyro. After a longer
-/// one (an outage, a reconnect) the gyro history is missing, so the filter restarts from
-/// the absolute sensors: a stated rule, cheaper than carrying an unknown error.
-pub const MAX_GAP_S: f64 = 0.1;
+/// Longest gap (device time) the filter bridges: the filter driver's rule
+/// (`fusion::driver`).
+pub use crate::fusion::driver::MAX_GAP_S;
 
 pub struct Pipeline {
     cfg: PipelineConfig,
@@ -175,9 +174,9 @@ pub struct Pipeline {
     clock: ClockMapper,
     offset_est: Option<GyroOffsetEstimator>,
     gyro_offset: Option<Vector3<f64>>,
-    filter: crate::fusion::Fusion,
+    /// The filter, run by the one driver (gaps, restarts, bad samples: `fusion::driver`).
+    driver: crate::fusion::FilterDriver,
     last_mag_counter: Option<u8>,
-    last_mag_device_s: f64,
     /// Sums of accelerometer and field over the standstill window, for the initial attitude.
     init_acc: Vector3<f64>,
     init_mag: (Vector3<f64>, u32),
@@ -215,9 +214,8 @@ impl Pipeline {
             clock: ClockMapper::new(cfg.timestamp_source, 500.0),
             offset_est,
             gyro_offset,
-            filter: build_filter(&cfg),
+            driver: crate::fusion::FilterDriver::new(build_filter(&cfg)),
             last_mag_counter: None,
-            last_mag_device_s: 0.0,
             init_acc: Vector3::zeros(),
             init_mag: (Vector3::zeros(), 0),
             diagnostics: crate::diagnostics::Diagnostics::new(),
@@ -240,6 +238,8 @@ impl Pipeline {
             decoder: self.decoder.stats(),
             clock_jumps: self.clock.clock_jumps(),
             host_clock_jumps: self.clock.host_jumps(),
+            gap_restarts: self.driver.stats.gap_restarts,
+            filter_faults: self.driver.stats.faults,
             ..self.stats
         }
     }
@@ -348,7 +348,7 @@ impl Pipeline {
                         let m = (self.init_mag.1 > 0)
                             .then(|| self.init_mag.0 / f64::from(self.init_mag.1));
                         // Direction only matters, so the sum serves as well as the mean.
-                        self.filter.initialise(&self.init_acc, m.as_ref());
+                        self.driver.initialise(&self.init_acc, m.as_ref());
                     }
                     OffsetResult::Moved(_) => {
                         self.stats.offset_windows_moved += 1;
@@ -387,33 +387,23 @@ impl Pipeline {
         } else {
             Phase::Calibrating
         };
-        let mut orientation = None;
-        if phase == Phase::Running {
-            if time.dt_s > MAX_GAP_S {
-                self.filter.reset();
-                self.stats.gap_restarts += 1;
+        let orientation = if phase == Phase::Running {
+            // The device clock's step; a clipped accelerometer or gyro: no accelerometer
+            // correction with it.
+            self.driver.step(&crate::fusion::Sample {
+                t_s: time.device_s,
+                dt_s: Some(time.dt_s),
+                gyr_rad_s: &imu.gyr_rad_s,
+                acc_m_s2: &imu.acc_m_s2,
+                trust_acc: !imu.saturated,
+                mag: mag.as_ref().map(|m| (&m.mag_t, self.cfg.mag_latency_s)),
+            })
+        } else {
+            if mag.is_some() {
+                self.driver.note_mag(time.device_s);
             }
-            let dt = time.dt_s.clamp(0.0, MAX_GAP_S);
-            // A clipped accelerometer or gyro: no accelerometer correction with it.
-            self.filter
-                .update_imu(&imu.gyr_rad_s, &imu.acc_m_s2, dt, !imu.saturated);
-            if let Some(m) = &mag {
-                let dt_mag = (time.device_s - self.last_mag_device_s).clamp(0.0, 1.0);
-                self.filter
-                    .update_mag(&m.mag_t, dt_mag, self.cfg.mag_latency_s);
-            }
-            self.filter.record(time.device_s);
-            orientation = self.filter.orientation();
-            if orientation.is_some_and(|q| !q.coords.iter().all(|v| v.is_finite())) {
-                // Never publish NaN: restart from the next good sample.
-                self.filter.reset();
-                self.stats.filter_faults += 1;
-                orientation = None;
-            }
-        }
-        if mag.is_some() {
-            self.last_mag_device_s = time.device_s;
-        }
+            None
+        };
         let temperature_c = {
             let (sum, n, start) = &mut self.temp_sum;
             if !start.is_finite() || time.device_s < *start {
@@ -438,9 +428,9 @@ impl Pipeline {
             orientation,
             phase,
             gyro_offset_rad_s: self.gyro_offset,
-            mag_disturbed: self.filter.mag_disturbed(),
-            orientation_cov: orientation.and(self.filter.orientation_covariance()),
-            filter_gyro: orientation.and(self.filter.gyro_estimates()),
+            mag_disturbed: self.driver.fusion().mag_disturbed(),
+            orientation_cov: orientation.and(self.driver.fusion().orientation_covariance()),
+            filter_gyro: orientation.and(self.driver.fusion().gyro_estimates()),
             report: None,
             temperature_c,
         };
@@ -456,7 +446,7 @@ impl Pipeline {
 
     /// Restart the filter (the gyro offset is kept).
     pub fn reset_filter(&mut self) {
-        self.filter.reset();
+        self.driver.reset();
     }
 
     fn recal_window(&self) -> (f64, f64) {
@@ -789,8 +779,10 @@ mod tests {
         };
         let (with, without) = (run(0.5), run(0.0));
         eprintln!("shaking: kalman {with:.3} deg, {without:.3} deg learning the bias");
-        assert!(with < 0.6, "RMSE {with} deg");
-        assert!(without > 1.5 * with, "{without} deg without the test");
+        // Session 4 (rest detection on the variation): 0.43 deg with the rule, 0.52
+        // without (session 3, rest on the size: 0.45 and 1.02).
+        assert!(with < 0.5, "RMSE {with} deg");
+        assert!(without > 1.1 * with, "{without} deg without the test");
     }
 
     /// With the Kalman filter, imu/data carries the filter's covariance (REP-145: known,

@@ -78,14 +78,20 @@ impl Recorder {
                 ),
             ]),
         )?;
-        bag.add_topic::<Imu>(&topics.imu_raw)?;
-        bag.add_topic::<Imu>(&topics.imu)?;
-        bag.add_topic::<MagneticField>(&topics.mag)?;
-        bag.add_topic::<Temperature>(&topics.temperature)?;
-        bag.add_topic::<SerialChunk>(&topics.serial)?;
-        bag.add_topic::<DiagnosticArray>(&topics.diagnostics)?;
+        // Each topic with the QoS the node offers it with (overrides applied); the
+        // serial bytes and the truth are not published and get the sensor default.
+        use crate::ros::qos::{apply, bag_yaml, diagnostics_qos, sensor_publisher_qos};
+        let ov = params.qos_overrides();
+        let sensor = |t: &str| bag_yaml(&apply(sensor_publisher_qos(), t, &ov));
+        bag.add_topic::<Imu>(&topics.imu_raw, &sensor(&topics.imu_raw))?;
+        bag.add_topic::<Imu>(&topics.imu, &sensor(&topics.imu))?;
+        bag.add_topic::<MagneticField>(&topics.mag, &sensor(&topics.mag))?;
+        bag.add_topic::<Temperature>(&topics.temperature, &sensor(&topics.temperature))?;
+        let internal = bag_yaml(&sensor_publisher_qos());
+        bag.add_topic::<SerialChunk>(&topics.serial, &internal)?;
+        bag.add_topic::<DiagnosticArray>(&topics.diagnostics, &bag_yaml(&diagnostics_qos()))?;
         if with_truth {
-            bag.add_topic::<QuaternionStamped>(&topics.truth)?;
+            bag.add_topic::<QuaternionStamped>(&topics.truth, &internal)?;
         }
         Ok(Recorder { bag, topics })
     }

@@ -204,7 +204,14 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
         .and_then(|m| m.get("baud"))
         .and_then(|b| b.parse::<u32>().ok())
         .unwrap_or(crate::wire::BAUD_RATE);
-    let node = opts.publish.as_ref().map(RosNode::new).transpose()?;
+    let node = opts
+        .publish
+        .clone()
+        .map(|mut r| {
+            r.apply_params(&params);
+            RosNode::new(&r)
+        })
+        .transpose()?;
     let mut rec = match &opts.record {
         Some(p) => Some(Recorder::create(
             p,

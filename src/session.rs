@@ -117,12 +117,7 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
         }
     }
     if let Some(r) = cfg.ros.as_mut() {
-        r.publish_tf = cfg.params.bool("publish_tf");
-        r.service_mapping = if cfg.params.str("service_mapping") == "cyclone" {
-            ros2_client::ServiceMapping::Cyclone
-        } else {
-            ros2_client::ServiceMapping::Enhanced
-        };
+        r.apply_params(&cfg.params);
     }
     let mut calibrate_calls: Vec<crate::ros::node::ServiceCall> = Vec::new();
     let mut sim_now: Option<Time> = None;

@@ -1,13 +1,14 @@
-//! `trifuse eval` on real data with ground truth (BROAD trials in ../shared/data/broad):
+//! `trifuse eval` on real data with ground truth (BROAD excerpts in tests/data/broad,
+//! the first 100 s of five trials; the full evaluation is scripts/eval_broad.sh):
 //! the JSON report's shape, the export and the plots, and a regression bound for the
-//! seed's complementary filter on two undisturbed trials (measured 2.24 and 2.12 deg).
+//! seed's complementary filter on two undisturbed excerpts (measured 2.01 and 2.19 deg).
 
 use std::path::PathBuf;
 use std::process::Command;
 
 fn broad(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/broad")
+        .join("tests/data/broad")
         .join(name)
 }
 
@@ -19,7 +20,7 @@ fn eval_reports_json_exports_and_plots() {
     ];
     assert!(
         trials.iter().all(|t| t.exists()),
-        "BROAD trials not found beside the repository (../shared)"
+        "BROAD excerpts missing from tests/data/broad"
     );
     let dir = std::env::temp_dir().join(format!("trifuse-eval-{}", std::process::id()));
     let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
@@ -57,8 +58,8 @@ fn eval_reports_json_exports_and_plots() {
         .parse()
         .unwrap();
     assert!(
-        mean <= 2.4,
-        "complementary filter regressed on BROAD 01/10: {mean} deg (measured 2.18)"
+        mean <= 2.2,
+        "complementary filter regressed on BROAD 01/10: {mean} deg (measured 2.10)"
     );
     // Export: a header and one row per input sample.
     let csv =
@@ -98,9 +99,9 @@ fn bad_trial_files_are_named() {
 
 #[test]
 fn kalman_filter_regression_on_two_broad_trials() {
-    // A fast translation (15) and an attached magnet (33), 9D and 6D. Measured with the
-    // defaults (docs/fusion.md, session 3): 9D 2.15 and 1.32 deg (VQF 2.31, 3.75), 6D
-    // 1.65 and 1.13 deg (VQF 1.51, 2.31). Bounds: measured + 0.1 deg.
+    // A fast translation (15) and an attached magnet (33), 9D and 6D, on the excerpts
+    // (first 100 s). Measured with the defaults (session 4): 9D 1.62 and 1.27 deg, 6D
+    // 0.94 and 1.04 deg. Bounds: measured + 0.1 deg.
     let trials = [
         broad("15_undisturbed_fast_translation_A.csv.gz"),
         broad("33_disturbed_attached_magnet_2cm.csv.gz"),
@@ -124,7 +125,7 @@ fn kalman_filter_regression_on_two_broad_trials() {
             .map(|s| s.split(',').next().unwrap().parse().unwrap())
             .collect()
     };
-    for (six_d, bounds) in [(false, [2.25, 1.42]), (true, [1.75, 1.23])] {
+    for (six_d, bounds) in [(false, [1.72, 1.37]), (true, [1.04, 1.14])] {
         let got = run(six_d);
         assert_eq!(got.len(), 2);
         for (g, b) in got.iter().zip(bounds) {
@@ -144,8 +145,8 @@ fn kalman_filter_regression_on_two_broad_trials() {
 #[test]
 fn kalman_scores_do_not_depend_on_the_sample_rate() {
     use nalgebra::UnitQuaternion;
-    use trifuse::eval::{estimate, score, FilterChoice};
-    use trifuse::fusion::KalmanParams;
+    use trifuse::eval::{estimate, score};
+    use trifuse::fusion::{Fusion, Kalman, KalmanParams};
     for name in [
         "08_undisturbed_fast_rotation_with_breaks_A.csv.gz",
         "33_disturbed_attached_magnet_2cm.csv.gz",
@@ -166,9 +167,13 @@ fn kalman_scores_do_not_depend_on_the_sample_rate() {
             coarse.samples.push(s);
         }
         for six_d in [false, true] {
-            let f = FilterChoice::Kalman(KalmanParams::default());
-            let a = score(&fine, &estimate(&fine, f, six_d), six_d).total_deg;
-            let b = score(&coarse, &estimate(&coarse, f, six_d), six_d).total_deg;
+            let f = || Fusion::Kalman(Box::new(Kalman::new(KalmanParams::default())));
+            let a = score(&fine, &estimate(&fine, f(), six_d), six_d)
+                .total_deg
+                .unwrap();
+            let b = score(&coarse, &estimate(&coarse, f(), six_d), six_d)
+                .total_deg
+                .unwrap();
             eprintln!("{name} 6D {six_d}: {a:.3} deg at 285.7 Hz, {b:.3} deg at 95.2 Hz");
             assert!(
                 (a - b).abs() < 0.1 * a.max(1.0),
@@ -176,4 +181,158 @@ fn kalman_scores_do_not_depend_on_the_sample_rate() {
             );
         }
     }
+}
+
+/// Writes `lines` (header, columns, rows) as a gzipped trial file.
+fn write_trial(path: &std::path::Path, lines: &[String]) {
+    use std::io::Write;
+    let mut g = flate2::write::GzEncoder::new(
+        std::fs::File::create(path).unwrap(),
+        flate2::Compression::fast(),
+    );
+    for l in lines {
+        writeln!(g, "{l}").unwrap();
+    }
+    g.finish().unwrap();
+}
+
+fn trial_lines(name: &str) -> Vec<String> {
+    let f = flate2::read::GzDecoder::new(std::fs::File::open(broad(name)).unwrap());
+    std::io::BufRead::lines(std::io::BufReader::new(f))
+        .map(Result::unwrap)
+        .collect()
+}
+
+/// Runs `trifuse eval --json` (kalman); returns the exit success, the parsed JSON and
+/// stderr. The output must be valid JSON in every case.
+fn eval_json(args: &[&str], files: &[&std::path::Path]) -> (bool, serde_yaml::Value, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args(["eval", "--filter", "kalman", "--json"])
+        .args(args)
+        .args(files)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    let json: serde_yaml::Value = serde_yaml::from_str(&text)
+        .unwrap_or_else(|e| panic!("eval --json printed no JSON ({e}): {text}"));
+    (
+        out.status.success(),
+        json,
+        String::from_utf8_lossy(&out.stderr).to_string(),
+    )
+}
+
+/// Ten non-finite or impossible rows give the estimate of the trial with those rows
+/// removed (the filter skips them and continues from its last good state), counted.
+#[test]
+fn bad_rows_are_skipped_as_if_removed() {
+    let dir = std::env::temp_dir().join(format!("trifuse-evalnan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let lines = trial_lines("15_undisturbed_fast_translation_A.csv.gz");
+    let bad: Vec<usize> = (0..10).map(|i| 2 + 12_000 + i * 1_001).collect();
+    let mut damaged = lines.clone();
+    for (j, i) in bad.iter().enumerate() {
+        let mut cols: Vec<String> = damaged[*i].split(',').map(String::from).collect();
+        cols[1 + j % 6] = ["nan", "inf", "-inf", "1e9"][j % 4].to_string();
+        damaged[*i] = cols.join(",");
+    }
+    let removed: Vec<String> = lines
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !bad.contains(i))
+        .map(|(_, l)| l.clone())
+        .collect();
+    let (a, b) = (dir.join("damaged.csv.gz"), dir.join("removed.csv.gz"));
+    write_trial(&a, &damaged);
+    write_trial(&b, &removed);
+    for six in [&[][..], &["--6d"][..]] {
+        let (ok_a, ja, err) = eval_json(six, &[&a]);
+        let (ok_b, jb, _) = eval_json(six, &[&b]);
+        assert!(ok_a && ok_b, "{err}");
+        let ta = &ja["trials"][0];
+        let tb = &jb["trials"][0];
+        assert_eq!(ta["skipped_imu"].as_u64(), Some(10), "{ja:?}");
+        let (x, y) = (
+            ta["total_deg"].as_f64().unwrap(),
+            tb["total_deg"].as_f64().unwrap(),
+        );
+        // The damaged trial scores its bad rows too (holding the last estimate), so the
+        // RMSE differs by their share only.
+        assert!((x - y).abs() < 0.01, "{six:?}: {x} vs {y}");
+        assert!(err.contains("10 inertial samples skipped"), "{err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// No ground truth: valid JSON with null scores, a warning, and a failed exit. A header
+/// rate that the stamps contradict is warned about. A zero or stuck magnetometer is
+/// named (a stuck one is taken as dead and withheld).
+#[test]
+fn eval_reports_missing_truth_bad_rates_and_dead_magnetometers() {
+    let dir = std::env::temp_dir().join(format!("trifuse-evalwarn-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let lines = trial_lines("33_disturbed_attached_magnet_2cm.csv.gz");
+    let edit = |f: &dyn Fn(&mut Vec<String>)| -> Vec<String> {
+        let mut out = lines.clone();
+        for l in out.iter_mut().skip(2) {
+            let mut c: Vec<String> = l.split(',').map(String::from).collect();
+            f(&mut c);
+            *l = c.join(",");
+        }
+        out
+    };
+    let no_truth = dir.join("no_truth.csv.gz");
+    write_trial(
+        &no_truth,
+        &edit(&|c| c[10..14].iter_mut().for_each(|v| v.clear())),
+    );
+    let (ok, j, err) = eval_json(&[], &[&no_truth]);
+    assert!(!ok, "a trial without truth must fail the run");
+    assert!(j["trials"][0]["total_deg"].is_null(), "{j:?}");
+    assert!(j["mean_total_deg"].is_null(), "{j:?}");
+    assert!(err.contains("no sample to score"), "{err}");
+
+    let mut wrong_rate = lines.clone();
+    wrong_rate[0] = wrong_rate[0].replace("285.714286", "100.0");
+    let wrong = dir.join("wrong_rate.csv.gz");
+    write_trial(&wrong, &wrong_rate);
+    let (ok, _, err) = eval_json(&[], &[&wrong]);
+    assert!(ok && err.contains("the t_s column steps at 285.7"), "{err}");
+
+    let (_, clean6, _) = eval_json(
+        &["--6d"],
+        &[&broad("33_disturbed_attached_magnet_2cm.csv.gz")],
+    );
+    let zero = dir.join("zero_mag.csv.gz");
+    write_trial(
+        &zero,
+        &edit(&|c| c[7..10].iter_mut().for_each(|v| *v = "0".into())),
+    );
+    let (ok, j, err) = eval_json(&["--6d"], &[&zero]);
+    assert!(ok, "{err}");
+    // 6D ignores the field: the same score as the clean trial's.
+    assert_eq!(
+        j["trials"][0]["total_deg"],
+        clean6["trials"][0]["total_deg"]
+    );
+    let (ok, j, err) = eval_json(&[], &[&zero]);
+    assert!(ok && err.contains("field samples dropped"), "{err}");
+    assert!(
+        j["trials"][0]["skipped_mag"].as_u64().unwrap() > 28_000,
+        "{j:?}"
+    );
+
+    let stuck = dir.join("stuck_mag.csv.gz");
+    write_trial(
+        &stuck,
+        &edit(&|c| {
+            c[7] = "20.0".into();
+            c[8] = "0.0".into();
+            c[9] = "-40.0".into();
+        }),
+    );
+    let (ok, j, err) = eval_json(&[], &[&stuck]);
+    assert!(ok && err.contains("magnetometer looks dead"), "{err}");
+    assert_eq!(j["trials"][0]["mag_dead"].as_bool(), Some(true), "{j:?}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

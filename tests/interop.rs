@@ -556,7 +556,7 @@ fn fast_dds_peer_agrees_with_the_demo() {
         return;
     }
     let dir = common::tmp_dir("fastdds");
-    let exe = build_fast_dds_peer("fastdds_sub", &dir);
+    let exe = common::build_fast_dds_peer("fastdds_sub", &dir);
     let peer_out = dir.join("peer.jsonl");
     let mut sub = Command::new(&exe)
         .arg(&peer_out)
@@ -596,24 +596,6 @@ fn fast_dds_peer_agrees_with_the_demo() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Builds a C++ Fast DDS peer from tests/peers/NAME.cpp into `dir`.
-fn build_fast_dds_peer(name: &str, dir: &std::path::Path) -> std::path::PathBuf {
-    let exe = dir.join(name);
-    let build = Command::new("g++")
-        .args(["-std=c++17", "-O1"])
-        .arg(common::peers_dir().join(format!("{name}.cpp")))
-        .args(["-lfastrtps", "-lfastcdr", "-o"])
-        .arg(&exe)
-        .output()
-        .expect("g++ (scripts/test.sh installs g++ and libfastrtps-dev)");
-    assert!(
-        build.status.success(),
-        "building the Fast DDS peer {name}: {}",
-        String::from_utf8_lossy(&build.stderr)
-    );
-    exe
-}
-
 /// The Trigger services with the default `service_mapping: enhanced` answer a Fast DDS
 /// (C++) client that speaks rmw_fastrtps's request/reply mapping.
 #[test]
@@ -623,7 +605,7 @@ fn trigger_services_answer_a_fast_dds_client() {
         return;
     }
     let dir = common::tmp_dir("fastdds_srv");
-    let exe = build_fast_dds_peer("fastdds_trigger", &dir);
+    let exe = common::build_fast_dds_peer("fastdds_trigger", &dir);
     let demo = standstill_demo(&dir, 20, None);
     let out = Command::new(&exe)
         .args(["/trifuse/reset", "10", "/trifuse/calibrate_gyro", "12"])
@@ -664,7 +646,7 @@ fn parameter_services_answer_a_fast_dds_client() {
         return;
     }
     let dir = common::tmp_dir("fastdds_params");
-    let exe = build_fast_dds_peer("fastdds_params", &dir);
+    let exe = common::build_fast_dds_peer("fastdds_params", &dir);
     let demo = standstill_demo(&dir, 20, None);
     let out = Command::new(&exe)
         .args(["/trifuse", "12"])

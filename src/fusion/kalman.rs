@@ -53,8 +53,8 @@ pub struct KalmanParams {
     /// The accelerometer corrects the gyro bias only while the rms of |specific force|
     /// minus g over the last second ([`FORCE_RMS_TAU_S`]) stays below this, m/s^2: shaking
     /// and vibration pass the low-pass as a small tilt error, which the bias would
-    /// learn and keep (virtual board, 3 m/s^2 shaking: 1.02 -> 0.45 deg; BROAD 6D
-    /// 1.71 -> 1.75). 0 switches the test off. Range [0, 100]. Default 0.5.
+    /// learn and keep (virtual board, 3 m/s^2 shaking: 0.52 -> 0.43 deg, session 4;
+    /// BROAD 6D 1.71 -> 1.75, session 3). 0 switches the test off. Range [0, 100]. Default 0.5.
     pub bias_acc_max_m_s2: f64,
     /// Time constant of the world-frame low-pass of the specific force, s (0: off):
     /// accelerations of a translation average out, gravity stays (VQF's tauAcc).
@@ -80,10 +80,22 @@ pub struct KalmanParams {
     pub mag_reject_timeout_s: f64,
     /// Magnetic declination (east positive), rad. Default 0.
     pub declination_rad: f64,
-    /// Rest detection: rate below this (rad/s) and force within `rest_acc_m_s2` of g for
-    /// `rest_time_s`. Defaults 0.035 (2 deg/s), 0.5, 1.0.
+    /// Rest detection, on the variation of the signals and never on their size, so that
+    /// any gyro bias is still found at rest: the rms deviation of the rate from its own
+    /// [`REST_TAU_S`] mean stays below this, rad/s. Range [0, 1]. Default 0.035 (2 deg/s,
+    /// VQF's restThGyr; about twice the ADIS16350's 3-axis output noise of
+    /// sqrt(3) * 0.6 deg/s).
     pub rest_gyr_rad_s: f64,
+    /// The same for the specific force, m/s^2. Range [0, 10]. Default 1.0: about twice the
+    /// ADIS16350's 3-axis noise (sqrt(3) * 35 mg = 0.59 m/s^2); VQF's 0.5 would never
+    /// see this board at rest.
     pub rest_acc_m_s2: f64,
+    /// Time both must stay below their thresholds before the rate is taken as the bias,
+    /// s. Range (0, 600]. Default 1.0 (two time constants of the detector's mean).
+    /// Besides, the mean rate minus the bias estimate must stay within
+    /// [`REST_RATE_CLIP_RAD_S`] plus four standard deviations of the bias estimate per
+    /// axis: a slow, perfectly steady turn is not rest, while a large bias whose
+    /// uncertainty the filter still carries is found.
     pub rest_time_s: f64,
     /// Keep heading and inclination apart: the accelerometer's correction has no part
     /// about the vertical, the magnetometer's only that part. Default true.
@@ -112,7 +124,7 @@ impl Default for KalmanParams {
             mag_new_time_s: 20.0,
             declination_rad: 0.0,
             rest_gyr_rad_s: 2.0f64.to_radians(),
-            rest_acc_m_s2: 0.5,
+            rest_acc_m_s2: 1.0,
             rest_time_s: 1.0,
             decouple_heading: true,
             gyr_scale_max: 0.003,
@@ -139,10 +151,42 @@ const G: f64 = 9.80665;
 /// predicts every sample. Each update's noise follows from the time it covers, so the
 /// filter stays independent of the sample rate.
 pub const MEAS_PERIOD_S: f64 = 0.01;
+/// Time constant of the rest detector's means and rms deviations, s (VQF's
+/// restFilterTau).
+pub const REST_TAU_S: f64 = 0.5;
+/// Residual rate (mean rate minus the bias estimate, per axis) that still counts as
+/// rest beyond four standard deviations of the bias estimate, rad/s (VQF's biasClip,
+/// 2 deg/s).
+pub const REST_RATE_CLIP_RAD_S: f64 = 2.0 * std::f64::consts::PI / 180.0;
 /// Time constant of the rms of |specific force| minus g (`bias_acc_max_m_s2`), s.
 pub const FORCE_RMS_TAU_S: f64 = 1.0;
 /// Gated-out time after which the tilt is taken from the accelerometer again, s.
 const ACC_RECOVER_S: f64 = 1.0;
+
+/// Rest detection on the variation of the signals: means over [`REST_TAU_S`] (first
+/// order, equal weights at the start) and the mean squared deviation of each sample
+/// from them.
+#[derive(Debug, Clone, Default)]
+struct RestDetector {
+    gyr_mean: Vector3<f64>,
+    acc_mean: Vector3<f64>,
+    gyr_dev_ms: f64,
+    acc_dev_ms: f64,
+    n: u64,
+}
+
+impl RestDetector {
+    /// One sample; returns the mean squared deviations of the rate and the force.
+    fn push(&mut self, gyr: &Vector3<f64>, acc: &Vector3<f64>, dt: f64) -> (f64, f64) {
+        self.n += 1;
+        let k = (dt / (REST_TAU_S + dt)).max(1.0 / self.n as f64);
+        self.gyr_mean += (gyr - self.gyr_mean) * k;
+        self.acc_mean += (acc - self.acc_mean) * k;
+        self.gyr_dev_ms += ((gyr - self.gyr_mean).norm_squared() - self.gyr_dev_ms) * k;
+        self.acc_dev_ms += ((acc - self.acc_mean).norm_squared() - self.acc_dev_ms) * k;
+        (self.gyr_dev_ms, self.acc_dev_ms)
+    }
+}
 
 /// `Exp(v)` as a quaternion, cos(|v|/2) + sin(|v|/2) v/|v|: by its series for the small
 /// angles of one sample (error below 1e-14 for |v| < 0.05 rad, 61 rad/s at 819 Hz; the
@@ -175,6 +219,8 @@ pub struct Kalman {
     /// Magnetic disturbance detection (reference field, candidate, time-out).
     mag_gate: MagGate,
     rest_s: f64,
+    /// The rest detector's state (variation, not size).
+    rest: RestDetector,
     /// Sum and count of the gyro samples since the last rest update.
     rest_gyr_sum: Vector3<f64>,
     rest_gyr_n: u32,
@@ -209,6 +255,7 @@ impl Kalman {
             have_heading: false,
             mag_gate: MagGate::new(p.mag_gate()),
             rest_s: 0.0,
+            rest: RestDetector::default(),
             rest_gyr_sum: Vector3::zeros(),
             rest_gyr_n: 0,
             acc_due_s: 0.0,
@@ -286,7 +333,13 @@ impl Kalman {
         // Rest: the rate is the bias.
         self.w_rad_s = w;
         let force_dev = acc.norm() - G;
-        let still = w.norm() < self.p.rest_gyr_rad_s && force_dev.abs() < self.p.rest_acc_m_s2;
+        let (gyr_ms, acc_ms) = self.rest.push(gyr, acc, dt);
+        let still = gyr_ms < self.p.rest_gyr_rad_s.powi(2)
+            && acc_ms < self.p.rest_acc_m_s2.powi(2)
+            && (0..3).all(|i| {
+                let clip = REST_RATE_CLIP_RAD_S + 4.0 * self.cov[(3 + i, 3 + i)].max(0.0).sqrt();
+                (self.rest.gyr_mean[i] - self.bias[i]).abs() < clip
+            });
         self.rest_s = if still { self.rest_s + dt } else { 0.0 };
         if self.rest_s >= self.p.rest_time_s && dt > 0.0 {
             // The mean rate over the update period is the measurement.

@@ -2,10 +2,12 @@
 
 pub mod absolute;
 pub mod complementary;
+pub mod driver;
 pub mod kalman;
 pub mod mag_gate;
 
 pub use complementary::{Complementary, ComplementaryParams};
+pub use driver::{FilterDriver, Sample};
 pub use kalman::{Kalman, KalmanParams};
 
 use nalgebra::{UnitQuaternion, Vector3};

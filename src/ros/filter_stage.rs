@@ -3,30 +3,23 @@
 //!
 //! Inputs are taken as REP-145 says they are: body frame (REP-103), angular velocity
 //! rad/s, specific force m/s^2, field tesla. The time step is the difference of the
-//! header stamps; a step that is not positive or longer than `pipeline::MAX_GAP_S`
-//! restarts the filter from the next sample's accelerometer and newest field (as the
-//! node does after a gap). No gyro offset is removed here (the Kalman filter estimates
+//! header stamps, by the one filter driver's rules (`fusion::driver`: a step longer than
+//! `MAX_GAP_S` restarts the filter, a step back counts as zero, bad samples are
+//! skipped), as the node applies them. No gyro offset is removed here (the Kalman filter estimates
 //! its own bias). The output is the input message with `orientation` (body to ENU) and
 //! `orientation_covariance`: the Kalman filter's own (about the ENU axes), or a diagonal
 //! `orientation_stddev^2` for the complementary filter.
 
 use super::msgs::{Imu, MagneticField};
-use crate::fusion::Fusion;
-use crate::pipeline::MAX_GAP_S;
+use crate::fusion::{FilterDriver, Fusion, Sample};
 use nalgebra::Vector3;
 
 pub struct FilterStage {
-    fusion: Fusion,
+    driver: FilterDriver,
     orientation_var: f64,
-    last_stamp_s: Option<f64>,
-    initialised: bool,
+    /// The newest field, and whether it has not been used yet.
     mag_t: Option<Vector3<f64>>,
     mag_new: bool,
-    last_mag_s: Option<f64>,
-    /// Restarts after a gap or a stamp going back.
-    pub restarts: u64,
-    /// Samples dropped: a specific force of zero length or not finite values.
-    pub dropped: u64,
 }
 
 fn v3(v: &super::msgs::Vector3) -> Vector3<f64> {
@@ -36,64 +29,50 @@ fn v3(v: &super::msgs::Vector3) -> Vector3<f64> {
 impl FilterStage {
     pub fn new(fusion: Fusion, orientation_stddev: f64) -> Self {
         FilterStage {
-            fusion,
+            driver: FilterDriver::new(fusion),
             orientation_var: orientation_stddev * orientation_stddev,
-            last_stamp_s: None,
-            initialised: false,
             mag_t: None,
             mag_new: false,
-            last_mag_s: None,
-            restarts: 0,
-            dropped: 0,
         }
+    }
+
+    /// Restarts after a gap (the driver's rule).
+    pub fn restarts(&self) -> u64 {
+        self.driver.stats.gap_restarts
+    }
+
+    /// Inertial samples dropped: not finite, beyond the limits, or a zero force.
+    pub fn dropped(&self) -> u64 {
+        self.driver.stats.bad_imu
     }
 
     /// A magnetometer message: used with the next inertial sample.
     pub fn mag(&mut self, m: &MagneticField) {
-        let b = v3(&m.magnetic_field);
-        if b.iter().all(|x| x.is_finite()) && b.norm() > 0.0 {
-            self.mag_t = Some(b);
-            self.mag_new = true;
-        }
+        self.mag_t = Some(v3(&m.magnetic_field));
+        self.mag_new = true;
     }
 
     /// An inertial message; `imu/data` once the filter has an orientation.
     pub fn imu(&mut self, raw: &Imu) -> Option<Imu> {
         let gyr = v3(&raw.angular_velocity);
         let acc = v3(&raw.linear_acceleration);
-        if !gyr.iter().chain(acc.iter()).all(|x| x.is_finite()) || acc.norm() == 0.0 {
-            self.dropped += 1;
-            return None;
+        let mag = self.mag_t.filter(|_| self.mag_new);
+        let skipped = self.driver.stats.bad_imu;
+        let q = self.driver.step(&Sample {
+            t_s: raw.header.stamp.as_secs_f64(),
+            dt_s: None,
+            gyr_rad_s: &gyr,
+            acc_m_s2: &acc,
+            trust_acc: true,
+            mag: mag.as_ref().map(|m| (m, 0.0)),
+        });
+        // The field went with this sample unless the sample itself was skipped.
+        if self.driver.stats.bad_imu == skipped {
+            self.mag_new = false;
         }
-        let t = raw.header.stamp.as_secs_f64();
-        let dt = self.last_stamp_s.map(|l| t - l);
-        self.last_stamp_s = Some(t);
-        match dt {
-            Some(dt) if self.initialised && dt > 0.0 && dt <= MAX_GAP_S => {
-                self.fusion.update_imu(&gyr, &acc, dt, true);
-                if self.mag_new {
-                    if let Some(m) = self.mag_t {
-                        let dt_mag = self.last_mag_s.map_or(dt, |l| (t - l).clamp(0.0, 1.0));
-                        self.fusion.update_mag(&m, dt_mag, 0.0);
-                        self.last_mag_s = Some(t);
-                    }
-                    self.mag_new = false;
-                }
-            }
-            _ => {
-                if self.initialised {
-                    self.restarts += 1;
-                    self.fusion.reset();
-                }
-                self.fusion.initialise(&acc, self.mag_t.as_ref());
-                self.initialised = true;
-                self.mag_new = false;
-                self.last_mag_s = Some(t);
-            }
-        }
-        let q = self.fusion.orientation()?;
+        let q = q?;
         let v = self.orientation_var;
-        let cov = match self.fusion.orientation_covariance() {
+        let cov = match self.driver.fusion().orientation_covariance() {
             Some(m) => std::array::from_fn(|i| m[(i / 3, i % 3)]),
             None => [v, 0.0, 0.0, 0.0, v, 0.0, 0.0, 0.0, v],
         };
@@ -165,7 +144,7 @@ mod tests {
             }
         }
         assert_eq!(outputs, 4000);
-        assert_eq!(s.restarts, 1);
+        assert_eq!(s.restarts(), 1);
         assert!(worst < 1.0, "worst error {worst} deg");
     }
 
@@ -179,6 +158,6 @@ mod tests {
         assert!(s.imu(&imu).is_none());
         imu.linear_acceleration.z = f64::NAN;
         assert!(s.imu(&imu).is_none());
-        assert_eq!(s.dropped, 2);
+        assert_eq!(s.dropped(), 2);
     }
 }

@@ -6,3 +6,4 @@ pub mod filter_stage;
 pub mod msgs;
 pub mod node;
 pub mod param_services;
+pub mod qos;

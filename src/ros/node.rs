@@ -7,9 +7,8 @@ use super::msgs::{
     TriggerRequest, TriggerResponse,
 };
 use ros2_client::{
-    qos::{Durability, History},
-    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Server,
-    ServiceMapping, ServiceTypeName,
+    qos::History, Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
+    QosProfile, Server, ServiceMapping, ServiceTypeName,
 };
 use std::net::Ipv4Addr;
 use thiserror::Error;
@@ -44,6 +43,8 @@ pub struct RosConfig {
     pub service_mapping: ServiceMapping,
     /// Create the `/tf` publisher (`publish_tf`).
     pub publish_tf: bool,
+    /// QoS override parameters (`qos_overrides./<topic>.publisher.<policy>`).
+    pub qos_overrides: Vec<super::qos::Override>,
 }
 
 /// The node's std_srvs/Trigger services.
@@ -81,6 +82,18 @@ impl RosConfig {
 }
 
 impl RosConfig {
+    /// The parameters that shape the node's graph entities: `/tf`, the service
+    /// mapping and the QoS overrides.
+    pub fn apply_params(&mut self, p: &crate::params::Params) {
+        self.publish_tf = p.bool("publish_tf");
+        self.service_mapping = if p.str("service_mapping") == "cyclone" {
+            ServiceMapping::Cyclone
+        } else {
+            ServiceMapping::Enhanced
+        };
+        self.qos_overrides = p.qos_overrides();
+    }
+
     /// Domain and localhost-only from the environment, as rclcpp reads them.
     pub fn from_env(node_name: &str) -> Result<Self, RosError> {
         let domain_id = match std::env::var("ROS_DOMAIN_ID") {
@@ -106,16 +119,9 @@ impl RosConfig {
             remaps: Vec::new(),
             service_mapping: ServiceMapping::Enhanced,
             publish_tf: false,
+            qos_overrides: Vec::new(),
         })
     }
-}
-
-/// Sensor-data QoS (rmw_qos_profile_sensor_data): best effort, volatile, keep last 5.
-pub fn sensor_data_qos() -> QosProfile {
-    QosProfile::subscription_default()
-        .reliability_best_effort()
-        .durability(Durability::Volatile)
-        .history(History::KeepLast { depth: 5 })
 }
 
 pub struct RosNode {
@@ -171,12 +177,14 @@ pub fn open_node(cfg: &RosConfig) -> Result<(Context, Node), RosError> {
     Ok((context, node))
 }
 
-/// A topic of the node's (relative `base`, remaps applied) with sensor-data QoS.
+/// A topic of the node's (relative `base`, remaps applied) with QoS `qos`, the QoS
+/// override parameters for its resolved name applied.
 pub fn sensor_topic(
     node: &mut Node,
     cfg: &RosConfig,
     base: &str,
     (pkg, ty): (&str, &str),
+    qos: QosProfile,
 ) -> Result<rustdds::Topic, RosError> {
     let full = cfg.topic_name(base);
     let (parent, leaf) = full.rsplit_once('/').unwrap_or(("", &full));
@@ -188,20 +196,40 @@ pub fn sensor_topic(
     })?;
     create(
         &full,
-        node.create_topic(&name, MessageTypeName::new(pkg, ty), &sensor_data_qos()),
+        node.create_topic(
+            &name,
+            MessageTypeName::new(pkg, ty),
+            &super::qos::apply(qos, &full, &cfg.qos_overrides),
+        ),
     )
 }
 
 impl RosNode {
     pub fn new(cfg: &RosConfig) -> Result<Self, RosError> {
         let (context, mut node) = open_node(cfg)?;
-        let topic = |node: &mut Node, base: &str, t: (&str, &str)| sensor_topic(node, cfg, base, t);
+        let topic = |node: &mut Node, base: &str, t: (&str, &str)| {
+            sensor_topic(node, cfg, base, t, super::qos::sensor_publisher_qos())
+        };
+        // An override naming a topic the node does not publish is a typo: refuse it.
+        let ours: Vec<String> = ["imu/data_raw", "imu/data", "imu/mag", "imu/temperature"]
+            .iter()
+            .map(|b| cfg.topic_name(b))
+            .collect();
+        if let Some(o) = cfg.qos_overrides.iter().find(|o| !ours.contains(&o.topic)) {
+            return Err(RosError::Name {
+                name: format!("qos_overrides.{}", o.topic),
+                reason: format!(
+                    "the node publishes no such topic (its sensor topics: {})",
+                    ours.join(", ")
+                ),
+            });
+        }
         let t_raw = topic(&mut node, "imu/data_raw", Imu::NAME)?;
         let t_imu = topic(&mut node, "imu/data", Imu::NAME)?;
         let t_mag = topic(&mut node, "imu/mag", MagneticField::NAME)?;
         let t_temp = topic(&mut node, "imu/temperature", Temperature::NAME)?;
         // /diagnostics: global, reliable, keep last 10 (as diagnostic_updater publishes it).
-        let diag_qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
+        let diag_qos = super::qos::diagnostics_qos();
         let t_diag = create(
             "/diagnostics",
             node.create_topic(
@@ -454,7 +482,9 @@ impl RosNode {
         })
     }
 
-    /// Publishes one sample's messages. Best-effort topics: a failed write is counted, not fatal.
+    /// Publishes one sample's messages. A failed write (a best-effort drop, or a reliable
+    /// window full of a stalled reader's unacknowledged samples: `ros::qos`) is counted,
+    /// never waited for.
     pub fn publish(&self, m: &Messages) -> usize {
         let mut failures = 0;
         failures += usize::from(self.imu_raw.publish(m.imu_raw.clone()).is_err());

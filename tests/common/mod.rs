@@ -80,3 +80,21 @@ pub fn start_peer(script: &str, args: &[&std::ffi::OsStr]) -> std::process::Chil
     assert_eq!(line.trim(), "ready", "{script} did not start");
     child
 }
+
+/// Builds a C++ Fast DDS peer from tests/peers/NAME.cpp into `dir`.
+pub fn build_fast_dds_peer(name: &str, dir: &std::path::Path) -> std::path::PathBuf {
+    let exe = dir.join(name);
+    let build = Command::new("g++")
+        .args(["-std=c++17", "-O1"])
+        .arg(peers_dir().join(format!("{name}.cpp")))
+        .args(["-lfastrtps", "-lfastcdr", "-o"])
+        .arg(&exe)
+        .output()
+        .expect("g++ (scripts/test.sh installs g++ and libfastrtps-dev)");
+    assert!(
+        build.status.success(),
+        "building the Fast DDS peer {name}: {}",
+        String::from_utf8_lossy(&build.stderr)
+    );
+    exe
+}

@@ -95,7 +95,7 @@ def main():
             if g["frame_id"] != m.header.frame_id:
                 fail(f"{key}: frame_id {g['frame_id']} vs {m.header.frame_id}")
             for field, val in g.items():
-                if field in ("topic", "sec", "nanosec", "frame_id"):
+                if field in ("topic", "sec", "nanosec", "frame_id", "recv_ns"):
                     continue
                 bm = getattr(m, field)
                 if isinstance(bm, float):

@@ -2,7 +2,12 @@
 """Eclipse Cyclone DDS subscriber (a real ROS 2-compatible peer): receives imu/data_raw,
 imu/data, imu/mag and imu/temperature with sensor-data QoS and writes one JSON line per message.
 
-usage: cyclone_sub.py OUT.jsonl SECONDS [NAMESPACE]
+usage: cyclone_sub.py OUT.jsonl SECONDS [NAMESPACE] [--qos MODE]
+MODE: wide (default: best effort, keep last 1000, takes everything), reliable10 (rclcpp's
+create_subscription(topic, 10, cb): reliable, volatile, keep last 10), sensor
+(SensorDataQoS: best effort, keep last 5), stall (reliable10 that takes nothing until
+SECONDS have passed: a stalled reader).
+Each line carries the receive time (recv_ns, CLOCK_REALTIME) for latency figures.
 It prints 'ready' once its readers exist and exits after SECONDS."""
 import json
 import sys
@@ -37,12 +42,28 @@ def as_dict(topic, m):
     return d
 
 
+QOS = {
+    "wide": lambda: Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1000)),
+    "reliable10": lambda: Qos(Policy.Reliability.Reliable(max_blocking_time=100_000_000), Policy.Durability.Volatile,
+                              Policy.History.KeepLast(10)),
+    "sensor": lambda: Qos(Policy.Reliability.BestEffort, Policy.Durability.Volatile,
+                          Policy.History.KeepLast(5)),
+}
+QOS["stall"] = QOS["reliable10"]
+
+
 def main():
-    out, seconds = sys.argv[1], float(sys.argv[2])
-    ns = sys.argv[3].strip("/") if len(sys.argv) > 3 else ""
+    args = sys.argv[1:]
+    mode = "wide"
+    if "--qos" in args:
+        i = args.index("--qos")
+        mode = args[i + 1]
+        del args[i:i + 2]
+    out, seconds = args[0], float(args[1])
+    ns = args[2].strip("/") if len(args) > 2 else ""
     prefix = f"rt/{ns}/" if ns else "rt/"
     dp = DomainParticipant(0)
-    qos = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1000))
+    qos = QOS[mode]()
     readers = []
     for name, ty in (("imu/data_raw", Imu), ("imu/data", Imu), ("imu/mag", MagneticField),
                      ("imu/temperature", Temperature)):
@@ -50,6 +71,11 @@ def main():
     print("ready", flush=True)
     end = time.monotonic() + seconds
     n = 0
+    if mode == "stall":
+        # Matched and acknowledging (DDS does that below the application), never taking.
+        time.sleep(seconds)
+        print("received 0", flush=True)
+        return
     with open(out, "w") as f:
         while time.monotonic() < end:
             got = False
@@ -57,7 +83,9 @@ def main():
                 for m in r.take(N=500):
                     if not isinstance(m, (Imu, MagneticField, Temperature)):
                         continue  # disposal notices when the writer leaves
-                    f.write(json.dumps(as_dict(name, m)) + "\n")
+                    d = as_dict(name, m)
+                    d["recv_ns"] = time.time_ns()
+                    f.write(json.dumps(d) + "\n")
                     n += 1
                     got = True
             if not got:

@@ -105,9 +105,15 @@ private:
     Kind kind_;
 };
 
+// Receive time, ns since the epoch (CLOCK_REALTIME, as the node's stamps).
+static long long recv_ns() {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(
+               std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
 int main(int argc, char** argv) {
     if (argc < 3) {
-        std::fprintf(stderr, "usage: fastdds_sub OUT.jsonl SECONDS\n");
+        std::fprintf(stderr, "usage: fastdds_sub OUT.jsonl SECONDS [wide|reliable10|sensor]\n");
         return 2;
     }
     FILE* out = std::fopen(argv[1], "w");
@@ -124,10 +130,13 @@ int main(int argc, char** argv) {
     };
     Subscriber* sub = dp->create_subscriber(SUBSCRIBER_QOS_DEFAULT);
     DataReaderQos rq = DATAREADER_QOS_DEFAULT;
-    rq.reliability().kind = BEST_EFFORT_RELIABILITY_QOS;
+    // wide: best effort, keep last 1000; reliable10: rclcpp's default subscription
+    // (reliable, volatile, keep last 10); sensor: SensorDataQoS (best effort, keep last 5).
+    std::string mode = argc > 3 ? argv[3] : "wide";
+    rq.reliability().kind = mode == "reliable10" ? RELIABLE_RELIABILITY_QOS : BEST_EFFORT_RELIABILITY_QOS;
     rq.durability().kind = VOLATILE_DURABILITY_QOS;
     rq.history().kind = KEEP_LAST_HISTORY_QOS;
-    rq.history().depth = 1000;
+    rq.history().depth = mode == "wide" ? 1000 : mode == "reliable10" ? 10 : 5;
     std::vector<std::pair<const char*, DataReader*>> readers;
     for (auto& t : ts) {
         TypeSupport type(new HandType(t.type, t.kind));
@@ -148,8 +157,8 @@ int main(int argc, char** argv) {
             while (r->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
                 if (!info.valid_data) continue;
                 std::fprintf(out,
-                             "{\"topic\": \"%s\", \"sec\": %d, \"nanosec\": %u, \"frame_id\": \"%s\", %s}\n",
-                             name, m.sec, m.nanosec, m.frame_id.c_str(), m.fields.c_str());
+                             "{\"topic\": \"%s\", \"sec\": %d, \"nanosec\": %u, \"frame_id\": \"%s\", \"recv_ns\": %lld, %s}\n",
+                             name, m.sec, m.nanosec, m.frame_id.c_str(), recv_ns(), m.fields.c_str());
                 ++n;
                 got = true;
             }
