@@ -26,12 +26,13 @@
     publish_tf: false
     # Parent frame of that transform (string), as imu_filter_madgwick's fixed_frame.
     fixed_frame: odom
-    # Orientation filter (string): complementary = the seed's filter (Skula, Fig. 9), the
-    # best on this board's use (tilt up to 45 deg: 0.25 deg on the seed scenario);
-    # kalman = multiplicative EKF with gyro bias and scale states, for free 3D motion
-    # (no gimbal lock; BROAD 9D 1.68 deg, 6D 1.75 deg, VQF 2.36/2.43; seed scenario
-    # 0.30 deg; docs/fusion.md). Its parameters are the kalman_* below.
-    filter: complementary
+    # Orientation filter (string): kalman = multiplicative EKF with gyro bias and scale
+    # states (BROAD 9D 1.68 deg, 6D 1.75 deg, VQF 2.36/2.43; ahead of VQF on every
+    # robustness variant; seed scenario 0.35 deg; docs/fusion.md), its parameters the
+    # kalman_* below; complementary = the seed's filter (Skula, Fig. 9) on quaternions,
+    # with the gyro offset measured at every standstill (BROAD 2.31/2.58 deg; seed
+    # scenario 0.42 deg).
+    filter: kalman
     # Stamp source (string): device = board sample clock mapped to host time (jitter
     # filtered); receive = host time at the read.
     timestamp_source: device
@@ -83,6 +84,8 @@
     complementary_tilt_tau_s: 2.0
     # Complementary filter: heading correction time constant, s (0.01..1000).
     complementary_heading_tau_s: 4.0
+    # complementary filter: largest deviation of |specific force| from g still used for tilt, m/s^2 (0.01..100.0).
+    complementary_acc_reject_m_s2: 2.0
     # Magnetic declination, east positive, rad (-pi..pi). 0: yaw relative to magnetic north.
     magnetic_declination_rad: 0.0
     # Kalman filter (filter: kalman) parameters; all rate-independent (densities and time
@@ -128,14 +131,15 @@
     # conversions of one sample are spread over the ~40 ms cycle, so the field is that of
     # mid-cycle: 16 frames. The heading is corrected against the attitude of that time.
     mag_latency_s: 0.01953125
-    # Magnetic disturbance gate (an addition to the seed's filter): a field sample whose
+    # Magnetic disturbance gate of the complementary filter (an addition to the seed's
+    # filter; fusion/mag_gate.rs, after VQF, as the Kalman filter's): a field sample whose
     # norm changes by more than this fraction (0..10, 0 = off) or whose dip angle changes
-    # by more than mag_dip_tolerance_deg (0..180, 0 = off) from the reference taken at
-    # start-up is not used for heading.
+    # by more than mag_dip_tolerance_deg (0..90, 0 = off) from a reference that follows
+    # the accepted field is not used for heading.
     mag_norm_tolerance: 0.1
-    mag_dip_tolerance_deg: 5.0
-    # After this long rejecting every sample, the new field becomes the reference, s.
-    mag_reject_timeout_s: 30.0
+    mag_dip_tolerance_deg: 10.0
+    # complementary filter: longest time a disturbed field is left out, s; after it the field is used at half the gain (0.001..3600.0).
+    mag_reject_timeout_s: 60.0
     # Covariances (REP-145): diagonal variance = stddev^2.
     # Gyro noise, rad/s (0.6 deg/s rms, ADIS16350).
     angular_velocity_stddev: 0.0105

@@ -11,8 +11,9 @@ shift || true
 variants=("$@")
 ((${#variants[@]})) || variants=(clean bias+3 bias-3 ramp rate25 rate100 rate1000 noise2 jitter sat300 accscale)
 py=${TRIFUSE_PYTHON:-.venv/bin/python}
-cargo build --release --quiet --bin trifuse
-bin=target/release/trifuse
+# TRIFUSE_BIN: score a given build (e.g. a copy, while target/ is rebuilt).
+bin=${TRIFUSE_BIN:-}
+[ -n "$bin" ] || { cargo build --release --quiet --bin trifuse; bin=target/release/trifuse; }
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 mean() { "$py" -c 'import json,sys; m=json.load(sys.stdin)["mean_total_deg"]; print("-" if m is None else f"{m:.2f}")'; }
 echo "| variant | Kalman 9D | VQF 9D | Kalman 6D | VQF 6D | complementary 9D | complementary 6D |"

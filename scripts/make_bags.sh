@@ -9,6 +9,12 @@ cd "$(dirname "$0")/.."
 cargo build --release --quiet
 bin=target/release/trifuse
 
+# The library is recorded with the seed's complementary filter: the Kalman filter's
+# full covariance on every imu/data message does not compress, and would push each bag
+# over its 2 MiB budget. One shorter bag (kalman_tilt) records the default filter, so
+# golden replay covers both.
+comp=$(mktemp); trap 'rm -f "$comp"' EXIT
+printf '/**:\n  ros__parameters:\n    filter: complementary\n' >"$comp"
 # name            scenario          seconds seed  extra
 bags=(
   "standstill       standstill        15      11"
@@ -18,12 +24,15 @@ bags=(
   "mag_disturbance  mag_disturbance   13      15"
   "temperature_ramp temperature_ramp  14      16"
   "corrupted_link   seed_tilt_quick   12      17    --corrupt"
+  "kalman_tilt      seed_tilt_quick   9       18    kalman"
 )
 for spec in "${bags[@]}"; do
   read -r name scenario secs seed extra <<<"$spec"
   rm -rf "bags/$name"
+  params=(--params-file "$comp")
+  if [ "$extra" = kalman ]; then params=(); extra=; fi
   # shellcheck disable=SC2086
-  "$bin" demo --no-publish --scenario "$scenario" --duration "$secs" --seed "$seed" $extra --record "bags/$name" | sed "s/^/$name: /"
+  "$bin" demo --no-publish --scenario "$scenario" --duration "$secs" --seed "$seed" "${params[@]}" $extra --record "bags/$name" | sed "s/^/$name: /"
   size=$(du -b "bags/$name"/*.mcap | cut -f1)
   if [ "$size" -gt $((2 * 1024 * 1024)) ]; then
     echo "bags/$name is $size bytes, over the 2 MiB budget" >&2

@@ -31,7 +31,7 @@ if ((${#need[@]})); then
 fi
 
 # --- Python peers ----------------------------------------------------------------------
-if ! .venv/bin/python -c 'import cyclonedds, mcap, mcap_ros2' 2>/dev/null; then
+if ! .venv/bin/python -c 'import cyclonedds, mcap, mcap_ros2, vqf' 2>/dev/null; then
   log "creating .venv with the interop peers"
   python3 -m venv .venv
   .venv/bin/pip install -q --disable-pip-version-check -r tests/peers/requirements.txt

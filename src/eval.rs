@@ -60,6 +60,39 @@ pub fn run(trial: &Trial, fusion: Fusion, six_d: bool) -> Estimate {
     }
 }
 
+/// The offline smoother's run (`fusion::smoother`: forward and backward Kalman
+/// filters, combined) over the trial: it uses the future too.
+pub fn run_offline(trial: &Trial, p: crate::fusion::KalmanParams, six_d: bool) -> Estimate {
+    use crate::fusion::smoother::{SmoothInput, Smoother};
+    let mut sm = Smoother::new(p);
+    let mut smoothed = Vec::with_capacity(trial.samples.len());
+    for s in &trial.samples {
+        smoothed.extend(sm.push(SmoothInput {
+            t_s: s.t_s,
+            gyr_rad_s: s.gyr_rad_s,
+            acc_m_s2: s.acc_m_s2,
+            mag_t: (!six_d).then_some((s.mag_t, 0.0)),
+        }));
+    }
+    let (stats, mag_dead) = (sm.stats(), sm.mag_dead());
+    smoothed.extend(sm.finish());
+    let mut last = UnitQuaternion::identity();
+    let orientation = smoothed
+        .into_iter()
+        .map(|o| {
+            if let Some(o) = o {
+                last = o.orientation;
+            }
+            last
+        })
+        .collect();
+    Estimate {
+        orientation,
+        stats,
+        mag_dead,
+    }
+}
+
 /// [`run`]'s estimates alone.
 pub fn estimate(trial: &Trial, fusion: Fusion, six_d: bool) -> Vec<UnitQuaternion<f64>> {
     run(trial, fusion, six_d).orientation

@@ -26,6 +26,7 @@ pub mod session;
 pub mod signals;
 pub mod sim;
 pub mod sim_io;
+pub mod smooth_bag;
 pub mod testkit;
 pub mod trial;
 pub mod wire;

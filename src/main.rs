@@ -116,17 +116,34 @@ enum Cmd {
     },
     /// Topics, types, counts, duration, rates and frame errors of a bag.
     Info { bag: PathBuf },
+    /// Offline smoothing of a recorded bag: a copy whose imu/data carries the smoother's
+    /// orientation and covariance (forward and backward Kalman filters; ENU bags).
+    Smooth {
+        /// The recorded bag (.mcap or rosbag2 directory).
+        bag: PathBuf,
+        /// The new bag (must not exist).
+        #[arg(long)]
+        out: PathBuf,
+        /// ROS 2 parameter file (the kalman_* parameters; default: the bag's own).
+        #[arg(long)]
+        params_file: Option<PathBuf>,
+    },
     /// Score a filter on trial files with ground truth (the BROAD format and metric).
     Eval {
-        /// Filter: complementary (the seed's) or kalman; parameters from --params-file.
-        #[arg(long, default_value = "complementary")]
-        filter: String,
+        /// Filter: kalman or complementary (the seed's); default: the `filter` parameter
+        /// (kalman unless --params-file says otherwise); parameters from --params-file.
+        #[arg(long)]
+        filter: Option<String>,
         /// Gyro + accelerometer only; one heading offset per trial is removed.
         #[arg(long = "6d")]
         six_d: bool,
         /// Print one JSON object instead of the table.
         #[arg(long)]
         json: bool,
+        /// Score the offline smoother (forward and backward Kalman filters: it uses the
+        /// future too), for recordings.
+        #[arg(long)]
+        offline: bool,
         /// Write an error-over-time SVG per trial into this folder.
         #[arg(long)]
         plots: Option<PathBuf>,
@@ -807,7 +824,8 @@ fn cmd_calibrate(cmd: CalibrateCmd) -> Result<()> {
 
 #[allow(clippy::too_many_arguments)]
 fn cmd_eval(
-    filter: String,
+    filter: Option<String>,
+    offline: bool,
     six_d: bool,
     json: bool,
     plots: Option<PathBuf>,
@@ -819,9 +837,22 @@ fn cmd_eval(
     use trifuse::eval::{report_json, report_table, svg_plot, TrialReport};
     let mut params = load_params(params_file.as_ref())?;
     // The filter is chosen as the node chooses it: the `filter` parameter.
-    params
-        .set("filter", &trifuse::params::Value::Str(filter.clone()))
-        .map_err(|e| anyhow::anyhow!("--filter {filter}: {e}"))?;
+    if let Some(f) = &filter {
+        params
+            .set("filter", &trifuse::params::Value::Str(f.clone()))
+            .map_err(|e| anyhow::anyhow!("--filter {f}: {e}"))?;
+    }
+    if offline && filter.as_deref().is_some_and(|f| f != "kalman") {
+        bail!(
+            "--offline smooths with the Kalman filter; --filter {} cannot be smoothed",
+            filter.unwrap_or_default()
+        );
+    }
+    let filter = if offline {
+        "offline_kalman".to_string()
+    } else {
+        params.str("filter").to_string()
+    };
     let cfg = params.pipeline_config();
     for d in plots.iter().chain(export.iter()) {
         std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
@@ -836,7 +867,11 @@ fn cmd_eval(
         );
         let t = trifuse::trial::load(path)
             .with_context(|| format!("reading trial {}", path.display()))?;
-        let est = trifuse::eval::run(&t, trifuse::pipeline::build_filter(&cfg), six_d);
+        let est = if offline {
+            trifuse::eval::run_offline(&t, cfg.kalman, six_d)
+        } else {
+            trifuse::eval::run(&t, trifuse::pipeline::build_filter(&cfg), six_d)
+        };
         if let Some(d) = &export {
             let f = d.join(format!("{}.csv", t.name));
             let mut w = std::io::BufWriter::new(
@@ -875,6 +910,26 @@ fn cmd_eval(
             unscored.join(", ")
         );
     }
+    Ok(())
+}
+
+fn cmd_smooth(bag: PathBuf, out: PathBuf, params_file: Option<PathBuf>) -> Result<()> {
+    // The bag's own parameters unless a file (or -p) is given, as replay does.
+    let given = params_file.is_some() || !ros_args().params.is_empty();
+    let params = given
+        .then(|| load_params(params_file.as_ref()))
+        .transpose()?;
+    let t = std::time::Instant::now();
+    let r = trifuse::smooth_bag::smooth_bag(&bag, &out, params.as_ref())
+        .with_context(|| format!("smoothing {}", bag.display()))?;
+    println!(
+        "smooth: {} samples, {} imu/data rewritten, {} messages copied, {} written in {:.2} s",
+        r.samples,
+        r.rewritten,
+        r.copied,
+        out.display(),
+        t.elapsed().as_secs_f64()
+    );
     Ok(())
 }
 
@@ -935,6 +990,11 @@ fn main() {
             verify,
         } => cmd_replay(bag, rate, publish, record, params_file, verify),
         Cmd::Info { bag } => cmd_info(bag),
+        Cmd::Smooth {
+            bag,
+            out,
+            params_file,
+        } => cmd_smooth(bag, out, params_file),
         Cmd::Calibrate { cmd } => cmd_calibrate(cmd),
         Cmd::Allan {
             input,
@@ -943,13 +1003,23 @@ fn main() {
         } => cmd_allan(input, plots, params_file),
         Cmd::Eval {
             filter,
+            offline,
             six_d,
             json,
             plots,
             export,
             params_file,
             trials,
-        } => cmd_eval(filter, six_d, json, plots, export, params_file, trials),
+        } => cmd_eval(
+            filter,
+            offline,
+            six_d,
+            json,
+            plots,
+            export,
+            params_file,
+            trials,
+        ),
         Cmd::Bag {
             cmd: BagCmd::Recover { input, output },
         } => trifuse::bag_read::recover(&input, &output)

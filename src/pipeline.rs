@@ -56,7 +56,7 @@ impl Default for PipelineConfig {
             },
             complementary: ComplementaryParams::default(),
             kalman: crate::fusion::KalmanParams::default(),
-            filter: FilterKind::Complementary,
+            filter: FilterKind::Kalman,
             timestamp_source: TimestampSource::Device,
             line_byte_time_s: 10.0 / f64::from(crate::wire::BAUD_RATE),
             mag_latency_s: crate::sim::MAG_LATENCY_FRAMES as f64
@@ -68,9 +68,9 @@ impl Default for PipelineConfig {
 /// The `filter` parameter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FilterKind {
-    /// The seed's complementary filter (default).
+    /// The seed's complementary filter, on quaternions.
     Complementary,
-    /// The multiplicative EKF with its default parameters (docs/fusion.md).
+    /// The multiplicative EKF (the default; docs/fusion.md).
     Kalman,
 }
 
@@ -517,10 +517,18 @@ mod tests {
 
     #[test]
     fn seed_tilt_scenario_beats_the_seed() {
-        let (total, n, p) = run_scenario("seed_tilt", PipelineConfig::default());
-        eprintln!("seed_tilt complementary RMSE {total:.3} deg");
-        assert!(total < 2.0, "RMSE {total} deg");
-        assert_eq!(p.stats().decoder.frames_ok, n);
+        // The seed's prototype reached about 2 deg; the goal is 0.5 deg, for both filters
+        // (session 4: complementary 0.42, Kalman 0.35).
+        for filter in [FilterKind::Complementary, FilterKind::Kalman] {
+            let cfg = PipelineConfig {
+                filter,
+                ..PipelineConfig::default()
+            };
+            let (total, n, p) = run_scenario("seed_tilt", cfg);
+            eprintln!("seed_tilt {filter:?} RMSE {total:.3} deg");
+            assert!(total < 0.5, "{filter:?}: RMSE {total} deg");
+            assert_eq!(p.stats().decoder.frames_ok, n);
+        }
     }
 
     /// Frames of the standstill scenario, with a hook to damage them.
@@ -818,7 +826,11 @@ mod tests {
         );
         assert!(sd(8) < 5.0 && sd(8) > sd(0), "heading stddev {} deg", sd(8));
         // The complementary filter has none: the parameter's diagonal.
-        let (_, outs) = run_frames(PipelineConfig::default(), &fs);
+        let comp = PipelineConfig {
+            filter: FilterKind::Complementary,
+            ..PipelineConfig::default()
+        };
+        let (_, outs) = run_frames(comp, &fs);
         let imu = crate::ros::convert::messages(outs.last().unwrap(), &mc)
             .imu
             .unwrap();
@@ -844,7 +856,11 @@ mod tests {
         assert!(b.abs() < 0.01, "residual bias {b} rad/s");
         let s = key(&outs, "filter_gyro_scale_x").expect("scale in the report");
         assert!(s.abs() <= 0.003, "scale {s}");
-        let (_, outs) = run_frames(PipelineConfig::default(), &fs);
+        let comp = PipelineConfig {
+            filter: FilterKind::Complementary,
+            ..PipelineConfig::default()
+        };
+        let (_, outs) = run_frames(comp, &fs);
         assert!(key(&outs, "filter_gyro_bias_z_rad_s").is_none());
         assert!(key(&outs, "frames_ok").is_some());
     }

@@ -29,7 +29,8 @@ fn run(name: &str, params: Option<Params>) -> ReplayReport {
     .unwrap_or_else(|e| panic!("replay of {name}: {e}"))
 }
 
-/// Measured RMSE (deg) of the complementary filter on each bag, plus a margin; see bags/README.md.
+/// Measured RMSE (deg) of the filter each bag was recorded with (the complementary
+/// filter, and the Kalman filter for kalman_tilt), plus a margin; see bags/README.md.
 const LIBRARY: &[(&str, f64)] = &[
     ("standstill", 0.6),
     ("seed_tilt", 0.4),
@@ -38,6 +39,7 @@ const LIBRARY: &[(&str, f64)] = &[
     ("mag_disturbance", 0.4),
     ("temperature_ramp", 0.5),
     ("corrupted_link", 2.2),
+    ("kalman_tilt", 0.5),
 ];
 
 #[test]
@@ -499,4 +501,81 @@ fn params_naming_calibration(dir: &std::path::Path, cal: &std::path::Path) -> Pa
     )
     .unwrap();
     params
+}
+
+/// RMSE (deg) of a bag's imu/data against its ground truth, matched by stamp.
+fn imu_data_rmse_deg(bag: &std::path::Path) -> (f64, usize) {
+    use trifuse::ros::msgs::{from_cdr, Imu, QuaternionStamped};
+    let r = trifuse::bag_read::BagReader::open(bag).unwrap();
+    let msgs = r.messages(false).unwrap();
+    let mut truth = std::collections::HashMap::new();
+    for m in msgs.iter().filter(|m| m.topic.ends_with("ground_truth")) {
+        let q: QuaternionStamped = from_cdr(&m.data).unwrap();
+        let t = q.quaternion;
+        truth.insert(
+            q.header.stamp.as_nanos(),
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                t.w, t.x, t.y, t.z,
+            )),
+        );
+    }
+    let (mut sum, mut n) = (0.0, 0);
+    for m in msgs.iter().filter(|m| m.topic == "/imu/data") {
+        let i: Imu = from_cdr(&m.data).unwrap();
+        let o = i.orientation;
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            o.w, o.x, o.y, o.z,
+        ));
+        if let Some(t) = truth.get(&i.header.stamp.as_nanos()) {
+            sum += q.angle_to(t).powi(2);
+            n += 1;
+        }
+    }
+    ((sum / n as f64).sqrt().to_degrees(), n)
+}
+
+/// `trifuse smooth`: the smoothed bag's imu/data is closer to the truth than the recorded
+/// (causal) one, every message is kept, and an existing output is refused.
+#[test]
+fn smooth_makes_a_bag_closer_to_the_truth() {
+    let dir = std::env::temp_dir().join(format!("trifuse-smooth-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let input = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("bags/kalman_tilt");
+    let out = dir.join("smoothed");
+    let run = || {
+        std::process::Command::new(env!("CARGO_BIN_EXE_trifuse"))
+            .arg("smooth")
+            .arg(&input)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let o = run();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (before, n0) = imu_data_rmse_deg(&input);
+    let (after, n1) = imu_data_rmse_deg(&out);
+    eprintln!("kalman_tilt imu/data RMSE: recorded {before:.3} deg, smoothed {after:.3} deg");
+    assert_eq!(n0, n1, "every imu/data message is kept");
+    assert!(
+        after < 0.8 * before,
+        "smoothed {after} vs recorded {before} deg"
+    );
+    let count = |b: &std::path::Path| {
+        trifuse::bag_read::BagReader::open(b)
+            .unwrap()
+            .messages(false)
+            .unwrap()
+            .len()
+    };
+    assert_eq!(count(&input), count(&out));
+    let again = run();
+    assert!(
+        !again.status.success()
+            && String::from_utf8_lossy(&again.stderr).contains("already exists"),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -67,7 +67,7 @@ fn library_bags_open_in_third_party_readers() {
         .filter(|p| p.is_dir())
         .collect();
     dirs.sort();
-    assert_eq!(dirs.len(), 7, "bags/ holds {} bag directories", dirs.len());
+    assert_eq!(dirs.len(), 8, "bags/ holds {} bag directories", dirs.len());
     let out = Command::new(common::python())
         .arg(common::peers_dir().join("check_library.py"))
         .args(&dirs)

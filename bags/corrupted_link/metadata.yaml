@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 12047217608
+    nanoseconds: 12047432184
   starting_time:
-    nanoseconds_since_epoch: 1797197196105641603
+    nanoseconds_since_epoch: 1797368185504770756
   message_count: 27862
   topics_with_message_count:
   - topic_metadata:
@@ -13,8 +13,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -34,8 +34,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -55,8 +55,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -76,8 +76,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -97,8 +97,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -118,8 +118,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -139,8 +139,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -161,7 +161,7 @@ rosbag2_bagfile_information:
   files:
   - path: corrupted_link_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797197196105641603
+      nanoseconds_since_epoch: 1797368185504770756
     duration:
-      nanoseconds: 12047217608
+      nanoseconds: 12047432184
     message_count: 27862

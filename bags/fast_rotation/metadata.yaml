@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 13048282862
+    nanoseconds: 13047427655
   starting_time:
-    nanoseconds_since_epoch: 1797197140869635105
-  message_count: 33452
+    nanoseconds_since_epoch: 1797368130161845922
+  message_count: 33451
   topics_with_message_count:
   - topic_metadata:
       name: /diagnostics
@@ -13,8 +13,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -34,8 +34,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -55,8 +55,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -76,8 +76,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -97,8 +97,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -118,8 +118,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -139,8 +139,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -153,7 +153,7 @@ rosbag2_bagfile_information:
             sec: 2147483647
             nsec: 4294967295
           avoid_ros_namespace_conventions: false
-    message_count: 2663
+    message_count: 2662
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -161,7 +161,7 @@ rosbag2_bagfile_information:
   files:
   - path: fast_rotation_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797197140869635105
+      nanoseconds_since_epoch: 1797368130161845922
     duration:
-      nanoseconds: 13048282862
-    message_count: 33452
+      nanoseconds: 13047427655
+    message_count: 33451

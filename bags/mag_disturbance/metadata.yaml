@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 13047904015
+    nanoseconds: 13048116446
   starting_time:
-    nanoseconds_since_epoch: 1797197168487689495
-  message_count: 33452
+    nanoseconds_since_epoch: 1797368157860975742
+  message_count: 33448
   topics_with_message_count:
   - topic_metadata:
       name: /diagnostics
@@ -13,8 +13,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -34,8 +34,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -55,8 +55,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -76,8 +76,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -97,8 +97,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -118,8 +118,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -139,8 +139,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -153,7 +153,7 @@ rosbag2_bagfile_information:
             sec: 2147483647
             nsec: 4294967295
           avoid_ros_namespace_conventions: false
-    message_count: 2663
+    message_count: 2659
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -161,7 +161,7 @@ rosbag2_bagfile_information:
   files:
   - path: mag_disturbance_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797197168487689495
+      nanoseconds_since_epoch: 1797368157860975742
     duration:
-      nanoseconds: 13047904015
-    message_count: 33452
+      nanoseconds: 13048116446
+    message_count: 33448

@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 5
   storage_identifier: mcap
   duration:
-    nanoseconds: 15045335054
+    nanoseconds: 15045577526
   starting_time:
-    nanoseconds_since_epoch: 1797197111181515694
+    nanoseconds_since_epoch: 1797368100502913237
   message_count: 38849
   topics_with_message_count:
   - topic_metadata:
@@ -13,8 +13,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -34,8 +34,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -55,8 +55,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -76,8 +76,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -97,8 +97,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -118,8 +118,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -139,8 +139,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: |
         - history: 1
-          depth: 5
-          reliability: 2
+          depth: 10
+          reliability: 1
           durability: 2
           deadline:
             sec: 2147483647
@@ -161,7 +161,7 @@ rosbag2_bagfile_information:
   files:
   - path: standstill_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797197111181515694
+      nanoseconds_since_epoch: 1797368100502913237
     duration:
-      nanoseconds: 15045335054
+      nanoseconds: 15045577526
     message_count: 38849

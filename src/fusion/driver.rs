@@ -164,6 +164,17 @@ impl FilterDriver {
         &self.fusion
     }
 
+    /// A driver around a filter that already runs (its last sample at `t_s`): the
+    /// smoother's backward pass starts from the forward state.
+    pub fn running(fusion: Fusion, t_s: f64) -> Self {
+        FilterDriver {
+            initialised: true,
+            last_t_s: Some(t_s),
+            last_mag_t_s: t_s,
+            ..Self::new(fusion)
+        }
+    }
+
     /// The magnetometer is taken as dead and withheld (9D runs as 6D).
     pub fn mag_dead(&self) -> bool {
         self.mag_health.dead()

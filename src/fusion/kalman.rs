@@ -25,6 +25,7 @@
 
 use super::absolute::{heading_rad, tilt_rad, wrap_pi};
 use super::mag_gate::{MagGate, MagGateParams, MagUse};
+use super::rest::{RestDetector, REST_RATE_CLIP_RAD_S};
 use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 
 /// Error-state covariance: attitude, gyro bias, gyro scale factor (3 each).
@@ -82,7 +83,7 @@ pub struct KalmanParams {
     pub declination_rad: f64,
     /// Rest detection, on the variation of the signals and never on their size, so that
     /// any gyro bias is still found at rest: the rms deviation of the rate from its own
-    /// [`REST_TAU_S`] mean stays below this, rad/s. Range [0, 1]. Default 0.035 (2 deg/s,
+    /// `fusion::rest::REST_TAU_S` mean stays below this, rad/s. Range [0, 1]. Default 0.035 (2 deg/s,
     /// VQF's restThGyr; about twice the ADIS16350's 3-axis output noise of
     /// sqrt(3) * 0.6 deg/s).
     pub rest_gyr_rad_s: f64,
@@ -93,7 +94,7 @@ pub struct KalmanParams {
     /// Time both must stay below their thresholds before the rate is taken as the bias,
     /// s. Range (0, 600]. Default 1.0 (two time constants of the detector's mean).
     /// Besides, the mean rate minus the bias estimate must stay within
-    /// [`REST_RATE_CLIP_RAD_S`] plus four standard deviations of the bias estimate per
+    /// `fusion::rest::REST_RATE_CLIP_RAD_S` plus four standard deviations of the bias estimate per
     /// axis: a slow, perfectly steady turn is not rest, while a large bias whose
     /// uncertainty the filter still carries is found.
     pub rest_time_s: f64,
@@ -123,9 +124,9 @@ impl Default for KalmanParams {
             mag_ref_tau_s: 10.0,
             mag_new_time_s: 20.0,
             declination_rad: 0.0,
-            rest_gyr_rad_s: 2.0f64.to_radians(),
-            rest_acc_m_s2: 1.0,
-            rest_time_s: 1.0,
+            rest_gyr_rad_s: super::rest::REST_GYR_RAD_S,
+            rest_acc_m_s2: super::rest::REST_ACC_M_S2,
+            rest_time_s: super::rest::REST_TIME_S,
             decouple_heading: true,
             gyr_scale_max: 0.003,
         }
@@ -151,42 +152,10 @@ const G: f64 = 9.80665;
 /// predicts every sample. Each update's noise follows from the time it covers, so the
 /// filter stays independent of the sample rate.
 pub const MEAS_PERIOD_S: f64 = 0.01;
-/// Time constant of the rest detector's means and rms deviations, s (VQF's
-/// restFilterTau).
-pub const REST_TAU_S: f64 = 0.5;
-/// Residual rate (mean rate minus the bias estimate, per axis) that still counts as
-/// rest beyond four standard deviations of the bias estimate, rad/s (VQF's biasClip,
-/// 2 deg/s).
-pub const REST_RATE_CLIP_RAD_S: f64 = 2.0 * std::f64::consts::PI / 180.0;
 /// Time constant of the rms of |specific force| minus g (`bias_acc_max_m_s2`), s.
 pub const FORCE_RMS_TAU_S: f64 = 1.0;
 /// Gated-out time after which the tilt is taken from the accelerometer again, s.
 const ACC_RECOVER_S: f64 = 1.0;
-
-/// Rest detection on the variation of the signals: means over [`REST_TAU_S`] (first
-/// order, equal weights at the start) and the mean squared deviation of each sample
-/// from them.
-#[derive(Debug, Clone, Default)]
-struct RestDetector {
-    gyr_mean: Vector3<f64>,
-    acc_mean: Vector3<f64>,
-    gyr_dev_ms: f64,
-    acc_dev_ms: f64,
-    n: u64,
-}
-
-impl RestDetector {
-    /// One sample; returns the mean squared deviations of the rate and the force.
-    fn push(&mut self, gyr: &Vector3<f64>, acc: &Vector3<f64>, dt: f64) -> (f64, f64) {
-        self.n += 1;
-        let k = (dt / (REST_TAU_S + dt)).max(1.0 / self.n as f64);
-        self.gyr_mean += (gyr - self.gyr_mean) * k;
-        self.acc_mean += (acc - self.acc_mean) * k;
-        self.gyr_dev_ms += ((gyr - self.gyr_mean).norm_squared() - self.gyr_dev_ms) * k;
-        self.acc_dev_ms += ((acc - self.acc_mean).norm_squared() - self.acc_dev_ms) * k;
-        (self.gyr_dev_ms, self.acc_dev_ms)
-    }
-}
 
 /// `Exp(v)` as a quaternion, cos(|v|/2) + sin(|v|/2) v/|v|: by its series for the small
 /// angles of one sample (error below 1e-14 for |v| < 0.05 rad, 61 rad/s at 819 Hz; the
@@ -624,6 +593,29 @@ impl Kalman {
 
     pub fn bias(&self) -> Vector3<f64> {
         self.bias
+    }
+
+    /// This filter for the same data backwards in time (the smoother's backward pass):
+    /// the rate of reversed time is `-gyr`, so its bias is `-bias`, and the covariance
+    /// blocks that pair the bias with the attitude or the scale change sign. Everything
+    /// else (orientation, scale, the field reference) carries over.
+    pub fn reversed(&self) -> Kalman {
+        let mut k = self.clone();
+        k.bias = -k.bias;
+        for i in 0..9 {
+            for j in 3..6 {
+                if !(3..6).contains(&i) {
+                    k.cov[(i, j)] = -k.cov[(i, j)];
+                    k.cov[(j, i)] = -k.cov[(j, i)];
+                }
+            }
+        }
+        k.w_rad_s = -k.w_rad_s;
+        k.rest = RestDetector::default();
+        k.rest_s = 0.0;
+        k.rest_gyr_sum = Vector3::zeros();
+        k.rest_gyr_n = 0;
+        k
     }
 
     /// Estimated gyro scale-factor error per axis (fraction).

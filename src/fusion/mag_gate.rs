@@ -123,6 +123,21 @@ impl MagGate {
         self.candidate = None;
     }
 
+    /// The raw sample itself lies within the tolerances of the reference (true while
+    /// there is none). `step` judges the low-passed field, which lets the first samples
+    /// of a sudden disturbance by; a filter with a fast heading gain checks this too.
+    pub fn raw_inside(&self, norm_t: f64, sin_dip: f64) -> bool {
+        self.reference.is_none_or(|r| {
+            self.inside(
+                &r,
+                &NormDip {
+                    norm: norm_t,
+                    sin_dip,
+                },
+            )
+        })
+    }
+
     /// The field is rejected as disturbed at the moment.
     pub fn disturbed(&self) -> bool {
         self.disturbed

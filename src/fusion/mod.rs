@@ -5,6 +5,8 @@ pub mod complementary;
 pub mod driver;
 pub mod kalman;
 pub mod mag_gate;
+pub mod rest;
+pub mod smoother;
 
 pub use complementary::{Complementary, ComplementaryParams};
 pub use driver::{FilterDriver, Sample};
@@ -14,6 +16,9 @@ use nalgebra::{UnitQuaternion, Vector3};
 
 /// The filter the node (by the `filter` parameter) and `trifuse eval` run. Dispatch is a match, not a
 /// trait object: the hot loop stays free of indirection.
+// One filter per pipeline, never in a collection: the variants' sizes do not matter,
+// and the complementary filter's history ring stays inline.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Fusion {
     Complementary(Complementary),
