@@ -93,8 +93,14 @@ fn main() {
     let (mut master, slave) = serialport::TTYPort::pair().expect("pseudo-terminal");
     let port = serialport::SerialPort::name(&slave).expect("pty name");
     let log = std::env::temp_dir().join(format!("trifuse-latency-{}.log", std::process::id()));
+    // TRIFUSE_LATENCY_ARGS: extra arguments for the node (e.g. `--ros-args -p k:=v`), to
+    // measure a configuration against the default one.
+    let extra: Vec<String> = std::env::var("TRIFUSE_LATENCY_ARGS")
+        .map(|a| a.split_whitespace().map(String::from).collect())
+        .unwrap_or_default();
     let mut node_proc = Command::new(env!("CARGO_BIN_EXE_trifuse"))
         .args(["run", "--port", &port])
+        .args(&extra)
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(std::fs::File::create(&log).expect("log file"))

@@ -12,6 +12,7 @@ exec 3>&1 1>&2
 cargo build --release --quiet
 cargo bench --bench trifuse --no-run --quiet
 cargo bench --bench latency --no-run --quiet
+cargo bench --bench smoother --no-run --quiet
 bin=$PWD/target/release/trifuse
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
@@ -46,6 +47,10 @@ replay() { # label, extra args...
 echo "bench: live latency, CPU and RSS (25 s)"
 cargo bench --bench latency --quiet -- 20 >"$work/latency.txt" 2>&1 || {
   cat "$work/latency.txt"; exit 1; }
+
+echo "bench: offline smoother over 1 h at 819.2 Hz (one core)"
+taskset -c 0 cargo bench --bench smoother --quiet -- 1 >"$work/smoother.txt" 2>&1 || {
+  cat "$work/smoother.txt"; exit 1; }
 
 cpu=$(awk -F: '/model name/ {gsub(/^ +/, "", $2); print $2; exit}' /proc/cpuinfo)
 python3 - "$work" "$cpu" "$(nproc)" "$(rustc --version)" "$(date -u +%Y-%m-%d)" <<'EOF' >&3
@@ -128,6 +133,17 @@ print(f"| latency p50 / p99 / max | {float(v['p50_us']):.0f} / {float(v['p99_us'
 print(f"| CPU of `trifuse run` | {float(v['cpu_pct']):.2f} % of one core |")
 print(f"| RSS of `trifuse run` | {float(v['rss_mib']):.1f} MiB (peak {float(v['hwm_mib']):.1f} MiB) |")
 
+sm = next(l for l in open(os.path.join(work, "smoother.txt")) if l.startswith("SMOOTH"))
+sv = dict(kv.split("=") for kv in sm.split()[1:])
+print("\nOffline smoother (`benches/smoother.rs`, `fusion::smoother`): a synthetic recording of")
+print("1 h at 819.2 Hz (a field sample every 33 frames), streamed through the smoother on one")
+print("core (`taskset -c 0`), the synthetic data's generation included.\n")
+print("| offline smoother | value |")
+print("|---|---|")
+print(f"| samples | {int(sv['samples']):,} ({float(sv['hours']):.2f} h) |")
+print(f"| time | {float(sv['secs']):.2f} s ({float(sv['ns_per_sample']):.0f} ns per sample) |")
+print(f"| peak RSS | {float(sv['hwm_mib']):.1f} MiB |")
+
 print("\n## Targets (issue 8)\n")
 print("| target | measured | |")
 print("|---|---|---|")
@@ -146,6 +162,10 @@ cpu = float(v["cpu_pct"])
 target("<= 2 % of one core at 819.2 frames/s", f"{cpu:.2f} %", cpu <= 2)
 hwm = float(v["hwm_mib"])
 target("<= 30 MiB RSS at 819.2 frames/s", f"{hwm:.1f} MiB peak", hwm <= 30)
+smt = float(sv["secs"])
+target("offline smoother: 1 h at 819.2 Hz in < 60 s on one core, bounded memory", f"{smt:.1f} s, {float(sv['hwm_mib']):.1f} MiB peak", smt < 60)
+k9, _, _ = bench("filter_9d", "trifuse_kalman")
+target("9D Kalman update >= 1.5x as fast as vqf-rs (same run)", f"{vqf9 / k9:.2f}x", vqf9 / k9 >= 1.5)
 if rn < 1e6:
     none_ns, _, _ = bench("mcap_write", "imu_none")
     zstd_ns, _, _ = bench("mcap_write", "imu_zstd")

@@ -57,9 +57,9 @@ trap 'rm -f "$out" "$bout"' EXIT
 cargo test --release --lib --bins --tests --examples -- --include-ignored --skip firmware_in_simavr 2>&1 | tee "$out"
 log "benches as smoke tests (criterion runs each benchmark once; the live latency run lasts 2 s)"
 # Timing figures come from scripts/bench.sh, not from here.
-cargo test --release --bench trifuse --bench latency 2>&1 | tee "$bout"
+cargo test --release --bench trifuse --bench latency --bench smoother 2>&1 | tee "$bout"
 # Tests re-executed inside a network namespace print their own result line too; count
 # each test binary once (the outer line); each benchmark that ran counts as one test.
-benches=$(grep -c -E '^Success|^LATENCY ' "$bout" || true)
+benches=$(grep -c -E '^Success|^LATENCY |^SMOOTH ' "$bout" || true)
 awk -v b="$benches" '/^     Running /{run=1} /^test result:/{ if (run) { p+=$4; f+=$6; run=0 } }
      END { printf "trifuse tests: %d passed, %d failed\n", p + b, f; exit (f > 0) }' "$out"

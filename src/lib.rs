@@ -14,6 +14,7 @@ pub mod eval;
 pub mod filter_mode;
 pub mod fusion;
 pub mod link;
+pub mod logging;
 pub mod metrics;
 pub mod params;
 pub mod pipeline;

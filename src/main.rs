@@ -948,6 +948,10 @@ fn main() {
     };
     match trifuse::ros_args::parse(&ros) {
         Ok(r) => {
+            trifuse::logging::configure(r.log());
+            for n in r.notes() {
+                trifuse::logging::console(trifuse::logging::Level::Info, &n);
+            }
             let _ = ROS_ARGS.set(r);
         }
         Err(e) => {

@@ -103,8 +103,10 @@ fn link_message(r: &LinkReport, port: &str, stamp: Time) -> DiagnosticArray {
     )
 }
 
+/// An info line on the console (the `--log-level` and `--disable-stdout-logs` of
+/// `--ros-args` apply: `logging`).
 fn log(msg: &str) {
-    eprintln!("trifuse: {msg}");
+    crate::logging::console(crate::logging::Level::Info, msg);
 }
 
 pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {

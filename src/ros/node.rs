@@ -406,7 +406,12 @@ impl RosNode {
     /// Logs to `/rosout` (rcl_interfaces/Log, as rclcpp's loggers do). `warn` selects
     /// WARN over INFO.
     pub fn log(&self, warn: bool, msg: &str) {
+        use crate::logging::{to_rosout, Level};
         use ros2_client::rosout::RosoutRaw;
+        // `--log-level` and `--disable-rosout-logs` filter /rosout as they do stderr.
+        if !to_rosout(if warn { Level::Warn } else { Level::Info }) {
+            return;
+        }
         let level = if warn {
             ros2_client::ros2::LogLevel::Warn
         } else {
