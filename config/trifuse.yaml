@@ -47,6 +47,16 @@
     # Chunk compression of recorded bags (string): zstd (smallest, the default), lz4, or
     # none (fastest: recording then costs a memory copy; docs/benchmarks.md).
     bag_compression: zstd
+    # Serial device of the board (string): /dev/trifuse is the link config/99-trifuse.rules
+    # makes. `trifuse run --port` overrides it; `trifuse_node` (ros2 run) reads it here.
+    port: /dev/trifuse
+    # UART baud rate (9600..921600, the standard rates); the firmware sends at 460800.
+    baud: 460800
+    # Record a bag while running (string): a .mcap file, else a rosbag2 directory; empty:
+    # no recording. `run --record` overrides it.
+    record: ""
+    # Record only (bool): open no DDS participant. `run --no-publish` overrides it.
+    no_publish: false
     # Keep retrying (bool) when the serial port is missing at start or lost (unplugged):
     # backoff from 0.1 s doubling to reconnect_max_backoff_s (0.05..60 s).
     reconnect: true

@@ -1,5 +1,5 @@
-//! trifuse command line. Library errors are typed; here they get context and one exit
-//! policy: 0 on success, 1 on any error (message on stderr), 2 on bad usage (clap).
+// trifuse command line. Library errors are typed; here they get context and one exit
+// policy: 0 on success, 1 on any error (message on stderr), 2 on bad usage (clap).
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
@@ -38,19 +38,20 @@ enum Cmd {
     },
     /// Read a board on a serial port, publish ROS 2 topics, optionally record a bag.
     Run {
-        /// Serial device, e.g. /dev/ttyUSB0 (or a pseudo-terminal from `trifuse sim --pty`).
+        /// Serial device, e.g. /dev/ttyUSB0 (or a pseudo-terminal from `trifuse sim --pty`);
+        /// overrides the `port` parameter.
         #[arg(long)]
-        port: String,
-        /// UART baud rate (the firmware sends at 460800).
-        #[arg(long, default_value_t = BAUD_RATE)]
-        baud: u32,
+        port: Option<String>,
+        /// UART baud rate (the firmware sends at 460800); overrides the `baud` parameter.
+        #[arg(long)]
+        baud: Option<u32>,
         /// ROS 2 parameter file (default: built-in defaults, as in config/trifuse.yaml).
         #[arg(long)]
         params_file: Option<PathBuf>,
-        /// Record a bag: a .mcap file, or else a rosbag2 directory.
+        /// Record a bag: a .mcap file, or else a rosbag2 directory; overrides `record`.
         #[arg(long)]
         record: Option<PathBuf>,
-        /// Record only: open no DDS participant.
+        /// Record only: open no DDS participant; overrides `no_publish`.
         #[arg(long)]
         no_publish: bool,
     },
@@ -277,13 +278,21 @@ fn find_scenario(name: &str) -> Result<scenario::Scenario> {
 }
 
 fn cmd_run(
-    port: String,
-    baud: u32,
+    port: Option<String>,
+    baud: Option<u32>,
     params_file: Option<PathBuf>,
     record: Option<PathBuf>,
     no_publish: bool,
 ) -> Result<()> {
     let params = load_params(params_file.as_ref())?;
+    // The CLI flags win over the parameters (`port`, `baud`, `record`, `no_publish`).
+    let port = port.unwrap_or_else(|| params.str("port").to_string());
+    let baud = baud.unwrap_or_else(|| params.int("baud") as u32);
+    let record = record.or_else(|| {
+        let r = params.str("record");
+        (!r.is_empty()).then(|| PathBuf::from(r))
+    });
+    let no_publish = no_publish || params.bool("no_publish");
     let calibration = load_calibration(&params)?;
     let ros = ros_config()?;
     trifuse::signals::install();
@@ -941,7 +950,16 @@ fn main() {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     // ROS arguments follow `--ros-args` (as `ros2 run` passes them); the rest is ours.
-    let argv: Vec<String> = std::env::args().collect();
+    let mut argv: Vec<String> = std::env::args().collect();
+    // `trifuse_node` (ros2 run trifuse trifuse_node --ros-args ...) is `trifuse run`
+    // driven by parameters alone (src/bin/trifuse_node.rs).
+    let exe = argv.first().map(std::path::Path::new);
+    if exe
+        .and_then(|p| p.file_stem())
+        .is_some_and(|n| n == "trifuse_node")
+    {
+        argv.insert(1, "run".into());
+    }
     let (ours, ros) = match argv.iter().position(|a| a == "--ros-args") {
         Some(i) => (argv[..i].to_vec(), argv[i + 1..].to_vec()),
         None => (argv, Vec::new()),

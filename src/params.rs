@@ -128,6 +128,14 @@ pub fn specs() -> Vec<Spec> {
             description: "calibration file written by `trifuse calibrate` (its values replace the parameters); empty: none" },
         Spec { name: "bag_compression", kind: Kind::Str { allowed: &["zstd", "lz4", "none"] }, default: Value::Str("zstd".into()),
             description: "chunk compression of recorded bags: zstd (smallest), lz4 or none (fastest; docs/benchmarks.md)" },
+        Spec { name: "port", kind: Kind::Str { allowed: &[] }, default: Value::Str("/dev/trifuse".into()),
+            description: "serial device of the board (`trifuse run`, `trifuse_node`); /dev/trifuse is the link config/99-trifuse.rules makes; `run --port` overrides it" },
+        Spec { name: "baud", kind: Kind::Int { min: 9600, max: 4_000_000, allowed: &[9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600] }, default: Value::Int(460_800),
+            description: "UART baud rate; the firmware sends at 460800 (firmware/PROTOCOL.md); `run --baud` overrides it" },
+        Spec { name: "record", kind: Kind::Str { allowed: &[] }, default: Value::Str(String::new()),
+            description: "record a bag while running: a .mcap file, else a rosbag2 directory; empty: no recording; `run --record` overrides it" },
+        Spec { name: "no_publish", kind: Kind::Bool, default: Value::Bool(false),
+            description: "record only: open no DDS participant; `run --no-publish` overrides it" },
         Spec { name: "reconnect", kind: Kind::Bool, default: Value::Bool(true),
             description: "keep retrying when the port is missing at start or is lost (unplugged)" },
         d("reconnect_max_backoff_s", 0.05, 60.0, 2.0, "longest wait between reconnect attempts, s (starts at 0.1 s, doubling)"),
@@ -522,6 +530,12 @@ impl Params {
     }
     pub fn bool(&self, name: &str) -> bool {
         matches!(self.values.get(name), Some(Value::Bool(true)))
+    }
+    pub fn int(&self, name: &str) -> i64 {
+        match self.values.get(name) {
+            Some(Value::Int(i)) => *i,
+            _ => 0,
+        }
     }
     pub fn double(&self, name: &str) -> f64 {
         self.f(name)

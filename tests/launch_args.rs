@@ -107,3 +107,57 @@ fn unknown_and_invalid_ros_arguments_are_named() {
         );
     }
 }
+
+/// `trifuse_node` (what `ros2 run trifuse trifuse_node` starts) runs from a parameter
+/// file alone: `port`, `record` and `no_publish` are parameters. The virtual board feeds
+/// a pseudo-terminal as a board feeds its serial port.
+#[test]
+fn trifuse_node_runs_from_a_params_file_alone() {
+    use trifuse::sim::{scenario, SensorModel, VirtualBoard};
+    let dir = tmp("node");
+    let (mut master, slave) = serialport::TTYPort::pair().expect("pty pair");
+    let path = serialport::SerialPort::name(&slave).expect("pty name");
+    let bag = dir.join("node.mcap");
+    let params = dir.join("node.yaml");
+    std::fs::write(
+        &params,
+        format!(
+            "/**:\n  ros__parameters:\n    port: {path}\n    record: {}\n    no_publish: true\n    reconnect: false\n",
+            bag.display()
+        ),
+    )
+    .unwrap();
+    let node = Command::new(env!("CARGO_BIN_EXE_trifuse_node"))
+        .args(["--ros-args", "--params-file"])
+        .arg(&params)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut vb = VirtualBoard::new(
+        scenario::by_name("standstill").unwrap(),
+        SensorModel::default(),
+        trifuse::board::BoardModel::default(),
+        3,
+    );
+    // 3 s of frames in real time (speed 1), then an orderly stop (SIGINT, as ros2
+    // launch sends).
+    trifuse::sim_io::stream(&mut vb, (3.0 * 819.2) as u64, 1.0, &mut master, None, None)
+        .expect("write the pty");
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    // SAFETY: signalling our own child.
+    unsafe { libc::kill(node.id() as i32, libc::SIGINT) };
+    let out = node.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains(&format!("reading {path}")), "{err}");
+    let r = trifuse::bag_read::BagReader::open(&bag).unwrap();
+    let n = r
+        .messages(false)
+        .unwrap()
+        .iter()
+        .filter(|m| m.topic.ends_with("imu/data_raw"))
+        .count();
+    assert!(n > 2000, "{n} imu/data_raw messages recorded");
+    drop(slave);
+    let _ = std::fs::remove_dir_all(&dir);
+}
