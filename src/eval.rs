@@ -47,6 +47,7 @@ pub fn run(trial: &Trial, fusion: Fusion, six_d: bool) -> Estimate {
             acc_m_s2: &s.acc_m_s2,
             trust_acc: true,
             mag: (!six_d).then_some((&s.mag_t, 0.0)),
+            gyr_clipped: None,
         });
         if let Some(q) = q {
             last = q;

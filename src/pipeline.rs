@@ -397,6 +397,8 @@ impl Pipeline {
                 acc_m_s2: &imu.acc_m_s2,
                 trust_acc: !imu.saturated,
                 mag: mag.as_ref().map(|m| (&m.mag_t, self.cfg.mag_latency_s)),
+                // The board flags a clipped word; no guessing from repeated readings.
+                gyr_clipped: Some(imu.saturated),
             })
         } else {
             if mag.is_some() {

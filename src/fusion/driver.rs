@@ -18,6 +18,10 @@
 //!   field sample, a stated rule cheaper than carrying an unknown error. A step back in
 //!   time is taken as zero.
 //! - **A state that is not finite** is never returned: the filter restarts (counted).
+//! - **A clipping gyro** (the board's flag, or else a large reading repeated exactly,
+//!   [`GyroClip`]) opens the Kalman filter's attitude covariance by the rate times the
+//!   step: the rotation beyond the range is unknown, and the absolute sensors correct it
+//!   as soon as the clipping ends.
 //! - **A dead magnetometer** ([`MagHealth`]): readings that stay exactly constant while
 //!   the body turns, or a norm outside [`MAG_PLAUSIBLE_T`] for [`MAG_DEAD_S`], stop the
 //!   field from reaching the filter (9D falls back to 6D, flagged) until the field is
@@ -58,6 +62,8 @@ pub struct DriverStats {
     pub faults: u64,
     /// Field samples withheld from the filter because the magnetometer looked dead.
     pub mag_dead_samples: u64,
+    /// Samples on which the gyro clipped.
+    pub gyr_clipped: u64,
 }
 
 /// Detects a magnetometer that is dead: stuck at one reading while the body turns, or
@@ -124,6 +130,41 @@ pub struct Sample<'a> {
     pub trust_acc: bool,
     /// A new field sample, T, with its age against the inertial sample, s.
     pub mag: Option<(&'a Vector3<f64>, f64)>,
+    /// The gyro clipped (the board's flag); `None`: detected here ([`GyroClip`]).
+    pub gyr_clipped: Option<bool>,
+}
+
+/// Largest rate below which a repeated reading is not taken for clipping, rad/s
+/// (100 deg/s: the smallest full scale of the gyros in question is 75 deg/s, and a slow
+/// rate may repeat a quantised reading honestly).
+pub const CLIP_MIN_RATE_RAD_S: f64 = 100.0 * std::f64::consts::PI / 180.0;
+
+/// Detects a clipping gyro where the source has no flag: an axis that reads, on this
+/// sample and the one before, exactly the largest magnitude it has ever read, beyond
+/// [`CLIP_MIN_RATE_RAD_S`]. A clipped sensor reads its full scale and nothing above it;
+/// a real fast rate does not stay on its own record value to the last bit.
+#[derive(Debug, Clone, Default)]
+pub struct GyroClip {
+    max: Vector3<f64>,
+    at_max: [bool; 3],
+}
+
+impl GyroClip {
+    fn push(&mut self, g: &Vector3<f64>) -> bool {
+        let mut clipped = false;
+        for i in 0..3 {
+            let a = g[i].abs();
+            if a > self.max[i] {
+                self.max[i] = a;
+                self.at_max[i] = false;
+                continue;
+            }
+            let at = a == self.max[i] && a >= CLIP_MIN_RATE_RAD_S;
+            clipped |= at && self.at_max[i];
+            self.at_max[i] = at;
+        }
+        clipped
+    }
 }
 
 /// Runs a [`Fusion`] filter by the rules of the module header.
@@ -135,6 +176,7 @@ pub struct FilterDriver {
     /// Time of the last field sample, s (the magnetometer's own time step).
     last_mag_t_s: f64,
     mag_health: MagHealth,
+    clip: GyroClip,
     pub stats: DriverStats,
 }
 
@@ -156,6 +198,7 @@ impl FilterDriver {
             last_t_s: None,
             last_mag_t_s: 0.0,
             mag_health: MagHealth::default(),
+            clip: GyroClip::default(),
             stats: DriverStats::default(),
         }
     }
@@ -236,6 +279,11 @@ impl FilterDriver {
         }
         let dt = raw_dt.clamp(0.0, MAX_GAP_S);
         self.fusion.update_imu(gyr, acc, dt, s.trust_acc);
+        let detected = self.clip.push(gyr);
+        if s.gyr_clipped.unwrap_or(detected) {
+            self.stats.gyr_clipped += 1;
+            self.fusion.gyro_clipped(gyr, dt);
+        }
         if let Some((m, age_s)) = mag {
             let dt_mag = (s.t_s - self.last_mag_t_s).clamp(0.0, 1.0);
             self.last_mag_t_s = s.t_s;
@@ -299,6 +347,7 @@ mod tests {
                     acc_m_s2: a,
                     trust_acc: true,
                     mag: Some((m, 0.0)),
+                    gyr_clipped: None,
                 })
             })
             .collect();
@@ -354,6 +403,29 @@ mod tests {
         let (out, d) = run(&rows);
         assert_eq!(d.stats.gap_restarts, 1);
         assert!(out.iter().all(Option::is_some));
+    }
+
+    #[test]
+    fn a_clipped_gyro_is_found_and_a_fast_quantised_one_is_not() {
+        let lsb = 0.001065; // BROAD's gyro quantum, rad/s
+        let mut c = GyroClip::default();
+        // A fast turn, quantised, with its peak repeated once: not clipping.
+        let fast: Vec<f64> = (0..400)
+            .map(|k| ((6.0 * (k as f64 * 0.01).sin()) / lsb).round() * lsb)
+            .collect();
+        let n = fast
+            .iter()
+            .filter(|&&x| c.push(&Vector3::new(x, 0.1, -0.2)))
+            .count();
+        assert!(n <= 2, "{n} false detections");
+        // The same turn clipped at 300 deg/s: every sample on the plateau after the first.
+        let clip = 300f64.to_radians();
+        let mut c = GyroClip::default();
+        let n = fast
+            .iter()
+            .filter(|&&x| c.push(&Vector3::new(x.clamp(-clip, clip), 0.1, -0.2)))
+            .count();
+        assert!(n > 50, "{n} detections");
     }
 
     #[test]

@@ -595,6 +595,16 @@ impl Kalman {
         self.bias
     }
 
+    /// The gyro clipped on this sample: the true rate is beyond `gyr` by an unknown
+    /// amount, so the attitude is uncertain by about the rate times the step (the whole
+    /// measured rate, a 100 % uncertainty, per axis). The accelerometer and magnetometer
+    /// then correct the attitude at once when the clipping ends.
+    pub fn gyro_clipped(&mut self, gyr: &Vector3<f64>, dt: f64) {
+        for i in 0..3 {
+            self.cov[(i, i)] += (gyr[i] * dt).powi(2);
+        }
+    }
+
     /// This filter for the same data backwards in time (the smoother's backward pass):
     /// the rate of reversed time is `-gyr`, so its bias is `-bias`, and the covariance
     /// blocks that pair the bias with the attitude or the scale change sign. Everything

@@ -53,6 +53,13 @@ impl Fusion {
             Fusion::Kalman(f) => f.update_imu(gyr, acc, dt_s),
         }
     }
+    /// The gyro clipped on the last sample (the Kalman filter opens its attitude
+    /// covariance; the complementary filter has none).
+    pub fn gyro_clipped(&mut self, gyr: &Vector3<f64>, dt_s: f64) {
+        if let Fusion::Kalman(f) = self {
+            f.gyro_clipped(gyr, dt_s);
+        }
+    }
     /// Magnetometer step; `age_s` is the sample's latency.
     pub fn update_mag(&mut self, mag: &Vector3<f64>, dt_s: f64, age_s: f64) {
         match self {

@@ -136,6 +136,7 @@ impl Smoother {
             acc_m_s2: &s.acc_m_s2,
             trust_acc: true,
             mag: s.mag_t.as_ref().map(|(m, age)| (m, *age)),
+            gyr_clipped: None,
         });
         let forward = estimate(&self.forward, q);
         self.buf.push_back(Buffered { input: s, forward });
@@ -185,6 +186,7 @@ impl Smoother {
                 trust_acc: true,
                 // The field is `age` older than the sample: in reversed time, newer.
                 mag: this.mag_t.as_ref().map(|(m, age)| (m, -*age)),
+                gyr_clipped: None,
             });
             if i < n {
                 backward[i] = estimate(&back, q);
@@ -249,6 +251,7 @@ mod tests {
                 acc_m_s2: &s.acc_m_s2,
                 trust_acc: true,
                 mag: s.mag_t.as_ref().map(|(m, a)| (m, *a)),
+                gyr_clipped: None,
             }));
             truth.push(q);
             out.extend(sm.push(s));

@@ -65,6 +65,7 @@ impl FilterStage {
             acc_m_s2: &acc,
             trust_acc: true,
             mag: mag.as_ref().map(|m| (m, 0.0)),
+            gyr_clipped: None,
         });
         // The field went with this sample unless the sample itself was skipped.
         if self.driver.stats.bad_imu == skipped {
