@@ -29,8 +29,61 @@ pub enum BagError {
     },
     #[error("{file}: topic {topic} was not added")]
     UnknownTopic { file: PathBuf, topic: String },
+    #[error("{file}: already exists; pass --overwrite to replace it (as ros2 bag record refuses an existing bag)")]
+    Exists { file: PathBuf },
+    #[error("{file}: exists and is not a bag (a folder with other files); not replaced, even with --overwrite")]
+    NotABag { file: PathBuf },
+    #[error("{file}: cannot create: the folder {parent} does not exist")]
+    NoFolder { file: PathBuf, parent: PathBuf },
     #[error("{file}: already finished")]
     Finished { file: PathBuf },
+}
+
+/// Makes way for a new recording at `path` (a `.mcap` file, else a rosbag2 directory):
+/// nothing there is fine; an existing one is refused unless `overwrite`, and with it only
+/// a bag is removed (an `.mcap` file, or a directory holding nothing but
+/// `metadata.yaml` and `.mcap` files); a folder with anything else is never deleted.
+/// The folder the bag goes into must exist.
+pub fn prepare_new(path: &Path, overwrite: bool) -> Result<(), BagError> {
+    let parent = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if !parent.is_dir() {
+        return Err(BagError::NoFolder {
+            file: path.into(),
+            parent: parent.into(),
+        });
+    }
+    let Ok(meta) = std::fs::symlink_metadata(path) else {
+        return Ok(());
+    };
+    if !overwrite {
+        return Err(BagError::Exists { file: path.into() });
+    }
+    let create = |source| BagError::Create {
+        file: path.into(),
+        source,
+    };
+    if meta.is_dir() {
+        let entries: Vec<PathBuf> = std::fs::read_dir(path)
+            .map_err(create)?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .collect();
+        let bag_file = |p: &PathBuf| {
+            p.is_file()
+                && (p.file_name().is_some_and(|n| n == "metadata.yaml")
+                    || p.extension().is_some_and(|e| e == "mcap"))
+        };
+        if !entries.iter().all(bag_file) {
+            return Err(BagError::NotABag { file: path.into() });
+        }
+        std::fs::remove_dir_all(path).map_err(create)
+    } else if path.extension().is_some_and(|e| e == "mcap") {
+        std::fs::remove_file(path).map_err(create)
+    } else {
+        Err(BagError::NotABag { file: path.into() })
+    }
 }
 
 /// rosbag2's YAML for one offered QoS profile (`offered_qos_profiles`): the rmw enum
@@ -362,5 +415,49 @@ impl Drop for BagWriter {
     fn drop(&mut self) {
         // An early-exit path: a finished file beats one without a summary.
         let _ = self.finish();
+    }
+}
+
+#[cfg(test)]
+mod prepare_tests {
+    use super::*;
+
+    #[test]
+    fn an_existing_bag_is_refused_or_replaced_and_a_foreign_folder_never_deleted() {
+        let d = std::env::temp_dir().join(format!("trifuse-prep-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(d.join("bag")).unwrap();
+        std::fs::write(d.join("bag/metadata.yaml"), "x").unwrap();
+        std::fs::write(d.join("bag/bag_0.mcap"), "x").unwrap();
+        std::fs::create_dir_all(d.join("photos")).unwrap();
+        std::fs::write(d.join("photos/cat.jpg"), "x").unwrap();
+        std::fs::write(d.join("a.mcap"), "x").unwrap();
+        assert!(prepare_new(&d.join("new.mcap"), false).is_ok());
+        for p in ["bag", "a.mcap", "photos"] {
+            let e = prepare_new(&d.join(p), false).unwrap_err().to_string();
+            assert!(
+                e.contains("already exists") && e.contains("--overwrite"),
+                "{e}"
+            );
+        }
+        let e = prepare_new(&d.join("photos"), true)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not a bag"), "{e}");
+        assert!(
+            d.join("photos/cat.jpg").exists(),
+            "a foreign folder was touched"
+        );
+        prepare_new(&d.join("bag"), true).unwrap();
+        prepare_new(&d.join("a.mcap"), true).unwrap();
+        assert!(!d.join("bag").exists() && !d.join("a.mcap").exists());
+        let e = prepare_new(Path::new("/nonexistent/x.mcap"), false)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("cannot create") && e.contains("does not exist"),
+            "{e}"
+        );
+        let _ = std::fs::remove_dir_all(&d);
     }
 }

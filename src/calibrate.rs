@@ -87,6 +87,9 @@ pub struct GyroOffset {
     pub best_tau_s: Option<f64>,
 }
 
+/// Shortest averaging window `calibrate gyro --window` accepts, s.
+pub const MIN_WINDOW_S: f64 = 1.0;
+
 /// The standstill gyro offset (seed section 2): the mean of the last `window_s` of the
 /// recording, or, without a window, of the last tau* seconds, where tau* minimises the
 /// gyro's Allan deviation (the seed's 300 s). Averaging longer than tau* adds the bias's
@@ -107,6 +110,13 @@ pub fn gyro_offset(
         return Err(unusable(format!(
             "only {} samples; record a standstill of some seconds",
             s.len()
+        )));
+    }
+    // The offset's error is the noise over sqrt(n): below 1 s (819 samples, 0.02 deg/s
+    // with the ADIS16350's 0.6 deg/s) it is no calibration.
+    if let Some(w) = window_s.filter(|w| !(w.is_finite() && *w >= MIN_WINDOW_S)) {
+        return Err(unusable(format!(
+            "--window {w}: average over at least {MIN_WINDOW_S} s (the offset's error is the gyro noise over the square root of the samples)"
         )));
     }
     let temp = params.pipeline_config().temp;

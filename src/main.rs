@@ -51,6 +51,9 @@ enum Cmd {
         /// Record a bag: a .mcap file, or else a rosbag2 directory; overrides `record`.
         #[arg(long)]
         record: Option<PathBuf>,
+        /// Replace an existing bag at the --record path (never a folder that is not a bag).
+        #[arg(long)]
+        overwrite: bool,
         /// Record only: open no DDS participant; overrides `no_publish`.
         #[arg(long)]
         no_publish: bool,
@@ -108,6 +111,9 @@ enum Cmd {
         /// Record the replay's outputs to a new bag.
         #[arg(long)]
         record: Option<PathBuf>,
+        /// Replace an existing bag at the --record path (never a folder that is not a bag).
+        #[arg(long)]
+        overwrite: bool,
         /// Re-fuse with these parameters instead of the ones stored in the bag.
         #[arg(long)]
         params_file: Option<PathBuf>,
@@ -282,6 +288,7 @@ fn cmd_run(
     baud: Option<u32>,
     params_file: Option<PathBuf>,
     record: Option<PathBuf>,
+    overwrite: bool,
     no_publish: bool,
 ) -> Result<()> {
     let params = load_params(params_file.as_ref())?;
@@ -293,6 +300,9 @@ fn cmd_run(
         (!r.is_empty()).then(|| PathBuf::from(r))
     });
     let no_publish = no_publish || params.bool("no_publish");
+    if let Some(r) = &record {
+        trifuse::bag::prepare_new(r, overwrite).context("--record")?;
+    }
     let calibration = load_calibration(&params)?;
     let ros = ros_config()?;
     trifuse::signals::install();
@@ -419,9 +429,13 @@ struct DemoArgs {
     /// Seconds of simulated data.
     #[arg(long, default_value_t = 30.0)]
     duration: f64,
-    /// Bag to record.
-    #[arg(long, default_value = "demo.mcap")]
-    record: PathBuf,
+    /// Bag to record (default demo.mcap, which each demo replaces; another existing
+    /// path is refused unless --overwrite).
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Replace an existing bag at the --record path (never a folder that is not a bag).
+    #[arg(long)]
+    overwrite: bool,
     /// Motion scenario.
     #[arg(long, default_value = "seed_tilt")]
     scenario: String,
@@ -449,6 +463,7 @@ fn cmd_demo(a: DemoArgs) -> Result<()> {
     let DemoArgs {
         duration,
         record,
+        overwrite,
         scenario,
         speed,
         all_interfaces,
@@ -458,6 +473,13 @@ fn cmd_demo(a: DemoArgs) -> Result<()> {
         corrupt,
     } = a;
     let faults = corrupt.then(trifuse::sim_io::LinkFaults::corrupted);
+    // The default bag is the demo's own: replaced each time; a path given is refused if
+    // it exists, unless --overwrite.
+    let (record, overwrite) = match record {
+        Some(r) => (r, overwrite),
+        None => (PathBuf::from("demo.mcap"), true),
+    };
+    trifuse::bag::prepare_new(&record, overwrite).context("--record")?;
     let params = load_params(params_file.as_ref())?;
     let calibration = load_calibration(&params)?;
     let sc = find_scenario(&scenario)?;
@@ -529,14 +551,25 @@ fn cmd_replay(
     bag: PathBuf,
     rate: Option<f64>,
     publish: bool,
-    record: Option<PathBuf>,
+    (record, overwrite): (Option<PathBuf>, bool),
     params_file: Option<PathBuf>,
     verify: bool,
 ) -> Result<()> {
     use trifuse::replay::{replay, ParamsSource, ReplayOptions};
-    let params = params_file
-        .as_ref()
-        .map(|f| load_params(Some(f)))
+    if let Some(r) = &record {
+        trifuse::bag::prepare_new(r, overwrite).context("--record")?;
+    }
+    if let Some(r) = rate {
+        if !(r.is_finite() && r > 0.0) {
+            bail!("--rate {r}: the playback rate must be a positive finite number (1 = the recorded timing; leave it out for as fast as possible)");
+        }
+    }
+    // Re-fuse with other parameters when any are given: a file, or --ros-args -p or
+    // --params-file (none of them is dropped silently).
+    let a = ros_args();
+    let given = params_file.is_some() || !a.params.is_empty() || !a.params_files.is_empty();
+    let params = given
+        .then(|| load_params(params_file.as_ref()))
         .transpose()?;
     let publish = if publish { Some(ros_config()?) } else { None };
     trifuse::signals::install();
@@ -703,6 +736,13 @@ fn cmd_allan(input: PathBuf, plots: Option<PathBuf>, params_file: Option<PathBuf
         .map(|f| f.best_tau_s)
         .reduce(f64::max)
     {
+        // A minimum below a second is motion, not the bias: no averaging time to give.
+        if best < 1.0 {
+            bail!(
+                "{}: the gyro's Allan deviation is smallest at {best:.2} s, so the recording is not at rest (motion dominates); record the board still for minutes and run allan again",
+                input.display()
+            );
+        }
         println!(
             "allan: average the gyro offset for about {best:.0} s (gyro_offset_window_s); the recording sets the upper limit ({:.0} s)",
             gyr.len() as f64 * tau0 / 2.0
@@ -984,8 +1024,9 @@ fn main() {
             baud,
             params_file,
             record,
+            overwrite,
             no_publish,
-        } => cmd_run(port, baud, params_file, record, no_publish),
+        } => cmd_run(port, baud, params_file, record, overwrite, no_publish),
         Cmd::Filter { params_file } => cmd_filter(params_file),
         Cmd::Sim {
             scenario,
@@ -1008,9 +1049,10 @@ fn main() {
             max: _,
             publish,
             record,
+            overwrite,
             params_file,
             verify,
-        } => cmd_replay(bag, rate, publish, record, params_file, verify),
+        } => cmd_replay(bag, rate, publish, (record, overwrite), params_file, verify),
         Cmd::Info { bag } => cmd_info(bag),
         Cmd::Smooth {
             bag,

@@ -347,6 +347,13 @@ fn from_yaml(y: &serde_yaml::Value) -> Result<Value, String> {
         Y::Bool(b) => Value::Bool(*b),
         Y::Number(n) if n.is_i64() => Value::Int(n.as_i64().unwrap_or_default()),
         Y::Number(n) => Value::Double(n.as_f64().unwrap_or(f64::NAN)),
+        // YAML leaves a number too large for a double (1e400) as a string: say so.
+        Y::String(s)
+            if s.trim().parse::<f64>().is_ok_and(|x| x.is_infinite())
+                && s.trim().bytes().any(|b| b.is_ascii_digit()) =>
+        {
+            return Err(format!("{s} is out of range for a double (|x| < 1.8e308)"));
+        }
         Y::String(s) => Value::Str(s.clone()),
         Y::Sequence(items) => Value::DoubleArray(
             items
@@ -381,6 +388,11 @@ impl Params {
             .find(|s| s.name == name)
             .ok_or_else(|| "unknown parameter".to_string())?;
         let checked = check(&spec, v)?;
+        // The same check as the calibration file's key (a singular matrix drops every
+        // field sample).
+        if let (Value::DoubleArray(m), "mag_soft_iron") = (&checked, spec.name) {
+            crate::calib::mag_iron::check_soft_iron(m)?;
+        }
         self.values.insert(spec.name, checked);
         Ok(())
     }
@@ -668,6 +680,22 @@ mod tests {
                 s.name
             );
         }
+    }
+
+    #[test]
+    fn a_singular_soft_iron_and_an_overflowing_number_are_refused() {
+        for m in ["[0, 0, 0, 0, 0, 0, 0, 0, 0]", "[1, 0, 0, 1, 0, 0, 0, 0, 1]"] {
+            let e = load(&format!(
+                "trifuse:\n  ros__parameters:\n    mag_soft_iron: {m}\n"
+            ))
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains("mag_soft_iron") && e.contains("singular"), "{e}");
+        }
+        let e = load("trifuse:\n  ros__parameters:\n    orientation_stddev: 1e400\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("out of range for a double"), "{e}");
     }
 
     #[test]

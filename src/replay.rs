@@ -264,9 +264,18 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
             break;
         }
         if let Some(rate) = opts.rate.filter(|r| *r > 0.0) {
-            let due = Duration::from_secs_f64(((recv - t0) / rate).max(0.0));
-            if let Some(wait) = due.checked_sub(start.elapsed()) {
-                std::thread::sleep(wait);
+            // Saturating (a tiny rate puts the next chunk centuries away), and slept in
+            // slices of 50 ms so SIGINT/SIGTERM end the replay within that at any rate.
+            let due =
+                Duration::try_from_secs_f64(((recv - t0) / rate).max(0.0)).unwrap_or(Duration::MAX);
+            while let Some(wait) = due.checked_sub(start.elapsed()) {
+                if signals::stop_requested() || wait.is_zero() {
+                    break;
+                }
+                std::thread::sleep(wait.min(Duration::from_millis(50)));
+            }
+            if signals::stop_requested() {
+                break;
             }
         }
         if let Some(r) = rec.as_mut() {

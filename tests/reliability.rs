@@ -510,3 +510,156 @@ fn ros_args_set_parameters_namespace_and_remaps() {
     refused(&["--bogus"], 2, &["--bogus"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+fn library_bag(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("bags")
+        .join(name)
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("trifuse-rel-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// `--record` never replaces an existing bag silently, and never deletes a folder that is
+/// not a bag; a missing folder says "cannot create".
+#[test]
+fn record_refuses_an_existing_path_unless_overwrite() {
+    let d = tmp("overwrite");
+    let out = d.join("out.mcap");
+    let replay = |extra: &[&str]| {
+        trifuse()
+            .arg("replay")
+            .arg(library_bag("standstill"))
+            .arg("--record")
+            .arg(&out)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    assert!(replay(&[]).status.success());
+    let again = replay(&[]);
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(
+        !again.status.success() && err.contains("already exists") && err.contains("--overwrite"),
+        "{err}"
+    );
+    assert!(replay(&["--overwrite"]).status.success());
+    let folder = d.join("notes");
+    std::fs::create_dir_all(&folder).unwrap();
+    std::fs::write(folder.join("todo.txt"), "keep me").unwrap();
+    let o = trifuse()
+        .args([
+            "demo",
+            "--no-publish",
+            "--duration",
+            "1",
+            "--overwrite",
+            "--record",
+        ])
+        .arg(&folder)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("not a bag"), "{err}");
+    assert!(folder.join("todo.txt").exists());
+    let o = trifuse()
+        .args([
+            "demo",
+            "--no-publish",
+            "--duration",
+            "1",
+            "--record",
+            "/nonexistent/x.mcap",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("cannot create") && err.contains("/nonexistent"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Replay rates that mean nothing are refused; at a tiny rate SIGTERM still ends the
+/// replay at once; `-p` alone re-fuses the data.
+#[test]
+fn replay_rates_signals_and_ros_parameters() {
+    for rate in ["0", "-1", "nan", "inf"] {
+        let o = trifuse()
+            .arg("replay")
+            .arg(library_bag("standstill"))
+            .arg(format!("--rate={rate}"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains("positive finite"),
+            "--rate {rate}: {err}"
+        );
+    }
+    let child = trifuse()
+        .arg("replay")
+        .arg(library_bag("standstill"))
+        .args(["--rate", "1e-9"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let t = Instant::now();
+    // SAFETY: signalling our own child.
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    let status = child.wait_with_output().unwrap().status;
+    let took = t.elapsed();
+    assert!(took < Duration::from_secs(1), "SIGTERM took {took:?}");
+    assert!(status.success(), "{status:?}");
+    let o = trifuse()
+        .arg("replay")
+        .arg(library_bag("seed_tilt"))
+        .args(["--ros-args", "-p", "filter:=kalman"])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && out.contains("the given parameters"),
+        "{out}"
+    );
+}
+
+/// Calibrations that would be no calibration are refused with the reason; so is a
+/// domain id out of range, by its name.
+#[test]
+fn meaningless_calibrations_and_domain_ids_are_refused() {
+    let o = trifuse()
+        .args(["calibrate", "gyro", "--window", "0"])
+        .arg(library_bag("standstill"))
+        .arg("--out")
+        .arg(std::env::temp_dir().join(format!("trifuse-never-{}.yaml", std::process::id())))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("at least 1 s"), "{err}");
+    let o = trifuse()
+        .arg("allan")
+        .arg(library_bag("seed_tilt"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("not at rest"), "{err}");
+    let o = trifuse()
+        .env("ROS_DOMAIN_ID", "999")
+        .args(["demo", "--no-publish", "--duration", "1", "--record"])
+        .arg(std::env::temp_dir().join(format!("trifuse-dom-{}.mcap", std::process::id())))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("ROS_DOMAIN_ID=\"999\" is not a ROS domain id"),
+        "{err}"
+    );
+}

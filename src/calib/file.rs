@@ -13,7 +13,7 @@
 //! that is not finite is refused, naming the file and the key.
 
 use crate::pipeline::{GyroOffsetMode, PipelineConfig};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -158,17 +158,7 @@ impl Calibration {
                 key: "mag_soft_iron",
                 reason,
             };
-            if m.len() != 9 {
-                return Err(err(format!(
-                    "has {} values, expected 9 (row-major 3x3)",
-                    m.len()
-                )));
-            }
-            let s = Matrix3::from_row_slice(m);
-            if !s.iter().all(|x| x.is_finite()) || s.determinant().abs() < 1e-6 {
-                return Err(err("not finite or singular".into()));
-            }
-            cfg.mag_cal.soft_iron = s;
+            cfg.mag_cal.soft_iron = super::mag_iron::check_soft_iron(m).map_err(err)?;
         }
         Ok(())
     }

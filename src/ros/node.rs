@@ -17,6 +17,10 @@ use thiserror::Error;
 pub enum RosError {
     #[error("DDS participant (domain {domain}): {reason}")]
     Participant { domain: u16, reason: String },
+    #[error(
+        "ROS_DOMAIN_ID={value:?} is not a ROS domain id (0..232); unset it or give one in range"
+    )]
+    DomainId { value: String },
     #[error("ROS name '{name}': {reason}")]
     Name { name: String, reason: String },
     #[error("creating {what}: {reason}")]
@@ -102,10 +106,7 @@ impl RosConfig {
                 .parse::<u16>()
                 .ok()
                 .filter(|d| *d <= 232)
-                .ok_or_else(|| RosError::Participant {
-                    domain: 0,
-                    reason: format!("ROS_DOMAIN_ID={s:?} is not a domain id (0..232)"),
-                })?,
+                .ok_or_else(|| RosError::DomainId { value: s.clone() })?,
             _ => 0,
         };
         let localhost_only = std::env::var("ROS_LOCALHOST_ONLY").is_ok_and(|v| v == "1")
