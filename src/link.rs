@@ -37,6 +37,8 @@ pub struct LinkMonitor {
     bytes_without_frame: u64,
     reconnects: u64,
     disconnected_since_s: Option<f64>,
+    /// The port was open at least once (until then it is "not found", not "disconnected").
+    ever_connected: bool,
 }
 
 impl LinkMonitor {
@@ -49,9 +51,10 @@ impl LinkMonitor {
     }
 
     pub fn connected(&mut self) {
-        if self.disconnected_since_s.take().is_some() {
+        if self.disconnected_since_s.take().is_some() && self.ever_connected {
             self.reconnects += 1;
         }
+        self.ever_connected = true;
     }
 
     pub fn reconnects(&self) -> u64 {
@@ -75,13 +78,23 @@ impl LinkMonitor {
             self.bytes_without_frame += bytes;
         }
         let (state, message) = if let Some(since) = self.disconnected_since_s {
-            (
-                LinkState::Disconnected,
-                format!(
-                    "{port} disconnected for {:.1} s: reconnecting",
-                    now_s - since
-                ),
-            )
+            if !self.ever_connected {
+                (
+                    LinkState::Disconnected,
+                    format!(
+                        "{port} not found for {:.1} s (never opened yet): waiting for it",
+                        now_s - since
+                    ),
+                )
+            } else {
+                (
+                    LinkState::Disconnected,
+                    format!(
+                        "{port} disconnected for {:.1} s: reconnecting",
+                        now_s - since
+                    ),
+                )
+            }
         } else if frames == 0 && self.bytes_without_frame >= GARBLED_BYTES {
             (
                 LinkState::NoValidFrames,
@@ -114,8 +127,29 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_port_never_opened_is_not_found_rather_than_disconnected() {
+        let mut m = LinkMonitor::new();
+        let s = DecoderStats::default();
+        m.disconnected(0.0);
+        let r = m.report(1.0, &s, 460_800, "/dev/x");
+        assert!(r.message.contains("not found"), "{}", r.message);
+        m.connected();
+        assert_eq!(m.reconnects(), 0, "the first open is no reconnect");
+        m.disconnected(2.0);
+        let r = m.report(3.0, &s, 460_800, "/dev/x");
+        assert!(
+            r.message.contains("disconnected for 1.0 s"),
+            "{}",
+            r.message
+        );
+        m.connected();
+        assert_eq!(m.reconnects(), 1);
+    }
+
+    #[test]
     fn classifies_link_states() {
         let mut m = LinkMonitor::new();
+        m.connected(); // the port opened at start
         let mut s = DecoderStats {
             bytes_in: 33_000,
             frames_ok: 800,

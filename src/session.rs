@@ -185,7 +185,18 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
     let mut link = LinkMonitor::new();
     if port.is_none() {
         link.disconnected(now_s());
+    } else {
+        link.connected();
     }
+    // A link event goes to the console and to /rosout (WARN), where a robot's log
+    // aggregation sees it.
+    let link_event = |node: &Option<RosNode>, line: &str| {
+        log(line);
+        if let Some(n) = node {
+            n.log(true, line);
+        }
+    };
+    let mut ever_opened = port.is_some();
     let mut next_link_report = Instant::now() + Duration::from_secs(1);
     let mut backoff = Duration::from_millis(100);
     let mut next_attempt = Instant::now() + backoff;
@@ -292,7 +303,9 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
             if Instant::now() >= next_attempt {
                 match SerialPort::open(&cfg.port, cfg.baud) {
                     Ok(p) => {
-                        log(&format!("{}: reconnected", cfg.port));
+                        let what = if ever_opened { "reconnected" } else { "opened" };
+                        link_event(&node, &format!("{}: {what}", cfg.port));
+                        ever_opened = true;
                         link.connected();
                         pipeline.reset_stream();
                         backoff = Duration::from_millis(100);
@@ -311,7 +324,7 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
         let n = match p.read(&mut buf) {
             Ok(n) => n,
             Err(e) if reconnect => {
-                log(&format!("link lost: {e}; reconnecting"));
+                link_event(&node, &format!("link lost: {e}; reconnecting"));
                 port = None;
                 link.disconnected(now_s());
                 next_attempt = Instant::now() + backoff;

@@ -197,9 +197,16 @@ fn missing_device_fails_clearly_or_waits_for_it() {
         "{text}"
     );
     std::thread::sleep(Duration::from_millis(1500));
+    // Until it first opens, the port is "not found", not "disconnected".
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        text.contains("not found") && !text.contains("disconnected for"),
+        "{text}"
+    );
     let (mut m, _s, n) = pty();
     point(&link, &n);
-    wait_for(&log, "reconnected", Duration::from_secs(5));
+    let text = wait_for(&log, "ttyUSB9: opened", Duration::from_secs(5));
+    assert!(text.contains("ttyUSB9: opened"), "{text}");
     let frames = VirtualBoard::frames_for(1.0);
     trifuse::sim_io::stream(&mut board(), frames, 1.0, &mut m, None, None).unwrap();
     std::thread::sleep(Duration::from_millis(300));
