@@ -82,6 +82,13 @@ impl Diagnostics {
             level = level.max(Level::Warn);
             msgs.push("magnetic disturbance: heading from the gyro only".to_string());
         }
+        if o.mag_dead {
+            level = level.max(Level::Warn);
+            msgs.push(
+                "magnetometer dead (stuck while turning, or no Earth field): withheld, heading from the gyro only"
+                    .to_string(),
+            );
+        }
         let p2 = &self.last_stats;
         let new_bad_data = stats.implausible_samples + stats.implausible_mag + stats.filter_faults
             - p2.implausible_samples
@@ -167,6 +174,10 @@ impl Diagnostics {
             .into_iter()
             .map(|(k, v)| (k.to_string(), v))
             .collect();
+        // Extra keys only while true, so the recorded bags keep their bytes.
+        if o.mag_dead {
+            values.push(("magnetometer_dead".to_string(), "true".to_string()));
+        }
         // The Kalman filter's own estimates (absent with the complementary filter, so
         // the bags recorded with it keep their bytes).
         if let Some((b, sc)) = o.filter_gyro {

@@ -119,6 +119,9 @@ pub struct Output {
     pub gyro_offset_rad_s: Option<Vector3<f64>>,
     /// The filter is rejecting the magnetometer as disturbed.
     pub mag_disturbed: bool,
+    /// The filter driver takes the magnetometer as dead and withholds it
+    /// (`fusion::driver`: stuck while turning, or implausible for 5 s).
+    pub mag_dead: bool,
     /// A diagnostics report, once per second of sample time.
     pub report: Option<crate::diagnostics::Report>,
     /// Mean ADIS16350 temperature over the last [`TEMPERATURE_PERIOD_S`], degC, once per
@@ -431,6 +434,7 @@ impl Pipeline {
             phase,
             gyro_offset_rad_s: self.gyro_offset,
             mag_disturbed: self.driver.fusion().mag_disturbed(),
+            mag_dead: self.driver.mag_dead(),
             orientation_cov: orientation.and(self.driver.fusion().orientation_covariance()),
             filter_gyro: orientation.and(self.driver.fusion().gyro_estimates()),
             report: None,
@@ -739,6 +743,29 @@ mod tests {
         cfg.temp.gyr_rad_s_per_c.x = f64::MAX;
         let (p, outs) = run_frames(cfg, &frames(100, |_, f| f.temp_word = 0x8000 | 0x7FF));
         assert!(outs.is_empty() && p.stats().implausible_samples == 100);
+    }
+
+    /// A magnetometer that reads a field no place on Earth has (a wrong gain: 3 uT) for
+    /// 5 s is taken as dead: withheld, and flagged in /diagnostics.
+    #[test]
+    fn a_dead_magnetometer_is_flagged_in_diagnostics() {
+        let mut cfg = PipelineConfig::default();
+        cfg.board.mag_chain.sensitivity_mv_per_v_per_gauss *= 15.0;
+        let (_, outs) = run_frames(cfg, &frames(9000, |_, _| {}));
+        assert!(outs.last().unwrap().mag_dead);
+        let r = outs.iter().rev().find_map(|o| o.report.clone()).unwrap();
+        assert!(
+            r.values
+                .iter()
+                .any(|(k, v)| k == "magnetometer_dead" && v == "true"),
+            "{:?}",
+            r.values
+        );
+        assert!(r.message.contains("magnetometer dead"), "{}", r.message);
+        // A healthy one is not, and adds no key.
+        let (_, outs) = run_frames(PipelineConfig::default(), &frames(9000, |_, _| {}));
+        let r = outs.iter().rev().find_map(|o| o.report.clone()).unwrap();
+        assert!(!r.values.iter().any(|(k, _)| k == "magnetometer_dead"));
     }
 
     #[test]

@@ -197,6 +197,7 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
         }
     };
     let mut ever_opened = port.is_some();
+    let mut moving_logged = false;
     let mut next_link_report = Instant::now() + Duration::from_secs(1);
     let mut backoff = Duration::from_millis(100);
     let mut next_attempt = Instant::now() + backoff;
@@ -412,6 +413,16 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
         if let Some(e) = err {
             result = Err(e.into());
             break;
+        }
+        // The board moving during the start-up standstill: say it once, with what to do
+        // (decision: imu/data waits for the offset rather than publishing an orientation
+        // that drifts by an unknown offset; README "Failure behaviour").
+        if !moving_logged && pipeline.stats().offset_windows_moved > 0 {
+            moving_logged = true;
+            link_event(
+                &node,
+                "the board moves: imu/data starts once it stands still for gyro_offset_window_s (measuring the gyro offset); hold it still, or set gyro_offset_rad_s (e.g. from `trifuse calibrate gyro`) to start at once",
+            );
         }
     }
     // Close the port before finishing the bag; finish the bag whatever happened.

@@ -670,3 +670,38 @@ fn meaningless_calibrations_and_domain_ids_are_refused() {
         "{err}"
     );
 }
+
+/// The board moving while the node measures its gyro offset at start: the log says so
+/// once, with what to do (imu/data waits for the standstill).
+#[test]
+fn a_board_moving_at_start_is_said_once_with_what_to_do() {
+    let dir = common::tmp_dir("moving");
+    let (mut m, _s, n) = pty();
+    let log = dir.join("stderr.txt");
+    let mut node = run_node(Path::new(&n), None, None, &log);
+    let mut vb = VirtualBoard::new(
+        scenario::by_name("fast_rotation").unwrap(),
+        SensorModel::default(),
+        BoardModel::default(),
+        4,
+    );
+    // Skip the scenario's opening hold: the node starts while the board turns.
+    for _ in 0..VirtualBoard::frames_for(2.5) {
+        vb.next_frame();
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    trifuse::sim_io::stream(
+        &mut vb,
+        VirtualBoard::frames_for(4.0),
+        1.0,
+        &mut m,
+        None,
+        None,
+    )
+    .unwrap();
+    assert!(stop(&mut node).success());
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert_eq!(text.matches("the board moves").count(), 1, "{text}");
+    assert!(text.contains("gyro_offset_rad_s"), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
