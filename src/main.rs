@@ -407,17 +407,26 @@ fn cmd_sim(
     let (mut master, slave) = serialport::TTYPort::pair().context("creating a pseudo-terminal")?;
     let name = serialport::SerialPort::name(&slave).unwrap_or_default();
     println!("{name}");
-    eprintln!("sim: virtual board on {name}: trifuse run --port {name}");
+    eprintln!(
+        "sim: virtual board on {name}: trifuse run --port {name} (it keeps sending until Ctrl-C or --duration, whether anyone reads)"
+    );
+    // A write that cannot go out at once is dropped (nobody reads): keep the pace.
+    serialport::SerialPort::set_timeout(&mut master, Duration::from_millis(1))
+        .context("setting the pseudo-terminal's timeout")?;
+    let mut out = trifuse::sim_io::Unheard::new(master);
     let n = trifuse::sim_io::stream(
         &mut vb,
         frames,
         speed.unwrap_or(1.0),
-        &mut master,
+        &mut out,
         None,
         faults,
     )
     .context("writing to the pseudo-terminal")?;
-    eprintln!("sim: {n} frames sent");
+    eprintln!(
+        "sim: {n} frames sent, {} bytes dropped while nobody read",
+        out.dropped_bytes
+    );
     // Let the reader drain before the terminal disappears.
     std::thread::sleep(Duration::from_millis(500));
     drop(slave);

@@ -118,6 +118,50 @@ pub fn stream(
     Ok(sent)
 }
 
+/// A writer into a pseudo-terminal that nobody may be reading: a real board sends
+/// whether anyone listens, so bytes that cannot be written (the terminal's buffer is full
+/// because no reader is attached, or the reader went away) are dropped and counted, and
+/// the board keeps its pace. Other errors are returned.
+pub struct Unheard<W> {
+    inner: W,
+    /// Bytes dropped because nobody read them.
+    pub dropped_bytes: u64,
+}
+
+impl<W: Write> Unheard<W> {
+    pub fn new(inner: W) -> Self {
+        Unheard {
+            inner,
+            dropped_bytes: 0,
+        }
+    }
+
+    fn unheard(e: &std::io::Error) -> bool {
+        use std::io::ErrorKind::{BrokenPipe, TimedOut, WouldBlock};
+        matches!(e.kind(), TimedOut | WouldBlock | BrokenPipe)
+            || e.raw_os_error() == Some(libc::EIO)
+    }
+}
+
+impl<W: Write> Write for Unheard<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match self.inner.write(buf) {
+            Err(e) if Self::unheard(&e) => {
+                self.dropped_bytes += buf.len() as u64;
+                Ok(buf.len())
+            }
+            r => r,
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        match self.inner.flush() {
+            Err(e) if Self::unheard(&e) => Ok(()),
+            r => r,
+        }
+    }
+}
+
 /// Firmware-in-the-loop stimulus: one line per sample with the ADIS16350 words (gyro xyz,
 /// accel xyz, temp, diag) and the bridges' SET and RESET codes for the field at that
 /// sample's time (instantaneous: the firmware's own acquisition adds its latency).

@@ -60,3 +60,61 @@ fn virtual_board_through_a_pty_arrives_intact() {
         (0, 0, 0, 0)
     );
 }
+
+/// The README's `trifuse sim --pty` workflow by hand: the virtual board keeps sending
+/// while no reader is attached (bytes dropped, as a real board's would be), a node that
+/// attaches late reads it, and the board runs its whole duration.
+#[test]
+fn the_virtual_board_keeps_sending_with_no_reader_and_a_late_node_reads_it() {
+    use std::io::BufRead;
+    let dir = std::env::temp_dir().join(format!("trifuse-simpty-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut sim = std::process::Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args([
+            "sim",
+            "--pty",
+            "--duration",
+            "4",
+            "--scenario",
+            "standstill",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut path = String::new();
+    std::io::BufReader::new(sim.stdout.take().unwrap())
+        .read_line(&mut path)
+        .unwrap();
+    let path = path.trim().to_string();
+    // Nobody reads for a second (the board would have stopped after 0.7 s before).
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    let bag = dir.join("late.mcap");
+    let node = std::process::Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args(["run", "--no-publish", "--port", &path, "--record"])
+        .arg(&bag)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    // SAFETY: signalling our own child.
+    unsafe { libc::kill(node.id() as i32, libc::SIGINT) };
+    assert!(node.wait_with_output().unwrap().status.success());
+    let out = sim.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("3277 frames sent"),
+        "the board ran its 4 s: {err}"
+    );
+    let n = trifuse::bag_read::BagReader::open(&bag)
+        .unwrap()
+        .messages(false)
+        .unwrap()
+        .iter()
+        .filter(|m| m.topic == "/imu/data_raw")
+        .count();
+    assert!(n > 800, "the late node read {n} samples");
+    let _ = std::fs::remove_dir_all(&dir);
+}
