@@ -228,7 +228,15 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
         ..params.pipeline_config()
     };
     // The calibration the session ran with (stored in the bag) applies again, unless
-    // other parameters were given.
+    // other parameters were given; then their `calibration_file` applies (a missing or
+    // bad file is an error naming it), so a `calibrate mag` result can be checked on a
+    // recorded bag.
+    if params_source == ParamsSource::Given && !params.str("calibration_file").is_empty() {
+        let file = PathBuf::from(params.str("calibration_file"));
+        let cal = crate::calib::Calibration::load(&file).map_err(ReplayError::Calibration)?;
+        cal.apply(&mut pcfg, &file)
+            .map_err(ReplayError::Calibration)?;
+    }
     if params_source == ParamsSource::Bag {
         if let Some(yaml) = meta
             .get(Recorder::CALIBRATION_RECORD)

@@ -417,6 +417,30 @@ fn calibrate_mag_recovers_the_iron_and_fixes_the_heading() {
     let (b, a) = (rmse(&before), rmse(&after));
     eprintln!("iron_tumble RMSE {b} deg uncalibrated, {a} deg calibrated");
     assert!(b > 5.0 && a < 1.0, "RMSE {b} -> {a} deg");
+    // The same file checked on the uncalibrated recording: replay honours it.
+    let replayed = trifuse_cmd()
+        .arg("replay")
+        .arg(&rec)
+        .arg("--params-file")
+        .arg(&params)
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&replayed.stdout).to_string();
+    assert!(replayed.status.success(), "{said}{}", String::from_utf8_lossy(&replayed.stderr));
+    let r = rmse(&said);
+    eprintln!("iron_tumble replayed with the calibration file: {r} deg");
+    assert!(r < 1.0, "replay ignored calibration_file: {r} deg");
+    // A calibration file that is not there is an error naming it.
+    let missing = params_naming_calibration(&dir, &dir.join("no_such_cal.yaml"));
+    let o = trifuse_cmd()
+        .arg("replay")
+        .arg(&rec)
+        .arg("--params-file")
+        .arg(&missing)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("no_such_cal.yaml"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
