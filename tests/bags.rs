@@ -426,7 +426,11 @@ fn calibrate_mag_recovers_the_iron_and_fixes_the_heading() {
         .output()
         .unwrap();
     let said = String::from_utf8_lossy(&replayed.stdout).to_string();
-    assert!(replayed.status.success(), "{said}{}", String::from_utf8_lossy(&replayed.stderr));
+    assert!(
+        replayed.status.success(),
+        "{said}{}",
+        String::from_utf8_lossy(&replayed.stderr)
+    );
     let r = rmse(&said);
     eprintln!("iron_tumble replayed with the calibration file: {r} deg");
     assert!(r < 1.0, "replay ignored calibration_file: {r} deg");
@@ -440,7 +444,10 @@ fn calibrate_mag_recovers_the_iron_and_fixes_the_heading() {
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("no_such_cal.yaml"), "{err}");
+    assert!(
+        !o.status.success() && err.contains("no_such_cal.yaml"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -152,6 +152,13 @@ const G: f64 = 9.80665;
 /// predicts every sample. Each update's noise follows from the time it covers, so the
 /// filter stays independent of the sample rate.
 pub const MEAS_PERIOD_S: f64 = 0.01;
+/// Standard deviation of the unknown rate beyond a clipped reading, as a fraction of
+/// the reading (a rate beyond the range by about half the range). Chosen on BROAD with
+/// the gyro clipped at 300 deg/s (`scripts/make_variants.py sat300`), the one variant
+/// this addresses; mean 6D / 9D RMSE against the fraction: 0 26.3 / 26.9, 0.22 24.0 /
+/// 24.6, 0.32 21.9 / 23.0, **0.5 21.2 / 21.5**, 0.71 24.1 / 21.8, 1 26.1 / 23.7 deg
+/// (VQF 25.7 / 27.3). Clean data never clips, so nothing else depends on it.
+pub const CLIP_RATE_SIGMA: f64 = 0.5;
 /// Time constant of the rms of |specific force| minus g (`bias_acc_max_m_s2`), s.
 pub const FORCE_RMS_TAU_S: f64 = 1.0;
 /// Gated-out time after which the tilt is taken from the accelerometer again, s.
@@ -596,12 +603,12 @@ impl Kalman {
     }
 
     /// The gyro clipped on this sample: the true rate is beyond `gyr` by an unknown
-    /// amount, so the attitude is uncertain by about the rate times the step (the whole
-    /// measured rate, a 100 % uncertainty, per axis). The accelerometer and magnetometer
-    /// then correct the attitude at once when the clipping ends.
+    /// amount, so the attitude grows uncertain by [`CLIP_RATE_SIGMA`] of the rate times
+    /// the step, per axis; the accelerometer and magnetometer then correct the attitude
+    /// quickly when the clipping ends.
     pub fn gyro_clipped(&mut self, gyr: &Vector3<f64>, dt: f64) {
         for i in 0..3 {
-            self.cov[(i, i)] += (gyr[i] * dt).powi(2);
+            self.cov[(i, i)] += (CLIP_RATE_SIGMA * gyr[i] * dt).powi(2);
         }
     }
 
