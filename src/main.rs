@@ -1027,6 +1027,20 @@ fn main() {
         }
     }
     let cli = Cli::parse_from(ours);
+    // Parameters mean nothing to `info` (it reads what the bag holds) nor to `sim` (the
+    // virtual board has no parameters): refuse them there rather than drop them.
+    let a = ros_args();
+    if !a.params.is_empty() || !a.params_files.is_empty() {
+        let what = match &cli.cmd {
+            Cmd::Info { .. } => Some("info reads what the bag holds"),
+            Cmd::Sim { .. } => Some("the virtual board has no parameters"),
+            _ => None,
+        };
+        if let Some(why) = what {
+            eprintln!("trifuse: error: --ros-args -p/--params-file mean nothing here: {why}");
+            std::process::exit(2);
+        }
+    }
     let r = match cli.cmd {
         Cmd::Run {
             port,

@@ -636,6 +636,23 @@ fn replay_rates_signals_and_ros_parameters() {
         o.status.success() && out.contains("the given parameters"),
         "{out}"
     );
+    // Where parameters mean nothing they are refused, not dropped.
+    for args in [&["info"][..], &["sim", "--pty", "--duration", "1"][..]] {
+        let mut c = trifuse();
+        c.args(args);
+        if args[0] == "info" {
+            c.arg(library_bag("standstill"));
+        }
+        let o = c
+            .args(["--ros-args", "-p", "frame_id:=x"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains("mean nothing here"),
+            "{args:?}: {err}"
+        );
+    }
 }
 
 /// Calibrations that would be no calibration are refused with the reason; so is a
