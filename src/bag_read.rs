@@ -255,24 +255,134 @@ impl BagReader {
     }
 }
 
-/// Copies every message of complete chunks of `input` (which may end anywhere) into a
-/// new, finished bag at `output`. Returns the number of messages saved.
-pub fn recover(input: &Path, output: &Path) -> Result<u64, RecoverError> {
+/// Copies every message of every intact chunk of `input` into a new, finished bag at
+/// `output`; returns the number of messages saved and of chunks kept whose CRC
+/// disagrees.
+///
+/// The file is walked record by record (opcode, length, body). Where a record does not
+/// parse (bytes overwritten, a torn write, a truncated end), the walk resynchronises:
+/// it moves on byte by byte until the next record that parses, and a chunk counts only
+/// when it decompresses with its CRC. So damage costs the chunk it hits, not the rest
+/// of the file. Schemas and channels are taken wherever they are found (in chunks or in
+/// the summary); a message whose channel is known nowhere is dropped.
+pub fn recover(input: &Path, output: &Path) -> Result<(u64, u64), RecoverError> {
     let r = BagReader::open(input)?;
-    let channels = r.channels(true)?;
-    let msgs = r.messages(true)?;
+    let found = scan_records(&r.data);
+    let schemas: BTreeMap<u16, (String, String, Vec<u8>)> = found.schemas;
     let mut w = crate::bag::BagWriter::create(output)?;
-    for (topic, c) in &channels {
-        w.add_topic_raw(topic, &c.type_name, "ros2msg", &c.schema, &c.metadata)?;
+    let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+    for (id, c) in &found.channels {
+        let Some((name, encoding, data)) = schemas.get(&c.schema_id) else {
+            continue;
+        };
+        if encoding != "ros2msg" || topics.values().any(|t| t == &c.topic) {
+            continue;
+        }
+        w.add_topic_raw(&c.topic, name, encoding, data, &c.metadata)?;
+        topics.insert(*id, c.topic.clone());
     }
-    for (name, entries) in r.metadata()? {
+    for (name, entries) in found.metadata {
         w.write_metadata(&name, entries)?;
     }
-    for m in &msgs {
-        w.write_cdr(&m.topic, &m.data, m.log_time_ns, m.publish_time_ns)?;
+    let mut n = 0;
+    for (channel, log, publish, data) in &found.messages {
+        if let Some(t) = topics.get(channel) {
+            w.write_cdr(t, data, *log, *publish)?;
+            n += 1;
+        }
     }
     w.finish()?;
-    Ok(msgs.len() as u64)
+    Ok((n, found.crc_damaged_chunks))
+}
+
+/// What a resynchronising walk over an MCAP file found.
+#[derive(Default)]
+struct Scan {
+    /// id -> (name, encoding, text)
+    schemas: BTreeMap<u16, (String, String, Vec<u8>)>,
+    channels: BTreeMap<u16, mcap::records::Channel>,
+    metadata: Vec<(String, BTreeMap<String, String>)>,
+    /// (channel, log time, publish time, data)
+    messages: Vec<(u16, u64, u64, Vec<u8>)>,
+    /// Chunks kept although their CRC disagrees (their data may be damaged).
+    crc_damaged_chunks: u64,
+}
+
+fn scan_records(buf: &[u8]) -> Scan {
+    use mcap::records::{op, Record};
+    let mut out = Scan::default();
+    let take = |rec: Record, out: &mut Scan| match rec {
+        Record::Schema { header, data } => {
+            out.schemas.entry(header.id).or_insert((
+                header.name,
+                header.encoding,
+                data.into_owned(),
+            ));
+        }
+        Record::Channel(c) => {
+            out.channels.entry(c.id).or_insert(c);
+        }
+        Record::Message { header, data } => out.messages.push((
+            header.channel_id,
+            header.log_time,
+            header.publish_time,
+            data.into_owned(),
+        )),
+        Record::Metadata(m) if !out.metadata.iter().any(|(n, _)| n == &m.name) => {
+            out.metadata.push((m.name, m.metadata));
+        }
+        _ => {}
+    };
+    let mut i = mcap::MAGIC.len().min(buf.len());
+    while i + 9 <= buf.len() {
+        let opcode = buf[i];
+        let len = u64::from_le_bytes(buf[i + 1..i + 9].try_into().unwrap_or([0; 8]));
+        let known = (op::HEADER..=op::DATA_END).contains(&opcode);
+        let fits = len <= (buf.len() - i - 9) as u64;
+        if !(known && fits) {
+            i += 1;
+            continue;
+        }
+        let body = &buf[i + 9..i + 9 + len as usize];
+        let ok = match mcap::read::parse_record(opcode, body) {
+            Ok(Record::Chunk { header, data }) => {
+                // A chunk counts when every record decompresses and parses. One whose
+                // CRC alone disagrees is kept (a byte changed inside a message, as the
+                // Python reader keeps it) and counted, so the user knows.
+                let mut recs = Vec::new();
+                let mut crc_bad = false;
+                let whole = mcap::read::ChunkReader::new(header, &data).is_ok_and(|reader| {
+                    reader.into_iter().all(|r| match r {
+                        Ok(r) => {
+                            recs.push(r.into_owned());
+                            true
+                        }
+                        Err(mcap::McapError::BadChunkCrc { .. }) => {
+                            crc_bad = true;
+                            true
+                        }
+                        Err(_) => false,
+                    })
+                });
+                if whole {
+                    if crc_bad {
+                        out.crc_damaged_chunks += 1;
+                    }
+                    for r in recs {
+                        take(r, &mut out);
+                    }
+                }
+                whole
+            }
+            Ok(rec) => {
+                take(rec, &mut out);
+                true
+            }
+            Err(_) => false,
+        };
+        i += if ok { 9 + len as usize } else { 1 };
+    }
+    out
 }
 
 #[derive(Debug, Error)]

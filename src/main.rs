@@ -1110,7 +1110,12 @@ fn main() {
         Cmd::Bag {
             cmd: BagCmd::Recover { input, output },
         } => trifuse::bag_read::recover(&input, &output)
-            .map(|n| println!("recover: {n} messages saved to {}", output.display()))
+            .map(|(n, bad)| {
+                println!("recover: {n} messages saved to {}", output.display());
+                if bad > 0 {
+                    println!("recover: {bad} chunks kept although their CRC disagrees: a message in each may be damaged");
+                }
+            })
             .with_context(|| format!("recovering {}", input.display())),
     };
     if let Err(e) = r {

@@ -171,3 +171,59 @@ fn bad_bags_are_refused_with_the_file_and_the_problem() {
     refused(&missing, &["cannot read"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `bag recover` resynchronises after damage: 4 bytes overwritten at the start, in the
+/// middle and at the end of a library bag each cost at most the chunk they hit, and
+/// recover keeps at least what Python's `mcap` StreamReader keeps of the same file.
+#[test]
+#[ignore = "needs the interop venv (Python mcap): scripts/test.sh runs it"]
+fn recover_resynchronises_after_damage_anywhere() {
+    let src =
+        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("bags/shaking/shaking_0.mcap");
+    let bytes = std::fs::read(&src).unwrap();
+    let dir = std::env::temp_dir().join(format!("trifuse-resync-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let python_count = |f: &std::path::Path| -> u64 {
+        let code = "import sys\nfrom mcap.stream_reader import StreamReader\nfrom mcap.records import Message\nn = 0\ntry:\n    for r in StreamReader(open(sys.argv[1], 'rb')).records:\n        n += isinstance(r, Message)\nexcept Exception:\n    pass\nprint(n)\n";
+        let o = std::process::Command::new(common::python())
+            .args(["-c", code])
+            .arg(f)
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&o.stdout).trim().parse().unwrap()
+    };
+    let intact = python_count(&src);
+    for (label, at) in [
+        ("start", 300),
+        ("middle", bytes.len() / 2),
+        ("end", bytes.len() - 5000),
+    ] {
+        let mut b = bytes.clone();
+        b[at..at + 4].copy_from_slice(&[0xde, 0xad, 0xbe, 0xef]);
+        let damaged = dir.join(format!("{label}.mcap"));
+        std::fs::write(&damaged, &b).unwrap();
+        let out = dir.join(format!("{label}_recovered"));
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_trifuse"))
+            .args(["bag", "recover"])
+            .arg(&damaged)
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let ours = trifuse::bag_read::BagReader::open(&out)
+            .unwrap()
+            .messages(false)
+            .unwrap()
+            .len() as u64;
+        let py = python_count(&damaged);
+        eprintln!("damage at the {label}: recover keeps {ours}, Python {py}, of {intact}");
+        assert!(ours >= py, "{label}: recover {ours} < Python {py}");
+        // A chunk holds at most 128 KiB before compression: about 500 messages here.
+        assert!(
+            ours + 1000 >= intact,
+            "{label}: recover kept {ours} of {intact}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
