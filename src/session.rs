@@ -67,7 +67,7 @@ pub struct SessionConfig {
     pub calibration: Option<(PathBuf, crate::calib::Calibration)>,
 }
 
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct Summary {
     pub stats: PipelineStats,
     pub samples: u64,
@@ -76,6 +76,8 @@ pub struct Summary {
     pub rmse_deg: Option<(f64, f64, f64)>,
     pub scored: u64,
     pub reconnects: u64,
+    /// The recording stopped on a write error (a full disk); publishing went on.
+    pub record_error: Option<String>,
 }
 
 fn now_s() -> f64 {
@@ -86,6 +88,36 @@ fn now_s() -> f64 {
 
 /// Name of the link status in `/diagnostics`.
 pub const LINK_STATUS_NAME: &str = "trifuse: link";
+/// Name of the recording's status in `/diagnostics` (sent only once it failed).
+pub const RECORD_STATUS_NAME: &str = "trifuse: recording";
+
+/// A failed recording (a write error: a full disk, a file-size limit): the robot needs the
+/// topics, not the bag, so the session goes on publishing. The bag is closed as far as it
+/// can be (every complete chunk is on disk; `trifuse bag recover` mends a torn end), the
+/// error is logged (stderr and `/rosout`, ERROR level on `/diagnostics` each second).
+fn recording_failed(
+    rec: &mut Option<Recorder>,
+    e: &dyn std::fmt::Display,
+    node: &Option<RosNode>,
+    failed: &mut Option<String>,
+) {
+    let Some(mut r) = rec.take() else {
+        return;
+    };
+    let path = r.path().display().to_string();
+    let closed = match r.abandon() {
+        Ok(()) => "closed".to_string(),
+        Err(c) => {
+            format!("not closed cleanly ({c}); `trifuse bag recover` saves its complete chunks")
+        }
+    };
+    let line = format!("recording to {path} failed: {e}; the bag is {closed}; publishing goes on");
+    crate::logging::console(crate::logging::Level::Error, &line);
+    if let Some(n) = node {
+        n.log(true, &line);
+    }
+    *failed = Some(line);
+}
 
 fn link_message(r: &LinkReport, port: &str, stamp: Time) -> DiagnosticArray {
     let level = match r.state {
@@ -198,6 +230,7 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
     };
     let mut ever_opened = port.is_some();
     let mut moving_logged = false;
+    let mut record_failed: Option<String> = None;
     let mut next_link_report = Instant::now() + Duration::from_secs(1);
     let mut backoff = Duration::from_millis(100);
     let mut next_attempt = Instant::now() + backoff;
@@ -288,15 +321,30 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
             if let Some(node) = &node {
                 node.publish_diagnostics(&m);
             }
-            if let Some(rec) = rec.as_mut() {
-                if let Err(e) = rec.diagnostics(
+            if let Some(reason) = &record_failed {
+                let d = crate::ros::convert::diagnostic_array(
+                    stamp,
+                    2,
+                    RECORD_STATUS_NAME,
+                    reason,
+                    &cfg.port,
+                    &[],
+                );
+                if let Some(node) = &node {
+                    node.publish_diagnostics(&Messages {
+                        diagnostics: Some(d),
+                        ..m.clone()
+                    });
+                }
+            }
+            if let Some(r) = rec.as_mut() {
+                if let Err(e) = r.diagnostics(
                     m.diagnostics
                         .as_ref()
                         .unwrap_or(&DiagnosticArray::default()),
                     t,
                 ) {
-                    result = Err(e.into());
-                    break;
+                    recording_failed(&mut rec, &e, &node, &mut record_failed);
                 }
             }
         }
@@ -370,8 +418,7 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
         let chunk = &buf[..n];
         if let Some(r) = rec.as_mut() {
             if let Err(e) = r.serial_chunk(&cfg.port, chunk, recv_stamp) {
-                result = Err(e.into());
-                break;
+                recording_failed(&mut rec, &e, &node, &mut record_failed);
             }
         }
         let mut err = None;
@@ -411,8 +458,7 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
             }
         });
         if let Some(e) = err {
-            result = Err(e.into());
-            break;
+            recording_failed(&mut rec, &e, &node, &mut record_failed);
         }
         // The board moving during the start-up standstill: say it once, with what to do
         // (decision: imu/data waits for the offset rather than publishing an orientation
@@ -443,5 +489,6 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
     summary.rmse_deg = rmse.degrees();
     summary.scored = rmse.count();
     summary.reconnects = link.reconnects();
+    summary.record_error = record_failed;
     Ok(summary)
 }

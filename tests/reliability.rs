@@ -722,3 +722,73 @@ fn a_board_moving_at_start_is_said_once_with_what_to_do() {
     assert!(text.contains("gyro_offset_rad_s"), "{text}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A full disk while recording (here a file-size limit, RLIMIT_FSIZE, in the child
+/// only): the node says the recording failed, closes the bag as far as it can, and goes
+/// on reading the board; the complete chunks are readable through `bag recover`.
+#[test]
+fn a_full_disk_stops_the_recording_not_the_node() {
+    use std::os::unix::process::CommandExt;
+    let dir = common::tmp_dir("fulldisk");
+    let (mut m, _s, n) = pty();
+    let bag = dir.join("full.mcap");
+    let log = dir.join("stderr.txt");
+    let mut c = trifuse();
+    c.args(["run", "--no-publish", "--port", &n, "--record"])
+        .arg(&bag)
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(&log).unwrap());
+    // SAFETY: async-signal-safe calls only, between fork and exec.
+    unsafe {
+        c.pre_exec(|| {
+            let lim = libc::rlimit {
+                rlim_cur: 300 * 1024,
+                rlim_max: 300 * 1024,
+            };
+            libc::setrlimit(libc::RLIMIT_FSIZE, &lim);
+            // EFBIG instead of the default SIGXFSZ kill: what a full disk's ENOSPC is.
+            libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+            Ok(())
+        });
+    }
+    let mut node = c.spawn().unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    trifuse::sim_io::stream(
+        &mut board(),
+        VirtualBoard::frames_for(6.0),
+        1.0,
+        &mut m,
+        None,
+        None,
+    )
+    .unwrap();
+    let text = wait_for(&log, "recording to", Duration::from_secs(2));
+    assert!(
+        text.contains("failed") && text.contains("publishing goes on"),
+        "{text}"
+    );
+    // Still running: it reads the board after the failure and stops cleanly on SIGINT.
+    assert!(
+        node.try_wait().unwrap().is_none(),
+        "the node stopped: {text}"
+    );
+    assert!(stop(&mut node).success());
+    let out = dir.join("saved");
+    let o = trifuse()
+        .args(["bag", "recover"])
+        .arg(&bag)
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let saved = BagReader::open(&out)
+        .unwrap()
+        .messages(false)
+        .unwrap()
+        .len();
+    assert!(
+        saved > 1000,
+        "{saved} messages saved from the full disk's bag"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
