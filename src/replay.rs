@@ -291,6 +291,11 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
                 rec_err.get_or_insert(e);
             }
         }
+        // An empty chunk marks a reconnect of the live session (`session.rs`).
+        if data.is_empty() {
+            pipeline.reset_stream();
+            continue;
+        }
         pipeline.push_bytes(data, *recv, &mut |o| {
             let m = messages(o, &msg_cfg);
             let mut check = |topic_suffix: &str, msg: &dyn CdrEncode| {
@@ -399,6 +404,9 @@ pub fn info(bag: &Path) -> Result<BagInfo, BagReadError> {
     let decoder = serial_chunks(&reader, &msgs).ok().map(|chunks| {
         let mut d = Decoder::new();
         for c in &chunks {
+            if c.data.is_empty() {
+                d.reset_stream(); // a reconnect of the live session
+            }
             d.push(&c.data).for_each(drop);
         }
         d.stats()

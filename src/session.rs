@@ -356,6 +356,14 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
                         link_event(&node, &format!("{}: {what}", cfg.port));
                         ever_opened = true;
                         link.connected();
+                        // An empty serial chunk in the bag marks the reconnect, so replay
+                        // drops the partial frame where the live session did.
+                        if let Some(r) = rec.as_mut() {
+                            let stamp = Time::from_secs_f64(now_s());
+                            if let Err(e) = r.serial_chunk(&cfg.port, &[], stamp) {
+                                recording_failed(&mut rec, &e, &node, &mut record_failed);
+                            }
+                        }
                         pipeline.reset_stream();
                         backoff = Duration::from_millis(100);
                         port = Some(p);

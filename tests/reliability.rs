@@ -125,6 +125,35 @@ fn unplug_and_replug_reconnects_and_frames_resume() {
     assert!(stop(&mut node).success());
     let text = std::fs::read_to_string(&log).unwrap();
     assert!(text.contains("1 reconnects"), "{text}");
+    // The frames lost while unplugged are counted live as `info` counts them, and the
+    // replay reproduces the live outputs across the reconnect.
+    let live_lost: u64 = text
+        .rsplit(" frames, ")
+        .next()
+        .and_then(|t| t.split(" lost").next())
+        .and_then(|n| n.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no lost count in {text}"));
+    assert!(
+        live_lost >= 600,
+        "{live_lost} frames lost live over a 0.9 s outage"
+    );
+    let info = trifuse().arg("info").arg(&bag).output().unwrap();
+    let info = String::from_utf8_lossy(&info.stdout);
+    assert!(
+        info.contains(&format!(" ok, {live_lost} lost")),
+        "live {live_lost}: {info}"
+    );
+    let verify = trifuse()
+        .args(["replay", "--verify"])
+        .arg(&bag)
+        .output()
+        .unwrap();
+    assert!(
+        verify.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&verify.stdout),
+        String::from_utf8_lossy(&verify.stderr)
+    );
 
     let r = BagReader::open(&bag).unwrap();
     let msgs = r.messages(false).unwrap();

@@ -89,12 +89,14 @@ impl Decoder {
         self.stats
     }
 
-    /// Forget the partial frame and the counter history (after a reconnect).
+    /// Forget the partial frame (after a reconnect: its rest never comes). The counter
+    /// history stays, so the frames the board sent while the link was down count as
+    /// lost, live as in replay and `info` (a board restarted meanwhile is detected as
+    /// any restart is). An outage longer than the 16-bit counter's period (80 s at
+    /// 819.2 Hz) aliases.
     pub fn reset_stream(&mut self) {
         self.stats.skipped_bytes += self.run as u64;
         self.run = 0;
-        self.last_counter = None;
-        self.backwards = None;
     }
 
     /// Feeds `bytes`; the iterator yields each frame completed by them. Bytes the
