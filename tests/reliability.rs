@@ -108,6 +108,9 @@ fn unplug_and_replug_reconnects_and_frames_resume() {
     std::thread::sleep(Duration::from_millis(200));
     drop(m1); // unplugged
     drop(s1);
+    // The board keeps sending (and counting) while unplugged: it skips what the outage
+    // took, measured, as a real board's clock runs on.
+    let mut outages = vec![Instant::now()];
     let text = wait_for(&log, "link lost", Duration::from_secs(5));
     assert!(text.contains("link lost"), "{text}");
     std::thread::sleep(Duration::from_millis(700)); // 0.7 s without the device
@@ -115,16 +118,41 @@ fn unplug_and_replug_reconnects_and_frames_resume() {
     point(&link, &n2); // plugged back: same path, new device
     let text = wait_for(&log, "reconnected", Duration::from_secs(5));
     assert!(text.contains("reconnected"), "{text}");
-    // The board kept counting while unplugged: 0.9 s of frames never arrive.
-    for _ in 0..VirtualBoard::frames_for(0.9) {
+    let mut gaps = vec![outages[0].elapsed().as_secs_f64()];
+    for _ in 0..VirtualBoard::frames_for(gaps[0]) {
         vb.next_frame();
     }
     let second = VirtualBoard::frames_for(3.0);
     trifuse::sim_io::stream(&mut vb, second, 1.0, &mut m2, None, None).unwrap();
+    std::thread::sleep(Duration::from_millis(200));
+    // Unplugged and plugged back a second time.
+    drop(m2);
+    drop(_s2);
+    outages.push(Instant::now());
+    let count = |what: &str| std::fs::read_to_string(&log).unwrap().matches(what).count();
+    let start = Instant::now();
+    while count("link lost") < 2 && start.elapsed() < Duration::from_secs(5) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert_eq!(count("link lost"), 2);
+    std::thread::sleep(Duration::from_millis(700));
+    let (mut m3, _s3, n3) = pty();
+    point(&link, &n3);
+    let start = Instant::now();
+    while count("reconnected") < 2 && start.elapsed() < Duration::from_secs(5) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert_eq!(count("reconnected"), 2);
+    gaps.push(outages[1].elapsed().as_secs_f64());
+    for _ in 0..VirtualBoard::frames_for(gaps[1]) {
+        vb.next_frame();
+    }
+    let third = VirtualBoard::frames_for(2.0);
+    trifuse::sim_io::stream(&mut vb, third, 1.0, &mut m3, None, None).unwrap();
     std::thread::sleep(Duration::from_millis(300));
     assert!(stop(&mut node).success());
     let text = std::fs::read_to_string(&log).unwrap();
-    assert!(text.contains("1 reconnects"), "{text}");
+    assert!(text.contains("2 reconnects"), "{text}");
     // The frames lost while unplugged are counted live as `info` counts them, and the
     // replay reproduces the live outputs across the reconnect.
     let live_lost: u64 = text
@@ -164,10 +192,10 @@ fn unplug_and_replug_reconnects_and_frames_resume() {
         .collect();
     // Every frame sent while plugged in arrived (a partial frame at the unplug may not).
     assert!(
-        raw.len() as u64 >= first + second - 1,
+        raw.len() as u64 >= first + second + third - 2,
         "{} of {} frames",
         raw.len(),
-        first + second
+        first + second + third
     );
     let stamps: Vec<u64> = raw.iter().map(|i| i.header.stamp.as_nanos()).collect();
     if let Some(i) = stamps.windows(2).position(|w| w[1] <= w[0]) {
@@ -180,9 +208,21 @@ fn unplug_and_replug_reconnects_and_frames_resume() {
             stamps.len()
         );
     }
-    // The stamps jump by the outage (about 0.9 s), not by the time the node was waiting.
-    let biggest = stamps.windows(2).map(|w| w[1] - w[0]).max().unwrap() as f64 * 1e-9;
-    assert!((0.8..1.6).contains(&biggest), "gap in stamps {biggest} s");
+    // The stamps jump by the outages, as the board's clock ran on.
+    let mut jumps: Vec<f64> = stamps
+        .windows(2)
+        .map(|w| (w[1] - w[0]) as f64 * 1e-9)
+        .filter(|d| *d > 0.3)
+        .collect();
+    jumps.sort_by(f64::total_cmp);
+    gaps.sort_by(f64::total_cmp);
+    assert_eq!(jumps.len(), 2, "stamp jumps {jumps:?} for outages {gaps:?}");
+    for (j, g) in jumps.iter().zip(&gaps) {
+        assert!(
+            (j - g).abs() < 0.4,
+            "stamp jump {j} s for an outage of {g} s"
+        );
+    }
     // The link diagnostics said so.
     let link_reports: Vec<DiagnosticArray> = msgs
         .iter()
