@@ -567,16 +567,7 @@ fn fast_dds_peer_agrees_with_the_demo() {
     let mut lines = std::io::BufReader::new(sub.stdout.take().unwrap()).lines();
     assert_eq!(lines.next().and_then(Result::ok).as_deref(), Some("ready"));
     let bag = dir.join("demo.mcap");
-    let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
-        .args(["demo", "--duration", "6", "--record"])
-        .arg(&bag)
-        .output()
-        .expect("run trifuse demo");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::run_demo(&["--duration", "6"], &bag);
     assert!(sub.wait().unwrap().success(), "Fast DDS peer failed");
     let received = lines.next().and_then(Result::ok).unwrap_or_default();
     let check = Command::new(common::python())

@@ -87,16 +87,7 @@ fn reliable_and_best_effort_readers_of_both_vendors_hear_every_topic() {
     }
     let stalled = cyclone_reader(&dir.join("stalled.jsonl"), secs, "stall");
     let bag = dir.join("demo.mcap");
-    let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
-        .args(["demo", "--duration", "6", "--record"])
-        .arg(&bag)
-        .output()
-        .expect("run trifuse demo");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::run_demo(&["--duration", "6"], &bag);
     for (who, mut child, file) in readers {
         assert!(child.wait().unwrap().success(), "{who} failed");
         let report = check_bag(&bag, &file, 4915, &who);
@@ -127,18 +118,8 @@ fn a_qos_override_parameter_changes_what_a_reliable_reader_gets() {
     let peer = dir.join("reliable.jsonl");
     let mut sub = cyclone_reader(&peer, 11, "reliable10");
     let bag = dir.join("demo.mcap");
-    let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
-        .args(["demo", "--duration", "4", "--params-file"])
-        .arg(&params)
-        .arg("--record")
-        .arg(&bag)
-        .output()
-        .expect("run trifuse demo");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let p = params.to_string_lossy().into_owned();
+    common::run_demo(&["--duration", "4", "--params-file", &p], &bag);
     assert!(sub.wait().unwrap().success());
     let got = std::fs::read_to_string(&peer).unwrap();
     let count = |topic: &str| {

@@ -98,3 +98,21 @@ pub fn build_fast_dds_peer(name: &str, dir: &std::path::Path) -> std::path::Path
     );
     exe
 }
+
+/// Runs `trifuse demo ARGS --record BAG` to the end; fails the test with the demo's
+/// stderr if it fails. Returns its stdout.
+pub fn run_demo(args: &[&str], bag: &std::path::Path) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .arg("demo")
+        .args(args)
+        .arg("--record")
+        .arg(bag)
+        .output()
+        .expect("run trifuse demo");
+    assert!(
+        out.status.success(),
+        "demo failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
