@@ -1,6 +1,8 @@
 //! Virtual board -> pseudo-terminal -> the serial edge (opened by path, as a real port) ->
 //! decoder: every frame equals what the virtual board sent, none lost, none corrupted.
 
+mod common;
+
 use trifuse::board::BoardModel;
 use trifuse::serial::SerialPort;
 use trifuse::sim::{scenario, SensorModel, VirtualBoard};
@@ -108,13 +110,7 @@ fn the_virtual_board_keeps_sending_with_no_reader_and_a_late_node_reads_it() {
         err.contains("3277 frames sent"),
         "the board ran its 4 s: {err}"
     );
-    let n = trifuse::bag_read::BagReader::open(&bag)
-        .unwrap()
-        .messages(false)
-        .unwrap()
-        .iter()
-        .filter(|m| m.topic == "/imu/data_raw")
-        .count();
+    let n = common::count_messages(&bag, "/imu/data_raw");
     assert!(n > 800, "the late node read {n} samples");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -280,14 +280,7 @@ fn missing_device_fails_clearly_or_waits_for_it() {
     trifuse::sim_io::stream(&mut board(), frames, 1.0, &mut m, None, None).unwrap();
     std::thread::sleep(Duration::from_millis(300));
     assert!(stop(&mut node).success());
-    let n_raw = BagReader::open(&bag)
-        .unwrap()
-        .messages(false)
-        .unwrap()
-        .iter()
-        .filter(|m| m.topic == "/imu/data_raw")
-        .count();
-    assert_eq!(n_raw as u64, frames);
+    assert_eq!(common::count_messages(&bag, "/imu/data_raw"), frames);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -593,18 +586,11 @@ fn library_bag(name: &str) -> PathBuf {
         .join(name)
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("trifuse-rel-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 /// `--record` never replaces an existing bag silently, and never deletes a folder that is
 /// not a bag; a missing folder says "cannot create".
 #[test]
 fn record_refuses_an_existing_path_unless_overwrite() {
-    let d = tmp("overwrite");
+    let d = common::tmp_dir("overwrite");
     let out = d.join("out.mcap");
     let replay = |extra: &[&str]| {
         trifuse()

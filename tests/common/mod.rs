@@ -116,3 +116,14 @@ pub fn run_demo(args: &[&str], bag: &std::path::Path) -> String {
     );
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
+
+/// Messages on `topic` in a bag (complete, strict read).
+pub fn count_messages(bag: &std::path::Path, topic: &str) -> u64 {
+    trifuse::bag_read::BagReader::open(bag)
+        .expect("open the bag")
+        .messages(false)
+        .expect("read the bag")
+        .iter()
+        .filter(|m| m.topic == topic)
+        .count() as u64
+}
