@@ -57,6 +57,10 @@
     record: ""
     # Record only (bool): open no DDS participant. `run --no-publish` overrides it.
     no_publish: false
+    # Managed node (bool): start unconfigured and follow lifecycle_msgs ~/change_state:
+    # configure opens the port, activate publishes and records, deactivate stops, cleanup
+    # closes the port, shutdown exits (README "Managed node").
+    lifecycle: false
     # Keep retrying (bool) when the serial port is missing at start or lost (unplugged):
     # backoff from 0.1 s doubling to reconnect_max_backoff_s (0.05..60 s).
     reconnect: true

@@ -135,6 +135,8 @@ struct TopicInfo {
     channel: u16,
     type_name: String,
     qos: String,
+    /// REP-2011 hash of the type (`RIHS01_…`), "" when the schema is not `ros2msg`.
+    type_hash: String,
     count: u64,
 }
 
@@ -234,12 +236,21 @@ impl BagWriter {
             .get("offered_qos_profiles")
             .cloned()
             .unwrap_or_default();
+        // A schema the hasher cannot read (a foreign bag being copied) gets "", as rosbag2
+        // writes for a type it has no description of.
+        let type_hash = match (schema_encoding, std::str::from_utf8(schema)) {
+            ("ros2msg", Ok(text)) => {
+                crate::ros::type_hash::rihs01(type_name, text).unwrap_or_default()
+            }
+            _ => String::new(),
+        };
         self.topics.insert(
             topic.into(),
             TopicInfo {
                 channel,
                 type_name: type_name.into(),
                 qos,
+                type_hash,
                 count: 0,
             },
         );
@@ -335,7 +346,8 @@ impl BagWriter {
         Ok(())
     }
 
-    /// rosbag2 `metadata.yaml` (version 5 layout, storage mcap), built as a YAML tree so
+    /// rosbag2 `metadata.yaml` (version 8 layout, storage mcap: v6 added `custom_data`, v7
+    /// `ros_distro`, v8 each topic's `type_description_hash`), built as a YAML tree so
     /// the multi-line QoS strings are quoted correctly.
     fn metadata_yaml(&self) -> String {
         use serde_yaml::{Mapping, Value as Y};
@@ -367,6 +379,7 @@ impl BagWriter {
                             ("type", Y::String(t.type_name.clone())),
                             ("serialization_format", Y::String("cdr".into())),
                             ("offered_qos_profiles", Y::String(t.qos.clone())),
+                            ("type_description_hash", Y::String(t.type_hash.clone())),
                         ]),
                     ),
                     ("message_count", n(t.count)),
@@ -374,7 +387,7 @@ impl BagWriter {
             })
             .collect();
         let info = map(vec![
-            ("version", n(5)),
+            ("version", n(8)),
             ("storage_identifier", Y::String("mcap".into())),
             ("duration", map(vec![("nanoseconds", n(dur))])),
             (
@@ -401,6 +414,9 @@ impl BagWriter {
                     ("message_count", n(total)),
                 ])]),
             ),
+            ("custom_data", Y::Mapping(Mapping::new())),
+            // The ROS 2 release whose message definitions and hashes these are.
+            ("ros_distro", Y::String("jazzy".into())),
         ]);
         serde_yaml::to_string(&map(vec![("rosbag2_bagfile_information", info)])).unwrap_or_default()
     }

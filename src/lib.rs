@@ -13,6 +13,7 @@ pub mod diagnostics;
 pub mod eval;
 pub mod filter_mode;
 pub mod fusion;
+pub mod lifecycle;
 pub mod link;
 pub mod logging;
 pub mod metrics;

@@ -136,6 +136,8 @@ pub fn specs() -> Vec<Spec> {
             description: "record a bag while running: a .mcap file, else a rosbag2 directory; empty: no recording; `run --record` overrides it" },
         Spec { name: "no_publish", kind: Kind::Bool, default: Value::Bool(false),
             description: "record only: open no DDS participant; `run --no-publish` overrides it" },
+        Spec { name: "lifecycle", kind: Kind::Bool, default: Value::Bool(false),
+            description: "managed node: start unconfigured and follow lifecycle_msgs ~/change_state (configure opens the port, activate publishes and records, deactivate stops, cleanup closes the port, shutdown exits)" },
         Spec { name: "reconnect", kind: Kind::Bool, default: Value::Bool(true),
             description: "keep retrying when the port is missing at start or is lost (unplugged)" },
         d("reconnect_max_backoff_s", 0.05, 60.0, 2.0, "longest wait between reconnect attempts, s (starts at 0.1 s, doubling)"),

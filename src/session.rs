@@ -8,6 +8,7 @@
 //! and the data gap (> 0.1 s) restarts the filter from the absolute sensors.
 
 use crate::bag::BagError;
+use crate::lifecycle::{Lifecycle, State as LcState, Work};
 use crate::link::{LinkMonitor, LinkReport, LinkState};
 use crate::metrics::{errors, Rmse};
 use crate::params::Params;
@@ -39,6 +40,8 @@ pub enum SessionError {
     Calibration(crate::calib::CalibrationError),
     #[error("use_sim_time needs /clock from DDS: it cannot be used with --no-publish")]
     SimTimeWithoutRos,
+    #[error("lifecycle: true needs the lifecycle_msgs services on DDS: it cannot be used with --no-publish")]
+    LifecycleWithoutRos,
 }
 
 /// True orientation of one simulated frame.
@@ -153,11 +156,19 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
     if let Some(r) = cfg.ros.as_mut() {
         r.apply_params(&cfg.params);
     }
+    // Managed node: nothing is opened, published or recorded until ~/change_state says
+    // so (README "Managed node").
+    let mut lifecycle = cfg.params.bool("lifecycle").then(Lifecycle::default);
+    if lifecycle.is_some() && (!cfg.publish || cfg.ros.is_none()) {
+        return Err(SessionError::LifecycleWithoutRos);
+    }
+    let mut active = lifecycle.is_none();
     let mut calibrate_calls: Vec<crate::ros::node::ServiceCall> = Vec::new();
     let mut sim_now: Option<Time> = None;
     let mut waiting_logged = false;
     let max_backoff = Duration::from_secs_f64(cfg.params.double("reconnect_max_backoff_s"));
     let mut port = match SerialPort::open(&cfg.port, cfg.baud) {
+        _ if lifecycle.is_some() => None,
         Ok(p) => Some(p),
         Err(e) if reconnect => {
             log(&format!("{e}; retrying (reconnect: true)"));
@@ -215,7 +226,7 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
     let mut buf = vec![0u8; 4096];
     let mut last_data = Instant::now();
     let mut link = LinkMonitor::new();
-    if port.is_none() {
+    if port.is_none() && lifecycle.is_none() {
         link.disconnected(now_s());
     } else {
         link.connected();
@@ -293,8 +304,78 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
                 }
             }
         }
+        if let (Some(n), Some(lc)) = (node.as_ref(), lifecycle.as_mut()) {
+            let mut marker_err = None;
+            let mut shutdown = false;
+            let changes = n.serve_lifecycle(lc, |work| match work {
+                Work::Configure => match SerialPort::open(&cfg.port, cfg.baud) {
+                    Ok(p) => {
+                        port = Some(p);
+                        ever_opened = true;
+                        link.connected();
+                        Ok(format!("{} opened", cfg.port))
+                    }
+                    Err(e) => Err(e.to_string()),
+                },
+                Work::Activate => {
+                    // Bytes read while inactive were dropped: the empty serial chunk
+                    // marks the gap in the bag as a reconnect does, so replay drops the
+                    // partial frame where the live session did.
+                    if let Some(r) = rec.as_mut() {
+                        let stamp = Time::from_secs_f64(now_s());
+                        if let Err(e) = r.serial_chunk(&cfg.port, &[], stamp) {
+                            marker_err = Some(e);
+                        }
+                    }
+                    pipeline.reset_stream();
+                    active = true;
+                    Ok("publishing and recording".into())
+                }
+                Work::Deactivate => {
+                    active = false;
+                    Ok("publishing stopped; the port stays open".into())
+                }
+                Work::Cleanup => {
+                    port = None;
+                    Ok(format!("{} closed", cfg.port))
+                }
+                Work::Shutdown => {
+                    active = false;
+                    shutdown = true;
+                    Ok("shutting down".into())
+                }
+            });
+            for c in changes {
+                let line = if c.label == "refused" {
+                    format!("lifecycle: refused: {}", c.message)
+                } else if c.ok {
+                    format!(
+                        "lifecycle: {}: {} -> {} ({})",
+                        c.label,
+                        c.from.label(),
+                        c.to.label(),
+                        c.message
+                    )
+                } else {
+                    format!(
+                        "lifecycle: {} failed, back to {}: {}",
+                        c.label,
+                        c.to.label(),
+                        c.message
+                    )
+                };
+                log(&line);
+                n.log(!c.ok, &line);
+            }
+            if let Some(e) = marker_err {
+                recording_failed(&mut rec, &e, &node, &mut record_failed);
+            }
+            if shutdown {
+                break;
+            }
+        }
         // Once a second of host time: the link's own report.
-        if Instant::now() >= next_link_report {
+        if active && Instant::now() >= next_link_report {
             next_link_report += Duration::from_secs(1);
             let t = now_s();
             let r = link.report(t, &pipeline.stats().decoder, cfg.baud, &cfg.port);
@@ -348,8 +429,14 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
                 }
             }
         }
+        let configured = lifecycle
+            .as_ref()
+            .is_none_or(|l| matches!(l.state(), LcState::Inactive | LcState::Active));
         let Some(p) = port.as_mut() else {
-            if Instant::now() >= next_attempt {
+            if !configured {
+                // Unconfigured: no port until configure.
+                std::thread::sleep(Duration::from_millis(10));
+            } else if Instant::now() >= next_attempt {
                 match SerialPort::open(&cfg.port, cfg.baud) {
                     Ok(p) => {
                         let what = if ever_opened { "reconnected" } else { "opened" };
@@ -403,6 +490,10 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
             continue;
         }
         last_data = Instant::now();
+        if !active {
+            // Inactive: the port is read so it does not fill, and the bytes dropped.
+            continue;
+        }
         if let Some(t) = node.as_ref().and_then(|n| n.poll_clock()) {
             sim_now = Some(t);
         }

@@ -781,3 +781,235 @@ fn strings(v: &serde_yaml::Value) -> Vec<&str> {
         .filter_map(serde_yaml::Value::as_str)
         .collect()
 }
+
+/// REP-2011 type hashes: a recorded bag directory's `metadata.yaml` (version 8) carries
+/// each topic's `type_description_hash`, and `rosbags` computes the same hash for every
+/// type on its own (ROS 2 Jazzy type store; the bag's definition for trifuse_msgs).
+#[test]
+#[ignore = "needs the interop venv: scripts/test.sh runs it"]
+fn recorded_type_hashes_equal_rosbags() {
+    let dir = common::tmp_dir("type-hashes");
+    let bag = dir.join("hashes");
+    let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args([
+            "demo",
+            "--no-publish",
+            "--duration",
+            "2",
+            "--speed",
+            "20",
+            "--record",
+        ])
+        .arg(&bag)
+        .output()
+        .expect("run trifuse demo");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let check = Command::new(common::python())
+        .arg(common::peers_dir().join("check_hashes.py"))
+        .arg(&bag)
+        .output()
+        .expect("run check_hashes.py");
+    let stdout = String::from_utf8_lossy(&check.stdout);
+    assert!(
+        check.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
+    // The recording holds the published types and the serial chunks.
+    for t in [
+        "sensor_msgs/msg/Imu RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b",
+        "sensor_msgs/msg/MagneticField RIHS01_",
+        "trifuse_msgs/msg/SerialChunk RIHS01_",
+        "diagnostic_msgs/msg/DiagnosticArray RIHS01_",
+    ] {
+        assert!(stdout.contains(t), "{t} missing:\n{stdout}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Managed node (`lifecycle: true`): a Cyclone DDS client walks the transitions as
+/// `ros2 lifecycle set` would. The node starts unconfigured and publishes nothing until
+/// it is active; an invalid transition is refused; deactivate stops the topics;
+/// shutdown ends the process cleanly. Recording follows the active state, and the bag
+/// replays exactly.
+#[test]
+#[ignore = "needs the interop venv and unshare: scripts/test.sh runs it"]
+fn lifecycle_transitions_from_a_cyclone_client() {
+    if !common::enter_private_netns("lifecycle_transitions_from_a_cyclone_client") {
+        return;
+    }
+    let dir = common::tmp_dir("lifecycle");
+    let params = params_with(
+        &dir,
+        &[
+            ("service_mapping: enhanced", "service_mapping: cyclone"),
+            ("lifecycle: false", "lifecycle: true"),
+        ],
+    );
+    // The virtual board on a pseudo-terminal, and the node on it as on a real port.
+    let mut sim = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args([
+            "sim",
+            "--pty",
+            "--duration",
+            "60",
+            "--scenario",
+            "standstill",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("start trifuse sim");
+    let mut pty = String::new();
+    std::io::BufRead::read_line(
+        &mut std::io::BufReader::new(sim.stdout.take().unwrap()),
+        &mut pty,
+    )
+    .unwrap();
+    let bag = dir.join("managed.mcap");
+    let node = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args(["run", "--port", pty.trim(), "--params-file"])
+        .arg(&params)
+        .arg("--record")
+        .arg(&bag)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start trifuse run");
+    let steps = [
+        "get_state",
+        "available",
+        "change:3:", // activate while unconfigured: refused
+        "change:1:", // configure
+        "get_state",
+        "sleep:1.5",         // inactive: nothing published
+        "change:0:activate", // by label, as `ros2 lifecycle set /trifuse activate`
+        "sleep:3",
+        "change:4:", // deactivate
+        "sleep:1",
+        "sleep:1.5", // inactive again: the count must not move
+        "change:2:", // cleanup
+        "get_state",
+        "graph",
+        "change:0:shutdown",
+    ];
+    let out = Command::new(common::python())
+        .arg(common::peers_dir().join("lifecycle_client.py"))
+        .arg("/trifuse")
+        .args(steps)
+        .current_dir(common::peers_dir())
+        .output()
+        .expect("run lifecycle_client.py");
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    // Shutdown ends the node by itself, cleanly.
+    let mut demo = node;
+    let t0 = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = demo.try_wait().unwrap() {
+            break Some(s);
+        }
+        if t0.elapsed().as_secs() > 10 {
+            break None;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    let demo_err = stop_demo(demo);
+    let _ = sim.kill();
+    let _ = sim.wait();
+    assert!(
+        out.status.success(),
+        "client failed: {stdout}{}\nnode: {demo_err}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "the node did not exit cleanly after shutdown ({status:?}): {demo_err}"
+    );
+    let lines: Vec<serde_yaml::Value> = stdout
+        .lines()
+        .map(|l| serde_yaml::from_str(l).expect("JSON line"))
+        .collect();
+    assert_eq!(lines.len(), steps.len() + 1, "{stdout}");
+    let imu = |i: usize| lines[i]["imu"].as_u64().unwrap();
+    let state = |i: usize| lines[i]["state"][1].as_str().unwrap().to_string();
+    let ok = |i: usize| lines[i]["success"].as_bool().unwrap();
+    assert_eq!(state(0), "unconfigured", "{stdout}");
+    let avail: Vec<String> = lines[1]["transitions"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .map(|t| t[1].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(avail, ["configure", "shutdown"], "{stdout}");
+    assert!(
+        !ok(2),
+        "activate from unconfigured must be refused: {stdout}"
+    );
+    assert!(ok(3), "configure: {stdout}");
+    assert_eq!(state(4), "inactive");
+    assert_eq!(imu(5), 0, "published while inactive: {stdout}");
+    assert!(ok(6), "activate: {stdout}");
+    // 3 s active at 819.2 Hz: most of the 2458 samples arrive.
+    assert!(imu(7) > 1500, "active for 3 s: {stdout}");
+    assert!(ok(8), "deactivate: {stdout}");
+    assert_eq!(imu(10), imu(9), "published after deactivate: {stdout}");
+    assert!(ok(11), "cleanup: {stdout}");
+    assert_eq!(state(12), "unconfigured");
+    assert_eq!(
+        lines[13]["transitions"].as_sequence().unwrap().len(),
+        7,
+        "the whole graph: {stdout}"
+    );
+    assert!(ok(14), "shutdown: {stdout}");
+    // Each accepted transition gives two events: into the transition state, then out.
+    let events: Vec<(String, String)> = lines[15]["events"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .map(|e| {
+            (
+                e[2].as_str().unwrap().to_string(),
+                e[3].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    let want = [
+        ("unconfigured", "configuring"),
+        ("configuring", "inactive"),
+        ("inactive", "activating"),
+        ("activating", "active"),
+        ("active", "deactivating"),
+        ("deactivating", "inactive"),
+        ("inactive", "cleaningup"),
+        ("cleaningup", "unconfigured"),
+        ("unconfigured", "shuttingdown"),
+        ("shuttingdown", "finalized"),
+    ];
+    let want: Vec<(String, String)> = want
+        .iter()
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+        .collect();
+    assert_eq!(events, want, "{stdout}");
+    assert!(demo_err.contains("lifecycle: refused"), "{demo_err}");
+    // Recording follows the active state: 3 s of samples, and the bag replays exactly.
+    let n = common::count_messages(&bag, "/imu/data_raw");
+    assert!(
+        (2000..3400).contains(&n),
+        "{n} samples recorded for about 3 s active"
+    );
+    let replay = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args(["replay", "--verify"])
+        .arg(&bag)
+        .output()
+        .unwrap();
+    assert!(
+        replay.status.success(),
+        "{}",
+        String::from_utf8_lossy(&replay.stderr)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -192,6 +192,75 @@ pub struct TriggerResponse {
 impl ros2_client::Message for TriggerRequest {}
 impl ros2_client::Message for TriggerResponse {}
 
+/// lifecycle_msgs/State.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct LifecycleState {
+    pub id: u8,
+    pub label: String,
+}
+
+/// lifecycle_msgs/Transition.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct LifecycleTransition {
+    pub id: u8,
+    pub label: String,
+}
+
+/// lifecycle_msgs/TransitionDescription.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct TransitionDescription {
+    pub transition: LifecycleTransition,
+    pub start_state: LifecycleState,
+    pub goal_state: LifecycleState,
+}
+
+/// lifecycle_msgs/TransitionEvent (`~/transition_event`).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct TransitionEvent {
+    /// Host time, ns.
+    pub timestamp: u64,
+    pub transition: LifecycleTransition,
+    pub start_state: LifecycleState,
+    pub goal_state: LifecycleState,
+}
+
+/// lifecycle_msgs/ChangeState request and response.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct ChangeStateRequest {
+    pub transition: LifecycleTransition,
+}
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct ChangeStateResponse {
+    pub success: bool,
+}
+
+/// The empty request of GetState, GetAvailableStates and GetAvailableTransitions
+/// (rosidl gives an empty structure one uint8 member).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct EmptyRequest {
+    pub structure_needs_at_least_one_member: u8,
+}
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct GetStateResponse {
+    pub current_state: LifecycleState,
+}
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct GetAvailableStatesResponse {
+    pub available_states: Vec<LifecycleState>,
+}
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct GetAvailableTransitionsResponse {
+    pub available_transitions: Vec<TransitionDescription>,
+}
+
+impl ros2_client::Message for TransitionEvent {}
+impl ros2_client::Message for ChangeStateRequest {}
+impl ros2_client::Message for ChangeStateResponse {}
+impl ros2_client::Message for EmptyRequest {}
+impl ros2_client::Message for GetStateResponse {}
+impl ros2_client::Message for GetAvailableStatesResponse {}
+impl ros2_client::Message for GetAvailableTransitionsResponse {}
+
 /// rosgraph_msgs/Clock: the time source under `use_sim_time`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub struct Clock {
@@ -216,6 +285,10 @@ pub trait RosType {
     /// `pkg/msg/Type`.
     fn type_name() -> String {
         format!("{}/msg/{}", Self::NAME.0, Self::NAME.1)
+    }
+    /// The REP-2011 hash of the type (`RIHS01_…`), from [`Self::schema`].
+    fn type_hash() -> Result<String, super::type_hash::TypeHashError> {
+        super::type_hash::rihs01(&Self::type_name(), &Self::schema())
     }
     /// `name == Self::type_name()` without building the string (per-message filters).
     fn is(name: &str) -> bool {
@@ -323,6 +396,28 @@ impl RosType for DiagnosticArray {
                     "diagnostic_msgs/KeyValue",
                     msg_text!("diagnostic_msgs", "KeyValue"),
                 ),
+            ],
+        )
+    }
+}
+
+impl RosType for Clock {
+    const NAME: (&'static str, &'static str) = ("rosgraph_msgs", "Clock");
+    fn schema() -> String {
+        schema(msg_text!("rosgraph_msgs", "Clock"), &[TIME])
+    }
+}
+impl RosType for TransitionEvent {
+    const NAME: (&'static str, &'static str) = ("lifecycle_msgs", "TransitionEvent");
+    fn schema() -> String {
+        schema(
+            msg_text!("lifecycle_msgs", "TransitionEvent"),
+            &[
+                (
+                    "lifecycle_msgs/Transition",
+                    msg_text!("lifecycle_msgs", "Transition"),
+                ),
+                ("lifecycle_msgs/State", msg_text!("lifecycle_msgs", "State")),
             ],
         )
     }

@@ -49,6 +49,8 @@ pub struct RosConfig {
     pub publish_tf: bool,
     /// QoS override parameters (`qos_overrides./<topic>.publisher.<policy>`).
     pub qos_overrides: Vec<super::qos::Override>,
+    /// Serve the lifecycle_msgs interface (`lifecycle`): the node starts unconfigured.
+    pub lifecycle: bool,
 }
 
 /// The node's std_srvs/Trigger services.
@@ -96,6 +98,7 @@ impl RosConfig {
             ServiceMapping::Enhanced
         };
         self.qos_overrides = p.qos_overrides();
+        self.lifecycle = p.bool("lifecycle");
     }
 
     /// Domain and localhost-only from the environment, as rclcpp reads them.
@@ -121,6 +124,7 @@ impl RosConfig {
             service_mapping: ServiceMapping::Enhanced,
             publish_tf: false,
             qos_overrides: Vec::new(),
+            lifecycle: false,
         })
     }
 }
@@ -136,12 +140,13 @@ pub struct RosNode {
     calibrate_gyro: Server<TriggerRequest, TriggerResponse>,
     reset: Server<TriggerRequest, TriggerResponse>,
     params: ParamServers,
+    lifecycle: Option<super::lifecycle_services::LifecycleServers>,
     clock: Option<ros2_client::Subscription<Clock>>,
     _node: Node,
     _context: Context,
 }
 
-fn create<T>(what: &str, r: Result<T, impl std::fmt::Debug>) -> Result<T, RosError> {
+pub(crate) fn create<T>(what: &str, r: Result<T, impl std::fmt::Debug>) -> Result<T, RosError> {
     r.map_err(|e| RosError::Create {
         what: what.into(),
         reason: format!("{e:?}"),
@@ -178,6 +183,35 @@ pub fn open_node(cfg: &RosConfig) -> Result<(Context, Node), RosError> {
     Ok((context, node))
 }
 
+/// A server for the private service `<node_path>/<leaf>` of type `pkg/srv/ty`.
+pub(crate) fn server<Req, Resp>(
+    node: &mut Node,
+    cfg: &RosConfig,
+    node_path: &str,
+    leaf: &str,
+    (pkg, ty): (&str, &str),
+    qos: &QosProfile,
+) -> Result<Server<Req, Resp>, RosError>
+where
+    Req: ros2_client::Message + Clone + 'static,
+    Resp: ros2_client::Message + 'static,
+{
+    let full = format!("{node_path}/{leaf}");
+    let name = Name::new(node_path, leaf).map_err(|e| RosError::Name {
+        name: full.clone(),
+        reason: format!("{e:?}"),
+    })?;
+    create(
+        &full,
+        node.create_server(
+            cfg.service_mapping,
+            &name,
+            &ServiceTypeName::new(pkg, ty),
+            qos.clone(),
+            qos.clone(),
+        ),
+    )
+}
 /// A topic of the node's (relative `base`, remaps applied) with QoS `qos`, the QoS
 /// override parameters for its resolved name applied.
 pub fn sensor_topic(
@@ -246,34 +280,6 @@ impl RosNode {
         let node_path = format!("{}/{}", cfg.namespace.trim_end_matches('/'), cfg.node_name);
         // rmw_qos_profile_services_default: reliable, volatile, keep last 10.
         let service_qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
-        fn server<Req, Resp>(
-            node: &mut Node,
-            cfg: &RosConfig,
-            node_path: &str,
-            leaf: &str,
-            (pkg, ty): (&str, &str),
-            qos: &QosProfile,
-        ) -> Result<Server<Req, Resp>, RosError>
-        where
-            Req: ros2_client::Message + Clone + 'static,
-            Resp: ros2_client::Message + 'static,
-        {
-            let full = format!("{node_path}/{leaf}");
-            let name = Name::new(node_path, leaf).map_err(|e| RosError::Name {
-                name: full.clone(),
-                reason: format!("{e:?}"),
-            })?;
-            create(
-                &full,
-                node.create_server(
-                    cfg.service_mapping,
-                    &name,
-                    &ServiceTypeName::new(pkg, ty),
-                    qos.clone(),
-                    qos.clone(),
-                ),
-            )
-        }
         let trigger = ("std_srvs", "Trigger");
         let q = &service_qos;
         let calibrate_gyro = server(&mut node, cfg, &node_path, "calibrate_gyro", trigger, q)?;
@@ -347,8 +353,16 @@ impl RosNode {
         } else {
             None
         };
+        let lifecycle = if cfg.lifecycle {
+            Some(super::lifecycle_services::LifecycleServers::new(
+                &mut node, cfg, &node_path,
+            )?)
+        } else {
+            None
+        };
         Ok(RosNode {
             tf,
+            lifecycle,
             calibrate_gyro,
             reset,
             params,
@@ -469,6 +483,18 @@ impl RosNode {
         server
             .send_response(call.id, TriggerResponse { success, message })
             .is_ok()
+    }
+
+    /// Serves the lifecycle interface (nothing without `lifecycle`); `work` performs a
+    /// transition's work (`lifecycle_services::LifecycleServers::serve`).
+    pub fn serve_lifecycle(
+        &self,
+        lc: &mut crate::lifecycle::Lifecycle,
+        work: impl FnMut(crate::lifecycle::Work) -> Result<String, String>,
+    ) -> Vec<super::lifecycle_services::Changed> {
+        self.lifecycle
+            .as_ref()
+            .map_or_else(Vec::new, |l| l.serve(lc, work))
     }
 
     /// The newest `/clock` time received since the last call (use_sim_time).

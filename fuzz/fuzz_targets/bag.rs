@@ -1,0 +1,37 @@
+//! The bag reader, `info` and `recover` on arbitrary bytes (seeded with the library's
+//! bags, so the mutations are mostly damaged real bags). Checks: no panic; recover
+//! writes a bag that opens again and holds as many messages as it reported.
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+use std::path::PathBuf;
+use trifuse::bag_read::{recover, BagReader};
+
+fn scratch(name: &str) -> PathBuf {
+    // tmpfs where there is one: a file per run, written and read back each input.
+    let dir = if std::path::Path::new("/dev/shm").is_dir() { "/dev/shm" } else { "/tmp" };
+    PathBuf::from(dir).join(format!("trifuse-fuzz-{}-{name}.mcap", std::process::id()))
+}
+
+fuzz_target!(|data: &[u8]| {
+    let input = scratch("in");
+    let output = scratch("out");
+    if std::fs::write(&input, data).is_err() {
+        return;
+    }
+    if let Ok(r) = BagReader::open(&input) {
+        let _ = r.check_complete();
+        let _ = r.metadata();
+        let _ = r.channels(true);
+        let _ = r.channels(false);
+        let _ = r.messages(false);
+        let _ = r.messages(true);
+    }
+    let _ = trifuse::replay::info(&input);
+    if let Ok((n, _damaged)) = recover(&input, &output) {
+        let again = BagReader::open(&output).expect("a recovered bag opens");
+        again.check_complete().expect("a recovered bag is complete");
+        let msgs = again.messages(false).expect("a recovered bag reads");
+        assert_eq!(msgs.len() as u64, n, "recover's count");
+    }
+    let _ = std::fs::remove_file(&output);
+});
