@@ -38,14 +38,16 @@ for i, w in enumerate(wires):
 (out / "golden-all.bin").write_bytes(bytes([2]) + b"".join(wires))
 PY
 for f in "$tmp"/golden*.bin; do seed decoder "$(basename "$f" .bin)" <"$f"; done
-"$tf" sim --duration 0.05 --out "$tmp/clean.bin" >/dev/null
-"$tf" sim --duration 0.05 --corrupt --out "$tmp/corrupt.bin" >/dev/null
+"$tf" sim --duration 0.05 --out "$tmp/clean.bin" 2>/dev/null
+"$tf" sim --duration 0.05 --corrupt --out "$tmp/corrupt.bin" 2>/dev/null
 { printf '\x1f'; cat "$tmp/clean.bin"; } | seed decoder clean
 { printf '\x03'; cat "$tmp/corrupt.bin"; } | seed decoder corrupt
 # Bags: two short recordings (a file, one with parameters stored), and the head of each
 # library bag (a truncated real bag).
-"$tf" demo --no-publish --duration 0.2 --speed 0 --record "$tmp/a.mcap" >/dev/null
-"$tf" demo --no-publish --duration 0.1 --speed 0 --scenario shaking --record "$tmp/b.mcap" >/dev/null
+# (Too short to score an orientation, so demo exits 1; the bags are complete.)
+"$tf" demo --no-publish --duration 0.2 --speed 0 --record "$tmp/a.mcap" >/dev/null 2>&1 || true
+"$tf" demo --no-publish --duration 0.1 --speed 0 --scenario shaking --record "$tmp/b.mcap" >/dev/null 2>&1 || true
+[ -s "$tmp/a.mcap" ] && [ -s "$tmp/b.mcap" ] || { echo "fuzz.sh: the seed bags were not written" >&2; exit 1; }
 seed bag demo <"$tmp/a.mcap"
 seed bag shaking <"$tmp/b.mcap"
 for b in bags/*/; do
@@ -62,7 +64,7 @@ printf -- '--ros-args\0-r\0__node:=imu\0-r\0__ns:=/robot\0--params-file\0/tmp/p.
 printf -- '--ros-args\0--log-level\0debug\0--log-level\0trifuse:=warn\0-e\0/x\0--disable-rosout-logs\0-r\0trifuse:imu/data:=/a\0--' | seed ros_args logs
 # Trials: the first rows of each BROAD excerpt.
 for t in tests/data/broad/*.csv.gz; do
-  zcat "$t" | head -n 60 | seed trial "$(basename "$t" .csv.gz)"
+  (zcat "$t" 2>/dev/null || true) | head -n 60 | seed trial "$(basename "$t" .csv.gz)"
 done
 
 # --- Build and run ----------------------------------------------------------------------

@@ -30,6 +30,12 @@ pub enum BagReadError {
     },
     #[error("{file}: no topic of type {type_name}")]
     MissingTopic { file: PathBuf, type_name: String },
+    #[error("{file}: corrupt chunk at byte {offset}: {reason}; `trifuse bag recover` saves the other chunks")]
+    DamagedChunk {
+        file: PathBuf,
+        offset: usize,
+        reason: String,
+    },
     #[error("{file}: corrupt: {source}")]
     Corrupt {
         file: PathBuf,
@@ -66,6 +72,10 @@ pub struct ChannelInfo {
 pub struct BagReader {
     file: PathBuf,
     data: Vec<u8>,
+    /// The first chunk, in file order, whose records do not parse (offset, reason). The
+    /// mcap crate would allocate a damaged record length inside a chunk as it is, so
+    /// its readers only see the file before that chunk.
+    damage: Option<(usize, String)>,
 }
 
 /// Finds the .mcap file of a path that is a file or a rosbag2 bag directory.
@@ -100,7 +110,8 @@ impl BagReader {
         if data.len() < mcap::MAGIC.len() || data[..mcap::MAGIC.len()] != *mcap::MAGIC {
             return Err(BagReadError::NotMcap { file });
         }
-        let r = BagReader { file, data };
+        let damage = first_damaged_chunk(&data);
+        let r = BagReader { file, data, damage };
         let profile = r.profile()?;
         if profile != "ros2" {
             return Err(BagReadError::WrongProfile {
@@ -136,8 +147,27 @@ impl BagReader {
         }
     }
 
-    /// Errors unless the file ends properly (footer, summary).
+    /// The bytes the mcap crate's readers may see: all, or those before a damaged chunk.
+    fn readable(&self) -> &[u8] {
+        self.damage
+            .as_ref()
+            .map_or(&self.data[..], |(off, _)| &self.data[..*off])
+    }
+
+    fn damaged(&self) -> Result<(), BagReadError> {
+        match &self.damage {
+            Some((offset, reason)) => Err(BagReadError::DamagedChunk {
+                file: self.file.clone(),
+                offset: *offset,
+                reason: reason.clone(),
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// Errors unless the file ends properly (footer, summary) and every chunk parses.
     pub fn check_complete(&self) -> Result<(), BagReadError> {
+        self.damaged()?;
         let n = self.data.len();
         if n < 16 || self.data[n - mcap::MAGIC.len()..] != *mcap::MAGIC {
             return Err(BagReadError::Truncated {
@@ -161,9 +191,11 @@ impl BagReader {
     /// Metadata records by name.
     pub fn metadata(&self) -> Result<BTreeMap<String, BTreeMap<String, String>>, BagReadError> {
         let mut out = BTreeMap::new();
-        let lr =
-            mcap::read::LinearReader::new_with_options(&self.data, Options::IgnoreEndMagic.into())
-                .map_err(|e| self.corrupt(e))?;
+        let lr = mcap::read::LinearReader::new_with_options(
+            self.readable(),
+            Options::IgnoreEndMagic.into(),
+        )
+        .map_err(|e| self.corrupt(e))?;
         for rec in lr {
             match rec {
                 Ok(mcap::records::Record::Metadata(m)) => {
@@ -181,9 +213,10 @@ impl BagReader {
         let opts = if lenient {
             Options::IgnoreEndMagic.into()
         } else {
+            self.damaged()?;
             enumset::EnumSet::empty()
         };
-        mcap::MessageStream::new_with_options(&self.data, opts).map_err(|e| self.corrupt(e))
+        mcap::MessageStream::new_with_options(self.readable(), opts).map_err(|e| self.corrupt(e))
     }
 
     /// Every message in file order. `lenient`: stop quietly at a truncated tail (recover);
@@ -295,6 +328,96 @@ pub fn recover(input: &Path, output: &Path) -> Result<(u64, u64), RecoverError> 
     Ok((n, found.crc_damaged_chunks))
 }
 
+/// The records in one chunk record (`record`: opcode, length, body), decompressed and
+/// CRC-checked by the mcap crate's sans-I/O reader, with each record bounded by the
+/// chunk's uncompressed size. (The crate's `ChunkReader` has no bound: a damaged record
+/// length inside a chunk was allocated as it was, 7.8e18 bytes, found by fuzzing.)
+/// Reading stops at the first error, which is the last item.
+fn chunk_records(
+    record: &[u8],
+    uncompressed_size: u64,
+) -> Vec<mcap::McapResult<mcap::records::Record<'static>>> {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_start_magic(true)
+            .with_skip_end_magic(true)
+            .with_validate_chunk_crcs(true)
+            .with_record_length_limit(usize::try_from(uncompressed_size).unwrap_or(usize::MAX)),
+    );
+    let mut rest = record;
+    let mut out = Vec::new();
+    while let Some(event) = reader.next_event() {
+        match event {
+            Ok(LinearReadEvent::ReadRequest(need)) => {
+                let n = need.min(rest.len());
+                reader.insert(n).copy_from_slice(&rest[..n]);
+                reader.notify_read(n);
+                rest = &rest[n..];
+            }
+            Ok(LinearReadEvent::Record { data, opcode }) => {
+                let r = mcap::read::parse_record(opcode, data).map(|r| r.into_owned());
+                let stop = r.is_err();
+                out.push(r);
+                if stop {
+                    break;
+                }
+            }
+            Err(e) => {
+                // A CRC mismatch is reported after the chunk's records; keep going past it.
+                let crc = matches!(e, mcap::McapError::BadChunkCrc { .. });
+                out.push(Err(e));
+                if !crc {
+                    break;
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Walks the records of `data` in file order (as the mcap crate's linear readers do) and
+/// returns the first chunk whose records do not parse within its own bounds: its offset
+/// and why. Truncation and CRC mismatches are left to the readers, which report them.
+fn first_damaged_chunk(data: &[u8]) -> Option<(usize, String)> {
+    use mcap::records::{op, Record};
+    let mut i = mcap::MAGIC.len();
+    while i + 9 <= data.len() {
+        let opcode = data[i];
+        let len = u64::from_le_bytes(data[i + 1..i + 9].try_into().unwrap_or([0; 8]));
+        if len > (data.len() - i - 9) as u64 || opcode == op::FOOTER {
+            return None;
+        }
+        let end = i + 9 + len as usize;
+        if opcode == op::CHUNK {
+            match mcap::read::parse_record(opcode, &data[i + 9..end]) {
+                Ok(Record::Chunk { header, .. }) => {
+                    let limit = (data.len() as u64).saturating_mul(64).max(64 << 20);
+                    if header.uncompressed_size > limit {
+                        return Some((
+                            i,
+                            format!("uncompressed size {} bytes", header.uncompressed_size),
+                        ));
+                    }
+                    let bad = chunk_records(&data[i..end], header.uncompressed_size)
+                        .into_iter()
+                        .find_map(|r| match r {
+                            Err(mcap::McapError::BadChunkCrc { .. }) | Ok(_) => None,
+                            Err(e) => Some(e.to_string()),
+                        });
+                    if let Some(reason) = bad {
+                        return Some((i, reason));
+                    }
+                }
+                Ok(_) => {}
+                Err(e) => return Some((i, e.to_string())),
+            }
+        }
+        i = end;
+    }
+    None
+}
+
 /// What a resynchronising walk over an MCAP file found.
 #[derive(Default)]
 struct Scan {
@@ -345,25 +468,32 @@ fn scan_records(buf: &[u8]) -> Scan {
         }
         let body = &buf[i + 9..i + 9 + len as usize];
         let ok = match mcap::read::parse_record(opcode, body) {
-            Ok(Record::Chunk { header, data }) => {
+            Ok(Record::Chunk { header, .. }) => {
                 // A chunk counts when every record decompresses and parses. One whose
                 // CRC alone disagrees is kept (a byte changed inside a message, as the
                 // Python reader keeps it) and counted, so the user knows.
                 let mut recs = Vec::new();
                 let mut crc_bad = false;
-                let whole = mcap::read::ChunkReader::new(header, &data).is_ok_and(|reader| {
-                    reader.into_iter().all(|r| match r {
-                        Ok(r) => {
-                            recs.push(r.into_owned());
-                            true
-                        }
-                        Err(mcap::McapError::BadChunkCrc { .. }) => {
-                            crc_bad = true;
-                            true
-                        }
-                        Err(_) => false,
-                    })
-                });
+                // A damaged size field must not be allocated (found by fuzzing: 7.8e18
+                // bytes, an abort). Real chunks are 128 KiB before compression; one that
+                // claims more than 64 times the file, and over 64 MiB, is damage.
+                let limit = (buf.len() as u64).saturating_mul(64).max(64 << 20);
+                let sane = header.uncompressed_size <= limit;
+                let record = &buf[i..i + 9 + len as usize];
+                let whole = sane
+                    && chunk_records(record, header.uncompressed_size)
+                        .into_iter()
+                        .all(|r| match r {
+                            Ok(r) => {
+                                recs.push(r);
+                                true
+                            }
+                            Err(mcap::McapError::BadChunkCrc { .. }) => {
+                                crc_bad = true;
+                                true
+                            }
+                            Err(_) => false,
+                        });
                 if whole {
                     if crc_bad {
                         out.crc_damaged_chunks += 1;

@@ -374,9 +374,13 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
                 break;
             }
         }
-        // Once a second of host time: the link's own report.
+        // Once a second of host time: the link's own report, and the graph checked for
+        // another node of this name (said once per such participant).
         if active && Instant::now() >= next_link_report {
             next_link_report += Duration::from_secs(1);
+            for line in node.as_ref().map_or_else(Vec::new, |n| n.duplicate_names()) {
+                link_event(&node, &line);
+            }
             let t = now_s();
             let r = link.report(t, &pipeline.stats().decoder, cfg.baud, &cfg.port);
             if r.state != last_link_state && r.state != LinkState::Ok {

@@ -61,8 +61,12 @@ pub fn parse(reader: impl BufRead, file: &str, name: &str) -> Result<Trial, Tria
             if let Some(r) = rest.split("sampling_rate_hz=").nth(1) {
                 rate_hz = r
                     .trim()
-                    .parse()
-                    .map_err(|_| err(format!("bad sampling rate {r:?}")))?;
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite() && *x > 0.0)
+                    .ok_or_else(|| {
+                        err(format!("bad sampling rate {r:?} (a positive number of Hz)"))
+                    })?;
             }
             continue;
         }
@@ -85,15 +89,14 @@ pub fn parse(reader: impl BufRead, file: &str, name: &str) -> Result<Trial, Tria
         let v = |k: usize| -> Result<Vector3<f64>, TrialError> {
             Ok(Vector3::new(num(k)?, num(k + 1)?, num(k + 2)?))
         };
+        // Empty, non-finite or zero-norm truth fields: no truth for this sample (a
+        // normalised zero quaternion would be NaN).
         let truth = if f[10..14].iter().any(|x| x.trim().is_empty()) {
             None
         } else {
-            Some(UnitQuaternion::new_normalize(Quaternion::new(
-                num(10)?,
-                num(11)?,
-                num(12)?,
-                num(13)?,
-            )))
+            let q = Quaternion::new(num(10)?, num(11)?, num(12)?, num(13)?);
+            let n = q.norm();
+            (n.is_finite() && n > 1e-9).then(|| UnitQuaternion::new_normalize(q))
         };
         samples.push(TrialSample {
             t_s: num(0)?,
@@ -113,6 +116,13 @@ pub fn parse(reader: impl BufRead, file: &str, name: &str) -> Result<Trial, Tria
     }
     if rate_hz <= 0.0 && samples.len() > 1 {
         rate_hz = (samples.len() - 1) as f64 / (samples[samples.len() - 1].t_s - samples[0].t_s);
+    }
+    if !(rate_hz.is_finite() && rate_hz > 0.0) {
+        return Err(TrialError::Parse {
+            file: file.into(),
+            line: 0,
+            reason: "no sampling_rate_hz header, and the stamps give no rate (one sample, or stamps that do not increase)".into(),
+        });
     }
     Ok(Trial {
         name: name.into(),

@@ -1013,3 +1013,44 @@ fn lifecycle_transitions_from_a_cyclone_client() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Two nodes with the same fully qualified name: each sees the other announce it on
+/// `ros_discovery_info` and warns (stderr and /rosout), as ROS 2 does; a node of another
+/// name on the same graph does not.
+#[test]
+#[ignore = "needs unshare: scripts/test.sh runs it"]
+fn a_duplicate_node_name_is_warned_about() {
+    if !common::enter_private_netns("a_duplicate_node_name_is_warned_about") {
+        return;
+    }
+    let dir = common::tmp_dir("dup-name");
+    let start = |bag: &str, ros_args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_trifuse"))
+            .args(["demo", "--duration", "6", "--record"])
+            .arg(dir.join(bag))
+            .args(ros_args)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("start trifuse demo")
+    };
+    let a = start("a.mcap", &[]);
+    let b = start("b.mcap", &[]);
+    let c = start("c.mcap", &["--ros-args", "-r", "__node:=other"]);
+    let err = |p: std::process::Child| {
+        let o = p.wait_with_output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let (ea, eb, ec) = (err(a), err(b), err(c));
+    for e in [&ea, &eb] {
+        assert_eq!(
+            e.matches("another node named /trifuse is on the ROS graph")
+                .count(),
+            1,
+            "warned once: {e}"
+        );
+    }
+    assert!(!ec.contains("another node named"), "{ec}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -4,7 +4,7 @@
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 use trifuse::pipeline::{Pipeline, PipelineConfig};
-use trifuse::wire::decoder::Decoder;
+use trifuse::wire::Decoder;
 
 fuzz_target!(|data: &[u8]| {
     let Some((&split, stream)) = data.split_first() else {

@@ -129,6 +129,89 @@ impl RosConfig {
     }
 }
 
+/// Watches `ros_discovery_info` (rmw_dds_common/ParticipantEntitiesInfo, which every
+/// ROS 2 participant publishes with the names of its nodes) for another participant
+/// announcing this node's fully qualified name. ROS 2 node names must be unique; rcl
+/// warns about a duplicate too (on its /rosout logger).
+struct NameWatch {
+    reader: std::cell::RefCell<
+        rustdds::no_key::DataReader<
+            ros2_client::entities_info::ParticipantEntitiesInfo,
+            rustdds::CDRDeserializerAdapter<ros2_client::entities_info::ParticipantEntitiesInfo>,
+        >,
+    >,
+    own: ros2_client::gid::Gid,
+    fqn: String,
+    /// Participants already reported.
+    seen: std::cell::RefCell<Vec<ros2_client::gid::Gid>>,
+    _subscriber: rustdds::Subscriber,
+}
+
+impl NameWatch {
+    fn new(context: &Context, fqn: String) -> Result<Self, RosError> {
+        use ros2_client::builtin_topics::ros_discovery as rd;
+        let dp = context.domain_participant();
+        let topic = create(
+            rd::TOPIC_NAME,
+            dp.create_topic(
+                rd::TOPIC_NAME.to_string(),
+                rd::TYPE_NAME.to_string(),
+                &rd::QOS_PUB,
+                rustdds::TopicKind::NoKey,
+            ),
+        )?;
+        let subscriber = create(
+            "ros_discovery_info subscriber",
+            dp.create_subscriber(&rd::QOS_PUB),
+        )?;
+        // The topic has no key, so every participant's sample lands in one instance:
+        // keep many, or the newest (often our own) hides the others.
+        let qos = rd::QOS_PUB.modify_by(
+            &rustdds::QosPolicyBuilder::new()
+                .history(rustdds::policy::History::KeepLast { depth: 64 })
+                .build(),
+        );
+        let reader = create(
+            "ros_discovery_info reader",
+            subscriber.create_datareader_no_key_cdr(&topic, Some(qos)),
+        )?;
+        Ok(NameWatch {
+            reader: std::cell::RefCell::new(reader),
+            own: ros2_client::gid::Gid::from(rustdds::RTPSEntity::guid(&dp)),
+            fqn,
+            seen: std::cell::RefCell::new(Vec::new()),
+            _subscriber: subscriber,
+        })
+    }
+
+    /// Participants newly seen announcing our name.
+    fn poll(&self) -> Vec<String> {
+        let mut found = Vec::new();
+        let mut reader = self.reader.borrow_mut();
+        while let Ok(Some(sample)) = reader.take_next_sample() {
+            let info = sample.value();
+            let gid = info.gid();
+            if gid == self.own {
+                continue;
+            }
+            let same = info
+                .nodes()
+                .iter()
+                .any(|n| n.fully_qualified_name() == self.fqn);
+            let mut seen = self.seen.borrow_mut();
+            if same && !seen.contains(&gid) {
+                seen.push(gid);
+                found.push(format!("{gid:?}"));
+            } else if !same {
+                // That participant renamed or dropped the node: report it again if it
+                // comes back.
+                seen.retain(|g| *g != gid);
+            }
+        }
+        found
+    }
+}
+
 pub struct RosNode {
     // Field order = drop order: publishers before the node and context.
     imu_raw: Publisher<Imu>,
@@ -142,6 +225,7 @@ pub struct RosNode {
     params: ParamServers,
     lifecycle: Option<super::lifecycle_services::LifecycleServers>,
     clock: Option<ros2_client::Subscription<Clock>>,
+    graph: NameWatch,
     _node: Node,
     _context: Context,
 }
@@ -360,9 +444,11 @@ impl RosNode {
         } else {
             None
         };
+        let graph = NameWatch::new(&context, node.fully_qualified_name())?;
         Ok(RosNode {
             tf,
             lifecycle,
+            graph,
             calibrate_gyro,
             reset,
             params,
@@ -483,6 +569,21 @@ impl RosNode {
         server
             .send_response(call.id, TriggerResponse { success, message })
             .is_ok()
+    }
+
+    /// One line per other participant newly seen announcing this node's fully qualified
+    /// name on `ros_discovery_info`.
+    pub fn duplicate_names(&self) -> Vec<String> {
+        self.graph
+            .poll()
+            .into_iter()
+            .map(|gid| {
+                format!(
+                    "another node named {} is on the ROS graph (DDS participant {gid}): node names must be unique, so tools and services may reach the wrong one; give one another name or namespace (--ros-args -r __node:=<name> or -r __ns:=<namespace>)",
+                    self.graph.fqn
+                )
+            })
+            .collect()
     }
 
     /// Serves the lifecycle interface (nothing without `lifecycle`); `work` performs a
