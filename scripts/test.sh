@@ -31,12 +31,18 @@ if ((${#need[@]})); then
 fi
 
 # --- Python peers ----------------------------------------------------------------------
-if ! .venv/bin/python -c 'import cyclonedds, mcap, mcap_ros2, vqf' 2>/dev/null; then
+if ! .venv/bin/python -c 'import cyclonedds, mcap, mcap_ros2, vqf, colcon_core, colcon_ros_cargo' 2>/dev/null; then
   log "creating .venv with the interop peers"
   python3 -m venv .venv
   .venv/bin/pip install -q --disable-pip-version-check -r tests/peers/requirements.txt
 fi
 export TRIFUSE_PYTHON="$PWD/.venv/bin/python"
+
+# --- Cargo tools -----------------------------------------------------------------------
+# cargo-ament-build: what colcon-ros-cargo calls (tests/colcon.rs); cargo-fuzz: the
+# coverage-guided fuzzers (scripts/fuzz.sh). Both build on stable Rust.
+command -v cargo-ament-build >/dev/null || { log "installing cargo-ament-build"; cargo install --locked -q cargo-ament-build@0.1.11; }
+command -v cargo-fuzz >/dev/null || { log "installing cargo-fuzz"; cargo install --locked -q cargo-fuzz@0.13.2; }
 
 # --- Checks and tests ------------------------------------------------------------------
 log "cargo fmt --check"
@@ -54,12 +60,24 @@ log "cargo test (unit, integration, and interop in private network namespaces)"
 out=$(mktemp)
 bout=$(mktemp)
 trap 'rm -f "$out" "$bout"' EXIT
-cargo test --release --lib --bins --tests --examples -- --include-ignored --skip firmware_in_simavr 2>&1 | tee "$out"
+# The colcon build (a fresh build of its own) runs alone, below.
+cargo test --release --lib --bins --tests --examples -- --include-ignored --skip firmware_in_simavr \
+  --skip colcon_build_installs 2>&1 | tee "$out"
 log "benches as smoke tests (criterion runs each benchmark once; the live latency run lasts 2 s)"
 # Timing figures come from scripts/bench.sh, not from here.
 cargo test --release --bench trifuse --bench latency --bench smoother 2>&1 | tee "$bout"
+log "colcon build in a fresh workspace, and the installed node (tests/colcon.rs)"
+cargo test --release --test colcon -- --ignored 2>&1 | tee -a "$out"
+log "coverage-guided fuzzing, 30 s per target (scripts/fuzz.sh; 10-minute figures in docs/reliability.md)"
+fout=$(mktemp)
+trap 'rm -f "$out" "$bout" "$fout"' EXIT
+scripts/fuzz.sh 30 2>&1 | tee "$fout"
 # Tests re-executed inside a network namespace print their own result line too; count
 # each test binary once (the outer line); each benchmark that ran counts as one test.
 benches=$(grep -c -E '^Success|^LATENCY |^SMOOTH ' "$bout" || true)
+# Each fuzz target that ran its time without a crash counts as one test (fuzz.sh fails
+# the run on any crash, so a red target never reaches this line).
+fuzzed=$(grep -c -E '^\| [a-z_]+ \| [0-9]+ \| [0-9]+ .* \| 0 \|$' "$fout" || true)
+benches=$((benches + fuzzed))
 awk -v b="$benches" '/^     Running /{run=1} /^test result:/{ if (run) { p+=$4; f+=$6; run=0 } }
      END { printf "trifuse tests: %d passed, %d failed\n", p + b, f; exit (f > 0) }' "$out"

@@ -30,7 +30,7 @@ pub enum BagReadError {
     },
     #[error("{file}: no topic of type {type_name}")]
     MissingTopic { file: PathBuf, type_name: String },
-    #[error("{file}: corrupt chunk at byte {offset}: {reason}; `trifuse bag recover` saves the other chunks")]
+    #[error("{file}: damaged at byte {offset} ({reason}); `trifuse bag recover` saves the intact chunks")]
     DamagedChunk {
         file: PathBuf,
         offset: usize,
@@ -167,7 +167,6 @@ impl BagReader {
 
     /// Errors unless the file ends properly (footer, summary) and every chunk parses.
     pub fn check_complete(&self) -> Result<(), BagReadError> {
-        self.damaged()?;
         let n = self.data.len();
         if n < 16 || self.data[n - mcap::MAGIC.len()..] != *mcap::MAGIC {
             return Err(BagReadError::Truncated {
@@ -175,6 +174,7 @@ impl BagReader {
                 detail: "no end magic".into(),
             });
         }
+        self.damaged()?;
         match mcap::Summary::read(&self.data) {
             Ok(Some(_)) => Ok(()),
             Ok(None) => Err(BagReadError::Truncated {
@@ -377,16 +377,28 @@ fn chunk_records(
 }
 
 /// Walks the records of `data` in file order (as the mcap crate's linear readers do) and
-/// returns the first chunk whose records do not parse within its own bounds: its offset
-/// and why. Truncation and CRC mismatches are left to the readers, which report them.
+/// returns the first record that the crate must not read: a chunk whose records do not
+/// parse within its own bounds, or a record longer than the rest of the file; its
+/// offset and why. CRC mismatches are left to the readers, which report them.
 fn first_damaged_chunk(data: &[u8]) -> Option<(usize, String)> {
     use mcap::records::{op, Record};
     let mut i = mcap::MAGIC.len();
     while i + 9 <= data.len() {
         let opcode = data[i];
         let len = u64::from_le_bytes(data[i + 1..i + 9].try_into().unwrap_or([0; 8]));
-        if len > (data.len() - i - 9) as u64 || opcode == op::FOOTER {
+        if opcode == op::FOOTER {
             return None;
+        }
+        if len > (data.len() - i - 9) as u64 {
+            // A cut-off last record, or a damaged length: the crate's readers must stop
+            // before it (a length near 2^64 overflowed in its reader; found by fuzzing).
+            return Some((
+                i,
+                format!(
+                    "a record of {len} bytes where {} remain",
+                    data.len() - i - 9
+                ),
+            ));
         }
         let end = i + 9 + len as usize;
         if opcode == op::CHUNK {
