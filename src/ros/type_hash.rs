@@ -331,6 +331,22 @@ mod tests {
         }
     }
 
+    /// /rosout's type, which ros2-client publishes for the node (its .msg is in
+    /// msg_mapping for the hash alone).
+    #[test]
+    fn rosout_log_equals_rosbags() {
+        let schema = format!(
+            "{}{}\nMSG: builtin_interfaces/Time\n{}",
+            include_str!("../../msg_mapping/msg/rcl_interfaces/Log.msg"),
+            "=".repeat(80),
+            include_str!("../../msg_mapping/msg/builtin_interfaces/Time.msg")
+        );
+        assert_eq!(
+            rihs01("rcl_interfaces/msg/Log", &schema).unwrap(),
+            "RIHS01_e28ce254ca8abc06abf92773b74602cdbf116ed34fbaf294fb9f81da9f318eac"
+        );
+    }
+
     #[test]
     fn every_recorded_type_hashes() {
         for h in [
