@@ -2,25 +2,9 @@
 //! calibration and the filter, built from the pipeline's outputs and counters. Driven by
 //! samples, so a live session and its replay produce the same reports.
 
-use crate::pipeline::{Output, Phase, PipelineStats};
+use crate::output::{Output, Phase, PipelineStats};
 
-/// Severity, as diagnostic_msgs/DiagnosticStatus.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Level {
-    Ok = 0,
-    Warn = 1,
-    Error = 2,
-}
-
-/// One report.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Report {
-    /// Stamp of the sample that closed the period, s.
-    pub stamp_s: f64,
-    pub level: Level,
-    pub message: String,
-    pub values: Vec<(String, String)>,
-}
+pub use crate::output::{Level, Report};
 
 /// Period of the reports, s of sample time.
 pub const PERIOD_S: f64 = 1.0;

@@ -17,6 +17,7 @@ pub mod lifecycle;
 pub mod link;
 pub mod logging;
 pub mod metrics;
+pub mod output;
 pub mod params;
 pub mod pipeline;
 pub mod recorder;

@@ -102,8 +102,8 @@ fn arr(
 
 /// Every parameter of the node. `config/trifuse.yaml` lists the same set with defaults.
 pub fn specs() -> Vec<Spec> {
-    let g = crate::sim::default_gyr_temp_coeff();
-    let a = crate::sim::default_acc_temp_coeff();
+    let g = crate::board::adis16350::default_gyr_temp_coeff();
+    let a = crate::board::adis16350::default_acc_temp_coeff();
     let chain = MagChain::default();
     vec![
         Spec { name: "frame_id", kind: Kind::Str { allowed: &[] }, default: Value::Str("imu_link".into()),
@@ -171,7 +171,7 @@ pub fn specs() -> Vec<Spec> {
             "complementary filter: largest deviation of |specific force| from g still used for tilt, m/s^2"),
         d("magnetic_declination_rad", -std::f64::consts::PI, std::f64::consts::PI, 0.0,
             "magnetic declination, east positive, rad (0: heading relative to magnetic north)"),
-        d("mag_latency_s", 0.0, 0.5, crate::sim::MAG_LATENCY_FRAMES as f64 / crate::wire::NOMINAL_FRAME_RATE_HZ,
+        d("mag_latency_s", 0.0, 0.5, crate::board::hmc1043::MAG_LATENCY_FRAMES as f64 / crate::wire::NOMINAL_FRAME_RATE_HZ,
             "age of a magnetometer sample when its frame arrives, s (the firmware's mid-cycle: 16 frames)"),
         d("mag_norm_tolerance", 0.0, 10.0, 0.1,
             "magnetic disturbance gate: largest relative change of the field norm (0 = off)"),

@@ -3,10 +3,10 @@
 
 use crate::board::{BoardModel, ImuSample, MagSample};
 use crate::calib::{GyroOffsetEstimator, MagCalibration, OffsetResult, TempCoefficients};
-use crate::clock::{ClockMapper, SampleTime, TimestampSource};
+use crate::clock::{ClockMapper, TimestampSource};
 use crate::fusion::{Complementary, ComplementaryParams};
-use crate::wire::{Decoder, DecoderStats, Frame, Order, StatusFlags, NOMINAL_FRAME_RATE_HZ};
-use nalgebra::{UnitQuaternion, Vector3};
+use crate::wire::{Decoder, Frame, Order, StatusFlags, NOMINAL_FRAME_RATE_HZ};
+use nalgebra::Vector3;
 
 /// How the gyro offset is obtained.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,8 +46,8 @@ impl Default for PipelineConfig {
         PipelineConfig {
             board: BoardModel::default(),
             temp: TempCoefficients {
-                gyr_rad_s_per_c: crate::sim::default_gyr_temp_coeff(),
-                acc_m_s2_per_c: crate::sim::default_acc_temp_coeff(),
+                gyr_rad_s_per_c: crate::board::adis16350::default_gyr_temp_coeff(),
+                acc_m_s2_per_c: crate::board::adis16350::default_acc_temp_coeff(),
             },
             mag_cal: MagCalibration::default(),
             gyro_offset: GyroOffsetMode::Standstill {
@@ -59,9 +59,36 @@ impl Default for PipelineConfig {
             filter: FilterKind::Kalman,
             timestamp_source: TimestampSource::Device,
             line_byte_time_s: 10.0 / f64::from(crate::wire::BAUD_RATE),
-            mag_latency_s: crate::sim::MAG_LATENCY_FRAMES as f64
+            mag_latency_s: crate::board::hmc1043::MAG_LATENCY_FRAMES as f64
                 / crate::wire::NOMINAL_FRAME_RATE_HZ,
         }
+    }
+}
+
+impl PipelineConfig {
+    /// Overrides the parts a calibration file sets (`trifuse calibrate`), each checked.
+    pub fn apply_calibration(
+        &mut self,
+        cal: &crate::calib::Calibration,
+        file: &std::path::Path,
+    ) -> Result<(), crate::calib::CalibrationError> {
+        let v = cal.checked(file)?;
+        if let Some(o) = v.gyro_offset_rad_s {
+            self.gyro_offset = GyroOffsetMode::Stored(o);
+        }
+        if let Some(c) = v.gyro_temp_coeff_rad_s_per_c {
+            self.temp.gyr_rad_s_per_c = c;
+        }
+        if let Some(c) = v.accel_temp_coeff_m_s2_per_c {
+            self.temp.acc_m_s2_per_c = c;
+        }
+        if let Some(h) = v.mag_hard_iron_t {
+            self.mag_cal.hard_iron_t = h;
+        }
+        if let Some(m) = v.mag_soft_iron {
+            self.mag_cal.soft_iron = m;
+        }
+        Ok(())
     }
 }
 
@@ -86,48 +113,7 @@ pub fn build_filter(cfg: &PipelineConfig) -> crate::fusion::Fusion {
     }
 }
 
-/// Where the pipeline is in its start-up.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Phase {
-    /// Averaging the gyro offset; no orientation yet.
-    Calibrating,
-    /// Publishing orientation.
-    Running,
-}
-
-/// One processed sample.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Output {
-    /// Unwrapped frame counter.
-    pub seq: u64,
-    pub time: SampleTime,
-    /// The raw frame.
-    pub frame: Frame,
-    /// Compensated inertial sample (gyro offset and temperature drift removed).
-    pub imu: ImuSample,
-    /// A new, calibrated magnetometer sample, if this frame completed one.
-    pub mag: Option<MagSample>,
-    /// Body-to-ENU orientation, once running.
-    pub orientation: Option<UnitQuaternion<f64>>,
-    /// Its error covariance about the ENU axes, rad^2, from the filter (Kalman); `None`:
-    /// `orientation_stddev` is published.
-    pub orientation_cov: Option<nalgebra::Matrix3<f64>>,
-    /// The filter's own gyro estimates (Kalman): residual bias rad/s, scale errors.
-    pub filter_gyro: Option<(Vector3<f64>, Vector3<f64>)>,
-    pub phase: Phase,
-    /// Gyro offset in use, rad/s, once known.
-    pub gyro_offset_rad_s: Option<Vector3<f64>>,
-    /// The filter is rejecting the magnetometer as disturbed.
-    pub mag_disturbed: bool,
-    /// The filter driver takes the magnetometer as dead and withholds it
-    /// (`fusion::driver`: stuck while turning, or implausible for 5 s).
-    pub mag_dead: bool,
-    /// A diagnostics report, once per second of sample time.
-    pub report: Option<crate::diagnostics::Report>,
-    /// Mean ADIS16350 temperature over the last [`TEMPERATURE_PERIOD_S`], degC, once per
-    /// period (the `imu/temperature` topic).
-    pub temperature_c: Option<f64>,
-}
+pub use crate::output::{Output, Phase, PipelineStats};
 
 /// How long a requested gyro offset measurement may wait for standstill beyond its
 /// window, s of sample time.
@@ -136,32 +122,6 @@ pub const RECAL_TIMEOUT_S: f64 = 10.0;
 /// Averaging period of the published temperature, s of sample time (10 Hz): the
 /// temperature changes slowly and one reading is 0.145 degC coarse.
 pub const TEMPERATURE_PERIOD_S: f64 = 0.1;
-
-/// Counters beyond the decoder's.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct PipelineStats {
-    pub decoder: DecoderStats,
-    /// Frames dropped as duplicates or late.
-    pub stale_frames: u64,
-    /// Board restarts seen (counter restarted).
-    pub restarts: u64,
-    /// Magnetometer samples used.
-    pub mag_samples: u64,
-    /// Standstill windows refused because the board moved.
-    pub offset_windows_moved: u64,
-    /// Filter restarts after a gap in the data longer than [`MAX_GAP_S`].
-    pub gap_restarts: u64,
-    /// Samples dropped because a value was not finite after scaling.
-    pub implausible_samples: u64,
-    /// Magnetometer samples dropped: zero, huge or not finite.
-    pub implausible_mag: u64,
-    /// Filter restarts because its state was not finite.
-    pub filter_faults: u64,
-    /// Device clock steps that disagreed with the frame counter.
-    pub clock_jumps: u64,
-    /// Host clock steps of more than 1 s.
-    pub host_clock_jumps: u64,
-}
 
 /// Plausible magnetometer norms, T (Earth: 22..67 uT).
 pub const MAG_MIN_T: f64 = 1e-6;
@@ -493,6 +453,30 @@ impl Pipeline {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_calibration_file_overrides_what_it_sets() {
+        let mut c = crate::calib::Calibration::new();
+        c.gyro_offset_rad_s = Some(vec![0.001, -0.002, 0.003]);
+        c.mag_soft_iron = Some(vec![1.0, 0.0, 0.0, 0.0, 1.1, 0.0, 0.0, 0.0, 0.9]);
+        let mut cfg = PipelineConfig::default();
+        let before = cfg;
+        cfg.apply_calibration(&c, std::path::Path::new("c.yaml"))
+            .unwrap();
+        assert_eq!(
+            cfg.gyro_offset,
+            GyroOffsetMode::Stored(Vector3::new(0.001, -0.002, 0.003))
+        );
+        assert!((cfg.mag_cal.soft_iron[(1, 1)] - 1.1).abs() < 1e-15);
+        assert_eq!(cfg.mag_cal.hard_iron_t, before.mag_cal.hard_iron_t);
+        assert_eq!(cfg.temp, before.temp);
+        c.mag_soft_iron = Some(vec![0.0; 9]);
+        let e = cfg
+            .apply_calibration(&c, std::path::Path::new("c.yaml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("mag_soft_iron") && e.contains("c.yaml"), "{e}");
+    }
+
     use super::*;
     use crate::metrics::{errors, Rmse};
     use crate::sim::{scenario, SensorModel, VirtualBoard};

@@ -234,7 +234,7 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
     if params_source == ParamsSource::Given && !params.str("calibration_file").is_empty() {
         let file = PathBuf::from(params.str("calibration_file"));
         let cal = crate::calib::Calibration::load(&file).map_err(ReplayError::Calibration)?;
-        cal.apply(&mut pcfg, &file)
+        pcfg.apply_calibration(&cal, &file)
             .map_err(ReplayError::Calibration)?;
     }
     if params_source == ParamsSource::Bag {
@@ -244,7 +244,7 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
         {
             let cal = crate::calib::Calibration::parse(yaml, reader.path())
                 .map_err(ReplayError::Calibration)?;
-            cal.apply(&mut pcfg, reader.path())
+            pcfg.apply_calibration(&cal, reader.path())
                 .map_err(ReplayError::Calibration)?;
         }
     }

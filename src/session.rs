@@ -181,7 +181,7 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
         ..cfg.params.pipeline_config()
     };
     if let Some((file, cal)) = &cfg.calibration {
-        cal.apply(&mut pcfg, file)
+        pcfg.apply_calibration(cal, file)
             .map_err(SessionError::Calibration)?;
     }
     let mut pipeline = Pipeline::new(pcfg);

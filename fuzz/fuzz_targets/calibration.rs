@@ -14,6 +14,6 @@ fuzz_target!(|data: &[u8]| {
             .expect("its own YAML parses");
         assert_eq!(c.to_yaml(), again.to_yaml());
         let mut cfg = trifuse::pipeline::PipelineConfig::default();
-        let _ = c.apply(&mut cfg, Path::new("fuzz.yaml"));
+        let _ = cfg.apply_calibration(&c, Path::new("fuzz.yaml"));
     }
 });

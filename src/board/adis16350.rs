@@ -117,6 +117,18 @@ pub fn temp_word(c: f64) -> u16 {
     word((c - TEMP_ZERO_C) / TEMP_C_PER_LSB, 12)
 }
 
+/// The board's gyro temperature coefficients, rad/s per degC (about 0.1 deg/s/degC [U]):
+/// the default of `gyr_temp_coeff_rad_s_per_c`, and the virtual board's drift.
+pub fn default_gyr_temp_coeff() -> nalgebra::Vector3<f64> {
+    nalgebra::Vector3::new(0.10, -0.08, 0.06) * 1f64.to_radians()
+}
+
+/// The board's accelerometer temperature coefficients, m/s^2 per degC (0.3..0.5
+/// mg/degC [U]): the default of `acc_temp_coeff_m_s2_per_c`, and the virtual board's.
+pub fn default_acc_temp_coeff() -> nalgebra::Vector3<f64> {
+    nalgebra::Vector3::new(0.5, -0.4, 0.3) * 9.80665e-3
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

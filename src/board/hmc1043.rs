@@ -6,6 +6,14 @@
 //! `H = (Vset - Vrst)/2`. ADC mapping (AD7706, bipolar, offset binary):
 //! `V_adc = (code - 32768)/32768 * VREF/G_pga`; bridge voltage `V_adc / G_ia`.
 
+/// Frames per magnetometer sample: six AD7706 conversions with settling take about 40 ms
+/// (board.md section 3), so the board completes one every 33 frames (24.8 Hz).
+pub const FRAMES_PER_MAG: u64 = 33;
+
+/// Age of a magnetometer sample when its frame is sent: the six conversions are spread
+/// over the cycle, so the field is effectively that of mid-cycle (16 frames, 19.5 ms).
+pub const MAG_LATENCY_FRAMES: u64 = FRAMES_PER_MAG / 2;
+
 use serde::{Deserialize, Serialize};
 
 /// Analogue chain from bridge to ADC code. Defaults follow ../shared/docs/board.md

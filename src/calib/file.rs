@@ -12,7 +12,6 @@
 //! Every key but the version is optional; an unknown key, a wrong length or a value
 //! that is not finite is refused, naming the file and the key.
 
-use crate::pipeline::{GyroOffsetMode, PipelineConfig};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -104,7 +103,7 @@ impl Calibration {
             });
         }
         // Validate now, so a bad file fails at start-up and not when applied.
-        c.apply(&mut PipelineConfig::default(), file)?;
+        c.checked(file)?;
         Ok(c)
     }
 
@@ -128,40 +127,47 @@ impl Calibration {
         })
     }
 
-    /// Overrides the matching parts of `cfg`.
-    pub fn apply(&self, cfg: &mut PipelineConfig, file: &Path) -> Result<(), CalibrationError> {
-        if let Some(o) = vec3(file, "gyro_offset_rad_s", &self.gyro_offset_rad_s, 1.0)? {
-            cfg.gyro_offset = GyroOffsetMode::Stored(o);
-        }
-        if let Some(c) = vec3(
-            file,
-            "gyro_temp_coeff_rad_s_per_c",
-            &self.gyro_temp_coeff_rad_s_per_c,
-            0.1,
-        )? {
-            cfg.temp.gyr_rad_s_per_c = c;
-        }
-        if let Some(c) = vec3(
-            file,
-            "accel_temp_coeff_m_s2_per_c",
-            &self.accel_temp_coeff_m_s2_per_c,
-            1.0,
-        )? {
-            cfg.temp.acc_m_s2_per_c = c;
-        }
-        if let Some(h) = vec3(file, "mag_hard_iron_t", &self.mag_hard_iron_t, 1e-3)? {
-            cfg.mag_cal.hard_iron_t = h;
-        }
-        if let Some(m) = &self.mag_soft_iron {
-            let err = |reason: String| CalibrationError::Key {
-                file: file.into(),
-                key: "mag_soft_iron",
-                reason,
-            };
-            cfg.mag_cal.soft_iron = super::mag_iron::check_soft_iron(m).map_err(err)?;
-        }
-        Ok(())
+    /// The values the file sets, each checked (finite, in range; the soft iron not
+    /// singular). The pipeline applies them (`PipelineConfig::apply_calibration`).
+    pub fn checked(&self, file: &Path) -> Result<CalibrationValues, CalibrationError> {
+        let soft_iron = match &self.mag_soft_iron {
+            None => None,
+            Some(m) => Some(super::mag_iron::check_soft_iron(m).map_err(|reason| {
+                CalibrationError::Key {
+                    file: file.into(),
+                    key: "mag_soft_iron",
+                    reason,
+                }
+            })?),
+        };
+        Ok(CalibrationValues {
+            gyro_offset_rad_s: vec3(file, "gyro_offset_rad_s", &self.gyro_offset_rad_s, 1.0)?,
+            gyro_temp_coeff_rad_s_per_c: vec3(
+                file,
+                "gyro_temp_coeff_rad_s_per_c",
+                &self.gyro_temp_coeff_rad_s_per_c,
+                0.1,
+            )?,
+            accel_temp_coeff_m_s2_per_c: vec3(
+                file,
+                "accel_temp_coeff_m_s2_per_c",
+                &self.accel_temp_coeff_m_s2_per_c,
+                1.0,
+            )?,
+            mag_hard_iron_t: vec3(file, "mag_hard_iron_t", &self.mag_hard_iron_t, 1e-3)?,
+            mag_soft_iron: soft_iron,
+        })
     }
+}
+
+/// A calibration file's values, checked; `None` where the file says nothing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CalibrationValues {
+    pub gyro_offset_rad_s: Option<Vector3<f64>>,
+    pub gyro_temp_coeff_rad_s_per_c: Option<Vector3<f64>>,
+    pub accel_temp_coeff_m_s2_per_c: Option<Vector3<f64>>,
+    pub mag_hard_iron_t: Option<Vector3<f64>>,
+    pub mag_soft_iron: Option<nalgebra::Matrix3<f64>>,
 }
 
 #[cfg(test)]
@@ -175,13 +181,13 @@ mod tests {
         c.mag_soft_iron = Some(vec![1.0, 0.0, 0.0, 0.0, 1.1, 0.0, 0.0, 0.0, 0.9]);
         let back = Calibration::parse(&c.to_yaml(), Path::new("c.yaml")).unwrap();
         assert_eq!(back, c);
-        let mut cfg = PipelineConfig::default();
-        back.apply(&mut cfg, Path::new("c.yaml")).unwrap();
+        let v = back.checked(Path::new("c.yaml")).unwrap();
         assert_eq!(
-            cfg.gyro_offset,
-            GyroOffsetMode::Stored(Vector3::new(0.001, -0.002, 0.003))
+            v.gyro_offset_rad_s,
+            Some(Vector3::new(0.001, -0.002, 0.003))
         );
-        assert!((cfg.mag_cal.soft_iron[(1, 1)] - 1.1).abs() < 1e-15);
+        assert!((v.mag_soft_iron.unwrap()[(1, 1)] - 1.1).abs() < 1e-15);
+        assert_eq!(v.mag_hard_iron_t, None);
     }
 
     #[test]

@@ -14,13 +14,8 @@ use crate::board::{adis16350, BoardModel};
 use crate::wire::{Frame, MagPhases, StatusFlags, NOMINAL_FRAME_RATE_HZ, SAMPLE_CLOCK_HZ};
 use nalgebra::{UnitQuaternion, Vector3};
 
-/// Frames per magnetometer sample: six AD7706 conversions with settling take about 40 ms
-/// (board.md section 3), so the board completes one every 33 frames (24.8 Hz).
-pub const FRAMES_PER_MAG: u64 = 33;
-
-/// Age of a magnetometer sample when its frame is sent: the six conversions are spread
-/// over the cycle, so the field is effectively that of mid-cycle (16 frames, 19.5 ms).
-pub const MAG_LATENCY_FRAMES: u64 = FRAMES_PER_MAG / 2;
+// The board's magnetometer cadence and latency (facts of the board, `board::hmc1043`).
+pub use crate::board::hmc1043::{FRAMES_PER_MAG, MAG_LATENCY_FRAMES};
 
 /// Gravity vector in ENU, m/s^2.
 const GRAVITY_WORLD: Vector3<f64> = Vector3::new(0.0, 0.0, -adis16350::STANDARD_GRAVITY_M_S2);

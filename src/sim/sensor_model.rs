@@ -65,12 +65,6 @@ impl Default for SensorModel {
     }
 }
 
-/// Default gyro temperature coefficients, rad/s per degC (about 0.1 deg/s/degC [U]).
-pub fn default_gyr_temp_coeff() -> Vector3<f64> {
-    Vector3::new(0.10, -0.08, 0.06) * 1f64.to_radians()
-}
-
-/// Default accelerometer temperature coefficients, m/s^2 per degC (0.3..0.5 mg/degC [U]).
-pub fn default_acc_temp_coeff() -> Vector3<f64> {
-    Vector3::new(0.5, -0.4, 0.3) * 9.80665e-3
-}
+// The board's characterised temperature coefficients (`board::adis16350`); the virtual
+// board drifts by them, and the pipeline's defaults remove them.
+pub use crate::board::adis16350::{default_acc_temp_coeff, default_gyr_temp_coeff};
