@@ -86,25 +86,15 @@ fn colcon_build_installs_the_package_and_the_installed_node_runs() {
 
     // The installed node, from a parameter file alone, on the installed virtual board.
     let sim_bin = install.join("lib/trifuse/trifuse");
-    let mut sim = Command::new(&sim_bin)
-        .args(["sim", "--pty", "--duration", "4", "--scenario", "seed_tilt"])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut pty = String::new();
-    std::io::BufRead::read_line(
-        &mut std::io::BufReader::new(sim.stdout.take().unwrap()),
-        &mut pty,
-    )
-    .unwrap();
+    let (mut sim, pty) =
+        common::start_sim_pty(&sim_bin, &["--duration", "4", "--scenario", "seed_tilt"]);
     let bag = ws.join("installed.mcap");
     let params = ws.join("node.yaml");
     std::fs::write(
         &params,
         format!(
             "/**:\n  ros__parameters:\n    port: {}\n    record: {}\n    no_publish: true\n    frame_id: imu_installed\n",
-            pty.trim(),
+            pty,
             bag.display()
         ),
     )

@@ -851,28 +851,13 @@ fn lifecycle_transitions_from_a_cyclone_client() {
         ],
     );
     // The virtual board on a pseudo-terminal, and the node on it as on a real port.
-    let mut sim = Command::new(env!("CARGO_BIN_EXE_trifuse"))
-        .args([
-            "sim",
-            "--pty",
-            "--duration",
-            "60",
-            "--scenario",
-            "standstill",
-        ])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .expect("start trifuse sim");
-    let mut pty = String::new();
-    std::io::BufRead::read_line(
-        &mut std::io::BufReader::new(sim.stdout.take().unwrap()),
-        &mut pty,
-    )
-    .unwrap();
+    let (mut sim, pty) = common::start_sim_pty(
+        env!("CARGO_BIN_EXE_trifuse").as_ref(),
+        &["--duration", "60", "--scenario", "standstill"],
+    );
     let bag = dir.join("managed.mcap");
     let node = Command::new(env!("CARGO_BIN_EXE_trifuse"))
-        .args(["run", "--port", pty.trim(), "--params-file"])
+        .args(["run", "--port", &pty, "--params-file"])
         .arg(&params)
         .arg("--record")
         .arg(&bag)

@@ -127,3 +127,22 @@ pub fn count_messages(bag: &std::path::Path, topic: &str) -> u64 {
         .filter(|m| m.topic == topic)
         .count() as u64
 }
+
+/// `<exe> sim --pty <args>` in the background (the virtual board on a pseudo-terminal),
+/// and the terminal's path, which it prints first.
+pub fn start_sim_pty(exe: &std::path::Path, args: &[&str]) -> (std::process::Child, String) {
+    let mut sim = Command::new(exe)
+        .args(["sim", "--pty"])
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("start trifuse sim --pty");
+    let mut path = String::new();
+    std::io::BufRead::read_line(
+        &mut std::io::BufReader::new(sim.stdout.take().expect("sim stdout")),
+        &mut path,
+    )
+    .expect("the pty path");
+    (sim, path.trim().to_string())
+}
