@@ -129,7 +129,7 @@ pub fn gyro_offset(
         .sum::<Vector3<f64>>()
         / n;
     let rms = var.map(f64::sqrt);
-    let limit = params.double("gyro_offset_max_rms_dps").to_radians();
+    let limit = params.settings().gyro_offset_max_rms_rad_s;
     if rms.max() > limit {
         return Err(unusable(format!(
             "the board moved (gyro rms {:.3} deg/s above gyro_offset_max_rms_dps {:.3}); record it still",

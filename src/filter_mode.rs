@@ -62,7 +62,7 @@ pub fn run(params: &Params, ros: &RosConfig) -> Result<FilterSummary, FilterMode
     )?;
     let mut stage = FilterStage::new(
         crate::pipeline::build_filter(&params.pipeline_config()),
-        params.double("orientation_stddev"),
+        params.settings().output.orientation_stddev,
     );
     let mut s = FilterSummary::default();
     while !signals::stop_requested() {

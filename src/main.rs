@@ -263,11 +263,9 @@ fn ros_config() -> Result<RosConfig> {
 
 /// The calibration file the parameters name, loaded and checked.
 fn load_calibration(p: &Params) -> Result<Option<(PathBuf, trifuse::calib::Calibration)>> {
-    let f = p.str("calibration_file");
-    if f.is_empty() {
+    let Some(path) = p.settings().calibration_file else {
         return Ok(None);
-    }
-    let path = PathBuf::from(f);
+    };
     let cal = trifuse::calib::Calibration::load(&path)
         .context("loading the calibration (parameter calibration_file)")?;
     Ok(Some((path, cal)))
@@ -293,13 +291,11 @@ fn cmd_run(
 ) -> Result<()> {
     let params = load_params(params_file.as_ref())?;
     // The CLI flags win over the parameters (`port`, `baud`, `record`, `no_publish`).
-    let port = port.unwrap_or_else(|| params.str("port").to_string());
-    let baud = baud.unwrap_or_else(|| params.int("baud") as u32);
-    let record = record.or_else(|| {
-        let r = params.str("record");
-        (!r.is_empty()).then(|| PathBuf::from(r))
-    });
-    let no_publish = no_publish || params.bool("no_publish");
+    let settings = params.settings();
+    let port = port.unwrap_or(settings.link.port);
+    let baud = baud.unwrap_or(settings.link.baud);
+    let record = record.or(settings.record.path);
+    let no_publish = no_publish || settings.record.no_publish;
     if let Some(r) = &record {
         trifuse::bag::prepare_new(r, overwrite).context("--record")?;
     }
@@ -341,7 +337,7 @@ fn cmd_filter(params_file: Option<PathBuf>) -> Result<()> {
         ros.topic_name("imu/data_raw"),
         ros.topic_name("imu/mag"),
         ros.topic_name("imu/data"),
-        params.str("filter"),
+        params.settings().pipeline.filter.name(),
         ros.domain_id
     );
     let s = trifuse::filter_mode::run(&params, &ros).context("filter node")?;
@@ -909,7 +905,7 @@ fn cmd_eval(
     let filter = if offline {
         "offline_kalman".to_string()
     } else {
-        params.str("filter").to_string()
+        params.settings().pipeline.filter.name().to_string()
     };
     let cfg = params.pipeline_config();
     for d in plots.iter().chain(export.iter()) {

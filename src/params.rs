@@ -521,38 +521,102 @@ impl Params {
         serde_yaml::to_string(&Y::Mapping(top)).unwrap_or_default()
     }
 
+    /// The value of a declared parameter. Every declared parameter always has one (the
+    /// defaults fill what a file leaves out), so a miss, or a value of another kind, is
+    /// a name or type in this loader that does not match `specs()`: a bug here, never
+    /// user input, and `settings_read_declared_names_of_their_kind` finds it.
+    fn declared(&self, name: &str, kind: &str) -> &Value {
+        match self.values.get(name) {
+            Some(v) => v,
+            None => panic!("params: {name:?} is read as {kind} but not declared in specs()"),
+        }
+    }
+    fn mismatch(name: &str, kind: &str) -> ! {
+        panic!("params: {name:?} is read as {kind} but declared as another kind in specs()")
+    }
     fn f(&self, name: &str) -> f64 {
-        self.values.get(name).map_or(f64::NAN, as_f64)
+        match self.declared(name, "a double") {
+            v @ (Value::Double(_) | Value::Int(_)) => as_f64(v),
+            _ => Self::mismatch(name, "a double"),
+        }
     }
     fn v3(&self, name: &str) -> Vector3<f64> {
-        match self.values.get(name) {
-            Some(Value::DoubleArray(v)) if v.len() == 3 => Vector3::new(v[0], v[1], v[2]),
-            _ => Vector3::zeros(),
+        match self.declared(name, "a 3-vector") {
+            Value::DoubleArray(v) if v.len() == 3 => Vector3::new(v[0], v[1], v[2]),
+            Value::DoubleArray(_) => Vector3::zeros(),
+            _ => Self::mismatch(name, "a 3-vector"),
         }
     }
-    pub fn str(&self, name: &str) -> &str {
-        match self.values.get(name) {
-            Some(Value::Str(s)) => s,
-            _ => "",
+    fn str(&self, name: &str) -> &str {
+        match self.declared(name, "a string") {
+            Value::Str(s) => s,
+            _ => Self::mismatch(name, "a string"),
         }
     }
-    pub fn doubles(&self, name: &str) -> &[f64] {
-        match self.values.get(name) {
-            Some(Value::DoubleArray(v)) => v,
-            _ => &[],
+    fn doubles(&self, name: &str) -> &[f64] {
+        match self.declared(name, "a double array") {
+            Value::DoubleArray(v) => v,
+            _ => Self::mismatch(name, "a double array"),
         }
     }
-    pub fn bool(&self, name: &str) -> bool {
-        matches!(self.values.get(name), Some(Value::Bool(true)))
-    }
-    pub fn int(&self, name: &str) -> i64 {
-        match self.values.get(name) {
-            Some(Value::Int(i)) => *i,
-            _ => 0,
+    fn bool(&self, name: &str) -> bool {
+        match self.declared(name, "a bool") {
+            Value::Bool(b) => *b,
+            _ => Self::mismatch(name, "a bool"),
         }
     }
-    pub fn double(&self, name: &str) -> f64 {
-        self.f(name)
+    fn int(&self, name: &str) -> i64 {
+        match self.declared(name, "an integer") {
+            Value::Int(i) => *i,
+            _ => Self::mismatch(name, "an integer"),
+        }
+    }
+
+    /// The parameters as typed settings, nested by concern. Everything outside this
+    /// loader reads these, never a parameter by its name (the parameter services, which
+    /// address parameters by name for remote clients, aside).
+    pub fn settings(&self) -> Settings {
+        let rpy = self.doubles("mounting_rpy_deg");
+        let rpy = |i: usize| rpy.get(i).copied().unwrap_or(0.0);
+        let path = |name: &str| {
+            let v = self.str(name);
+            (!v.is_empty()).then(|| std::path::PathBuf::from(v))
+        };
+        Settings {
+            link: LinkSettings {
+                port: self.str("port").to_string(),
+                baud: u32::try_from(self.int("baud")).unwrap_or(crate::wire::BAUD_RATE),
+                reconnect: self.bool("reconnect"),
+                reconnect_max_backoff_s: self.f("reconnect_max_backoff_s"),
+            },
+            pipeline: self.pipeline_config(),
+            output: OutputSettings {
+                frame_id: self.str("frame_id").to_string(),
+                angular_velocity_stddev: self.f("angular_velocity_stddev"),
+                linear_acceleration_stddev: self.f("linear_acceleration_stddev"),
+                magnetic_field_stddev: self.f("magnetic_field_stddev"),
+                orientation_stddev: self.f("orientation_stddev"),
+                tf_parent: self
+                    .bool("publish_tf")
+                    .then(|| self.str("fixed_frame").to_string()),
+                mounting_rpy_deg: [rpy(0), rpy(1), rpy(2)],
+                world_ned: self.str("world_frame") == "ned",
+            },
+            record: RecordSettings {
+                path: path("record"),
+                compression: self.str("bag_compression").to_string(),
+                no_publish: self.bool("no_publish"),
+            },
+            ros: RosSettings {
+                use_sim_time: self.bool("use_sim_time"),
+                lifecycle: self.bool("lifecycle"),
+                publish_tf: self.bool("publish_tf"),
+                service_mapping_cyclone: self.str("service_mapping") == "cyclone",
+                qos_overrides: self.qos_overrides(),
+            },
+            calibration_file: path("calibration_file"),
+            gyro_offset_max_rms_rad_s: self.f("gyro_offset_max_rms_dps").to_radians(),
+        }
     }
 
     /// The pipeline configuration these parameters describe.
@@ -641,8 +705,103 @@ impl Params {
     }
 }
 
+/// The typed settings (`Params::settings`), nested by concern. Meaning, unit, range and
+/// default of each are in the parameter table (`specs`), where its name is.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    pub link: LinkSettings,
+    pub pipeline: PipelineConfig,
+    pub output: OutputSettings,
+    pub record: RecordSettings,
+    pub ros: RosSettings,
+    /// `calibration_file`; `None` when empty.
+    pub calibration_file: Option<std::path::PathBuf>,
+    /// `gyro_offset_max_rms_dps` in rad/s (also in `pipeline.gyro_offset` while the
+    /// offset is measured at standstill; `calibrate gyro` reads it here).
+    pub gyro_offset_max_rms_rad_s: f64,
+}
+
+/// The serial link: `port`, `baud`, `reconnect`, `reconnect_max_backoff_s`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkSettings {
+    pub port: String,
+    pub baud: u32,
+    pub reconnect: bool,
+    pub reconnect_max_backoff_s: f64,
+}
+
+/// The published messages: `frame_id`, the `*_stddev`, `publish_tf` + `fixed_frame`,
+/// `mounting_rpy_deg`, `world_frame`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutputSettings {
+    pub frame_id: String,
+    pub angular_velocity_stddev: f64,
+    pub linear_acceleration_stddev: f64,
+    pub magnetic_field_stddev: f64,
+    pub orientation_stddev: f64,
+    /// The `/tf` parent frame when `publish_tf`.
+    pub tf_parent: Option<String>,
+    pub mounting_rpy_deg: [f64; 3],
+    /// `world_frame: ned`.
+    pub world_ned: bool,
+}
+
+/// Recording: `record` (`None` when empty), `bag_compression`, `no_publish`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordSettings {
+    pub path: Option<std::path::PathBuf>,
+    pub compression: String,
+    pub no_publish: bool,
+}
+
+/// The node on the graph: `use_sim_time`, `lifecycle`, `publish_tf`, `service_mapping`,
+/// the `qos_overrides.` parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RosSettings {
+    pub use_sim_time: bool,
+    pub lifecycle: bool,
+    pub publish_tf: bool,
+    pub service_mapping_cyclone: bool,
+    pub qos_overrides: Vec<crate::ros::qos::Override>,
+}
+
 #[cfg(test)]
 mod tests {
+    /// Every name the loader reads is declared, with the kind it is read as: building
+    /// the settings from the defaults and from the shipped file reads each of them.
+    #[test]
+    fn settings_read_declared_names_of_their_kind() {
+        let d = Params::default().settings();
+        assert_eq!(d.link.baud, 460_800);
+        assert!(d.link.reconnect);
+        assert_eq!(d.output.frame_id, "imu_link");
+        assert!(!d.output.world_ned && d.output.tf_parent.is_none());
+        assert_eq!(d.record.path, None);
+        assert_eq!(d.record.compression, "zstd");
+        assert!(!d.ros.lifecycle && !d.ros.use_sim_time && !d.ros.service_mapping_cyclone);
+        assert_eq!(d.calibration_file, None);
+        assert_eq!(d.pipeline, Params::default().pipeline_config());
+        let mut p = Params::default();
+        p.load_str(
+            include_str!("../config/trifuse.yaml"),
+            Path::new("config/trifuse.yaml"),
+            "trifuse",
+            "/",
+        )
+        .unwrap();
+        assert_eq!(p.settings(), d, "the shipped file holds the defaults");
+        p.load_str(
+            "/**:\n  ros__parameters:\n    publish_tf: true\n    fixed_frame: map\n    world_frame: ned\n    record: x.mcap\n    lifecycle: true\n",
+            Path::new("p.yaml"),
+            "trifuse",
+            "/",
+        )
+        .unwrap();
+        let s = p.settings();
+        assert_eq!(s.output.tf_parent.as_deref(), Some("map"));
+        assert!(s.output.world_ned && s.ros.lifecycle && s.ros.publish_tf);
+        assert_eq!(s.record.path, Some(std::path::PathBuf::from("x.mcap")));
+    }
 
     /// The README documents every parameter (a row of its parameter table).
     #[test]
@@ -758,6 +917,6 @@ mod tests {
     #[test]
     fn int_accepted_for_double() {
         let p = load("/**:\n  ros__parameters:\n    complementary_tilt_tau_s: 3\n").unwrap();
-        assert_eq!(p.double("complementary_tilt_tau_s"), 3.0);
+        assert_eq!(p.f("complementary_tilt_tau_s"), 3.0);
     }
 }

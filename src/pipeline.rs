@@ -101,6 +101,16 @@ pub enum FilterKind {
     Kalman,
 }
 
+impl FilterKind {
+    /// The `filter` parameter's value for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            FilterKind::Complementary => "complementary",
+            FilterKind::Kalman => "kalman",
+        }
+    }
+}
+
 /// The filter `cfg.filter` names, with its parameters (also `trifuse filter`'s).
 pub fn build_filter(cfg: &PipelineConfig) -> crate::fusion::Fusion {
     match cfg.filter {

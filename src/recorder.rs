@@ -64,7 +64,8 @@ impl Recorder {
         source: &str,
         baud: u32,
     ) -> Result<Self, BagError> {
-        let compression = crate::bag::Compression::from_param(params.str("bag_compression"));
+        let compression =
+            crate::bag::Compression::from_param(&params.settings().record.compression);
         let mut bag = BagWriter::create_with(path, compression)?;
         bag.write_metadata(
             Self::SESSION_RECORD,

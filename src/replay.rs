@@ -231,8 +231,8 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
     // other parameters were given; then their `calibration_file` applies (a missing or
     // bad file is an error naming it), so a `calibrate mag` result can be checked on a
     // recorded bag.
-    if params_source == ParamsSource::Given && !params.str("calibration_file").is_empty() {
-        let file = PathBuf::from(params.str("calibration_file"));
+    let calibration_file = params.settings().calibration_file;
+    if let (ParamsSource::Given, Some(file)) = (params_source, calibration_file) {
         let cal = crate::calib::Calibration::load(&file).map_err(ReplayError::Calibration)?;
         pcfg.apply_calibration(&cal, &file)
             .map_err(ReplayError::Calibration)?;

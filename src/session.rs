@@ -145,8 +145,9 @@ fn log(msg: &str) {
 }
 
 pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
-    let reconnect = cfg.params.bool("reconnect");
-    let use_sim_time = cfg.params.bool("use_sim_time");
+    let settings = cfg.params.settings();
+    let reconnect = settings.link.reconnect;
+    let use_sim_time = settings.ros.use_sim_time;
     if use_sim_time {
         match cfg.ros.as_mut() {
             Some(r) if cfg.publish => r.use_sim_time = true,
@@ -158,7 +159,7 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
     }
     // Managed node: nothing is opened, published or recorded until ~/change_state says
     // so (README "Managed node").
-    let mut lifecycle = cfg.params.bool("lifecycle").then(Lifecycle::default);
+    let mut lifecycle = settings.ros.lifecycle.then(Lifecycle::default);
     if lifecycle.is_some() && (!cfg.publish || cfg.ros.is_none()) {
         return Err(SessionError::LifecycleWithoutRos);
     }
@@ -166,7 +167,7 @@ pub fn run(mut cfg: SessionConfig) -> Result<Summary, SessionError> {
     let mut calibrate_calls: Vec<crate::ros::node::ServiceCall> = Vec::new();
     let mut sim_now: Option<Time> = None;
     let mut waiting_logged = false;
-    let max_backoff = Duration::from_secs_f64(cfg.params.double("reconnect_max_backoff_s"));
+    let max_backoff = Duration::from_secs_f64(settings.link.reconnect_max_backoff_s);
     let mut port = match SerialPort::open(&cfg.port, cfg.baud) {
         _ if lifecycle.is_some() => None,
         Ok(p) => Some(p),

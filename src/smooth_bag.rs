@@ -90,11 +90,10 @@ pub fn smooth_bag(
         None => crate::params::Params::default(),
     };
     // The recording's frame is the bag's; the filter's parameters may be the caller's.
-    let frame = stored.str("world_frame");
-    if frame != "enu" {
+    if stored.settings().output.world_ned {
         return Err(SmoothError::NotEnu {
             file: input.into(),
-            frame: frame.to_string(),
+            frame: "ned".to_string(),
         });
     }
     let cfg = params.unwrap_or(&stored).pipeline_config();

@@ -100,21 +100,20 @@ pub const TF_DECIMATION: u64 = 8;
 
 impl MessageConfig {
     pub fn from_params(p: &Params) -> Self {
+        Self::from_settings(&p.settings().output)
+    }
+
+    pub fn from_settings(o: &crate::params::OutputSettings) -> Self {
+        let rad = |i: usize| o.mounting_rpy_deg[i].to_radians();
         MessageConfig {
-            frame_id: p.str("frame_id").to_string(),
-            angular_velocity_stddev: p.double("angular_velocity_stddev"),
-            linear_acceleration_stddev: p.double("linear_acceleration_stddev"),
-            magnetic_field_stddev: p.double("magnetic_field_stddev"),
-            orientation_stddev: p.double("orientation_stddev"),
+            frame_id: o.frame_id.clone(),
+            angular_velocity_stddev: o.angular_velocity_stddev,
+            linear_acceleration_stddev: o.linear_acceleration_stddev,
+            magnetic_field_stddev: o.magnetic_field_stddev,
+            orientation_stddev: o.orientation_stddev,
             hardware_id: String::new(),
-            tf_parent: p
-                .bool("publish_tf")
-                .then(|| p.str("fixed_frame").to_string()),
-            frames: {
-                let rpy = p.doubles("mounting_rpy_deg");
-                let rad = |i: usize| rpy.get(i).copied().unwrap_or(0.0).to_radians();
-                OutputFrames::new([rad(0), rad(1), rad(2)], p.str("world_frame") == "ned")
-            },
+            tf_parent: o.tf_parent.clone(),
+            frames: OutputFrames::new([rad(0), rad(1), rad(2)], o.world_ned),
         }
     }
 }

@@ -91,14 +91,15 @@ impl RosConfig {
     /// The parameters that shape the node's graph entities: `/tf`, the service
     /// mapping and the QoS overrides.
     pub fn apply_params(&mut self, p: &crate::params::Params) {
-        self.publish_tf = p.bool("publish_tf");
-        self.service_mapping = if p.str("service_mapping") == "cyclone" {
+        let r = p.settings().ros;
+        self.publish_tf = r.publish_tf;
+        self.service_mapping = if r.service_mapping_cyclone {
             ServiceMapping::Cyclone
         } else {
             ServiceMapping::Enhanced
         };
-        self.qos_overrides = p.qos_overrides();
-        self.lifecycle = p.bool("lifecycle");
+        self.qos_overrides = r.qos_overrides;
+        self.lifecycle = r.lifecycle;
     }
 
     /// Domain and localhost-only from the environment, as rclcpp reads them.

@@ -403,7 +403,7 @@ mod tests {
         let (r, changed) = set(&mut p, &req);
         assert_eq!(changed, vec!["frame_id".to_string()]);
         assert!(r.results[0].successful);
-        assert_eq!(p.str("frame_id"), "base_imu");
+        assert_eq!(p.settings().output.frame_id, "base_imu");
         for (i, needle) in [
             (1, "orientation_stddev"),
             (2, "frame_id"),
@@ -431,7 +431,7 @@ mod tests {
         };
         let (r, changed) = set_atomically(&mut p, &bad);
         assert!(!r.result.successful && changed.is_empty());
-        assert_eq!(p.str("frame_id"), "imu_link");
+        assert_eq!(p.settings().output.frame_id, "imu_link");
         let good = SetParametersAtomicallyRequest {
             parameters: vec![
                 param("frame_id", Value::Str("x".into())),
@@ -440,7 +440,7 @@ mod tests {
         };
         let (r, changed) = set_atomically(&mut p, &good);
         assert!(r.result.successful && changed.len() == 2);
-        assert_eq!(p.doubles("mounting_rpy_deg"), &[0.0, 0.0, 90.0]);
+        assert_eq!(p.settings().output.mounting_rpy_deg, [0.0, 0.0, 90.0]);
     }
 
     #[test]
