@@ -343,7 +343,14 @@ fn chunk_records(
             .with_skip_start_magic(true)
             .with_skip_end_magic(true)
             .with_validate_chunk_crcs(true)
-            .with_record_length_limit(usize::try_from(uncompressed_size).unwrap_or(usize::MAX)),
+            // The bound also applies to the chunk's header and compressed data, which the
+            // record's own length bounds (a chunk of a few bytes has a longer header: a
+            // bound of the uncompressed size alone refused it; found by fuzzing).
+            .with_record_length_limit(
+                usize::try_from(uncompressed_size)
+                    .unwrap_or(usize::MAX)
+                    .max(record.len()),
+            ),
     );
     let mut rest = record;
     let mut out = Vec::new();

@@ -42,7 +42,10 @@ fn copy_package(to: &Path) {
 fn colcon_build_installs_the_package_and_the_installed_node_runs() {
     let ws = common::tmp_dir("colcon-ws");
     copy_package(&ws.join("src/trifuse"));
-    let colcon = common::python().with_file_name("colcon");
+    // colcon's own entry point, run by the venv's interpreter: the `colcon` script's
+    // shebang names the venv where it was made, and CI moves the venv.
+    let python = common::python();
+    let colcon = python.with_file_name("colcon");
     let cargo_bin = std::env::var("CARGO_HOME")
         .map(PathBuf::from)
         .unwrap_or_else(|_| PathBuf::from(std::env::var("HOME").unwrap()).join(".cargo"))
@@ -53,8 +56,14 @@ fn colcon_build_installs_the_package_and_the_installed_node_runs() {
         cargo_bin.display(),
         std::env::var("PATH").unwrap_or_default()
     );
-    let out = Command::new(&colcon)
-        .args(["build", "--event-handlers", "console_direct-"])
+    let out = Command::new(&python)
+        .args([
+            "-c",
+            "import sys; from colcon_core.command import main; sys.exit(main())",
+            "build",
+            "--event-handlers",
+            "console_direct-",
+        ])
         .current_dir(&ws)
         .env("PATH", &path)
         // The workspace's own build, as on a fresh machine: not the repository's target/.

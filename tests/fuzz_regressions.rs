@@ -20,8 +20,11 @@ fn inputs(prefix: &str) -> Vec<PathBuf> {
     v
 }
 
-/// `bag_huge_record_in_chunk.mcap`: a chunk whose inner record length was damaged;
-/// `bag recover` allocated that length (7.8e18 bytes) and aborted.
+/// `bag_huge_record_in_chunk*.mcap`: a chunk whose inner record length was damaged;
+/// `bag recover` and the readers allocated that length (7.8e18 bytes) and aborted.
+/// `bag_record_length_overflow.mcap`: a length near 2^64 overflowed in the reader.
+/// `bag_tiny_chunk_recovered.mcap`: recover wrote a chunk of 44 bytes, shorter than its
+/// own header, which the bounded chunk reading then called damaged.
 #[test]
 fn bag_inputs_get_an_answer() {
     let found = inputs("bag_");
@@ -39,6 +42,9 @@ fn bag_inputs_get_an_answer() {
         match trifuse::bag_read::recover(&bag, &out) {
             Ok((n, _)) => {
                 let again = trifuse::bag_read::BagReader::open(&out).unwrap();
+                again
+                    .check_complete()
+                    .unwrap_or_else(|e| panic!("{}: recovered bag: {e}", bag.display()));
                 assert_eq!(again.messages(false).unwrap().len() as u64, n);
             }
             Err(e) => assert!(!e.to_string().is_empty()),
