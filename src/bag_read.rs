@@ -328,6 +328,42 @@ pub fn recover(input: &Path, output: &Path) -> Result<(u64, u64), RecoverError> 
     Ok((n, found.crc_damaged_chunks))
 }
 
+/// True when an attachment record's body holds the fields its lengths claim (MCAP spec:
+/// log_time, create_time, name, media_type, data_len, data, crc). The mcap crate's
+/// `parse_record` slices a shorter one and panics (found by fuzzing), so no attachment
+/// reaches it unchecked.
+fn attachment_fits(body: &[u8]) -> bool {
+    let u32_at = |i: usize| -> Option<u64> {
+        Some(u64::from(u32::from_le_bytes(
+            body.get(i..i + 4)?.try_into().ok()?,
+        )))
+    };
+    let u64_at = |i: usize| -> Option<u64> {
+        Some(u64::from_le_bytes(body.get(i..i + 8)?.try_into().ok()?))
+    };
+    let fits = || -> Option<bool> {
+        let mut i: u64 = 16; // log_time, create_time
+        i = i
+            .checked_add(4)?
+            .checked_add(u32_at(usize::try_from(i).ok()?)?)?; // name
+        i = i
+            .checked_add(4)?
+            .checked_add(u32_at(usize::try_from(i).ok()?)?)?; // media_type
+        let data_len = u64_at(usize::try_from(i).ok()?)?;
+        let end = i.checked_add(8)?.checked_add(data_len)?.checked_add(4)?; // data, crc
+        Some(end <= body.len() as u64)
+    };
+    fits().unwrap_or(false)
+}
+
+/// `mcap::read::parse_record`, with attachments checked first ([`attachment_fits`]).
+fn parse_checked(opcode: u8, body: &[u8]) -> mcap::McapResult<mcap::records::Record<'_>> {
+    if opcode == mcap::records::op::ATTACHMENT && !attachment_fits(body) {
+        return Err(mcap::McapError::UnexpectedEoc);
+    }
+    mcap::read::parse_record(opcode, body)
+}
+
 /// The records in one chunk record (`record`: opcode, length, body), decompressed and
 /// CRC-checked by the mcap crate's sans-I/O reader, with each record bounded by the
 /// chunk's uncompressed size. (The crate's `ChunkReader` has no bound: a damaged record
@@ -363,7 +399,7 @@ fn chunk_records(
                 rest = &rest[n..];
             }
             Ok(LinearReadEvent::Record { data, opcode }) => {
-                let r = mcap::read::parse_record(opcode, data).map(|r| r.into_owned());
+                let r = parse_checked(opcode, data).map(|r| r.into_owned());
                 let stop = r.is_err();
                 out.push(r);
                 if stop {
@@ -408,6 +444,9 @@ fn first_damaged_chunk(data: &[u8]) -> Option<(usize, String)> {
             ));
         }
         let end = i + 9 + len as usize;
+        if opcode == op::ATTACHMENT && !attachment_fits(&data[i + 9..end]) {
+            return Some((i, "an attachment shorter than its lengths".into()));
+        }
         if opcode == op::CHUNK {
             match mcap::read::parse_record(opcode, &data[i + 9..end]) {
                 Ok(Record::Chunk { header, .. }) => {
@@ -486,7 +525,7 @@ fn scan_records(buf: &[u8]) -> Scan {
             continue;
         }
         let body = &buf[i + 9..i + 9 + len as usize];
-        let ok = match mcap::read::parse_record(opcode, body) {
+        let ok = match parse_checked(opcode, body) {
             Ok(Record::Chunk { header, .. }) => {
                 // A chunk counts when every record decompresses and parses. One whose
                 // CRC alone disagrees is kept (a byte changed inside a message, as the

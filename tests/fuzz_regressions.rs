@@ -25,6 +25,8 @@ fn inputs(prefix: &str) -> Vec<PathBuf> {
 /// `bag_record_length_overflow.mcap`: a length near 2^64 overflowed in the reader.
 /// `bag_tiny_chunk_recovered.mcap`: recover wrote a chunk of 44 bytes, shorter than its
 /// own header, which the bounded chunk reading then called damaged.
+/// `bag_short_attachment.mcap`: an attachment shorter than its lengths made the mcap
+/// crate's `parse_record` panic (slice out of range).
 #[test]
 fn bag_inputs_get_an_answer() {
     let found = inputs("bag_");
