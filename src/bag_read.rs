@@ -328,6 +328,34 @@ pub fn recover(input: &Path, output: &Path) -> Result<(u64, u64), RecoverError> 
     Ok((n, found.crc_damaged_chunks))
 }
 
+/// The records of one chunk record and whether its CRC alone disagrees, or why it
+/// cannot be read. A damaged size field must not be allocated (found by fuzzing: 7.8e18
+/// bytes, an abort): real chunks are 128 KiB before compression, so one that claims more
+/// than 64 times the file, and over 64 MiB, is damage.
+fn read_chunk(
+    record: &[u8],
+    header: &mcap::records::ChunkHeader,
+    file_len: usize,
+) -> Result<(Vec<mcap::records::Record<'static>>, bool), String> {
+    let limit = (file_len as u64).saturating_mul(64).max(64 << 20);
+    if header.uncompressed_size > limit {
+        return Err(format!(
+            "uncompressed size {} bytes",
+            header.uncompressed_size
+        ));
+    }
+    let mut recs = Vec::new();
+    let mut crc_bad = false;
+    for r in chunk_records(record, header.uncompressed_size) {
+        match r {
+            Ok(r) => recs.push(r),
+            Err(mcap::McapError::BadChunkCrc { .. }) => crc_bad = true,
+            Err(e) => return Err(e.to_string()),
+        }
+    }
+    Ok((recs, crc_bad))
+}
+
 /// True when an attachment record's body holds the fields its lengths claim (MCAP spec:
 /// log_time, create_time, name, media_type, data_len, data, crc). The mcap crate's
 /// `parse_record` slices a shorter one and panics (found by fuzzing), so no attachment
@@ -450,20 +478,7 @@ fn first_damaged_chunk(data: &[u8]) -> Option<(usize, String)> {
         if opcode == op::CHUNK {
             match mcap::read::parse_record(opcode, &data[i + 9..end]) {
                 Ok(Record::Chunk { header, .. }) => {
-                    let limit = (data.len() as u64).saturating_mul(64).max(64 << 20);
-                    if header.uncompressed_size > limit {
-                        return Some((
-                            i,
-                            format!("uncompressed size {} bytes", header.uncompressed_size),
-                        ));
-                    }
-                    let bad = chunk_records(&data[i..end], header.uncompressed_size)
-                        .into_iter()
-                        .find_map(|r| match r {
-                            Err(mcap::McapError::BadChunkCrc { .. }) | Ok(_) => None,
-                            Err(e) => Some(e.to_string()),
-                        });
-                    if let Some(reason) = bad {
+                    if let Err(reason) = read_chunk(&data[i..end], &header, data.len()) {
                         return Some((i, reason));
                     }
                 }
@@ -530,29 +545,10 @@ fn scan_records(buf: &[u8]) -> Scan {
                 // A chunk counts when every record decompresses and parses. One whose
                 // CRC alone disagrees is kept (a byte changed inside a message, as the
                 // Python reader keeps it) and counted, so the user knows.
-                let mut recs = Vec::new();
-                let mut crc_bad = false;
-                // A damaged size field must not be allocated (found by fuzzing: 7.8e18
-                // bytes, an abort). Real chunks are 128 KiB before compression; one that
-                // claims more than 64 times the file, and over 64 MiB, is damage.
-                let limit = (buf.len() as u64).saturating_mul(64).max(64 << 20);
-                let sane = header.uncompressed_size <= limit;
                 let record = &buf[i..i + 9 + len as usize];
-                let whole = sane
-                    && chunk_records(record, header.uncompressed_size)
-                        .into_iter()
-                        .all(|r| match r {
-                            Ok(r) => {
-                                recs.push(r);
-                                true
-                            }
-                            Err(mcap::McapError::BadChunkCrc { .. }) => {
-                                crc_bad = true;
-                                true
-                            }
-                            Err(_) => false,
-                        });
-                if whole {
+                let read = read_chunk(record, &header, buf.len());
+                let whole = read.is_ok();
+                if let Ok((recs, crc_bad)) = read {
                     if crc_bad {
                         out.crc_damaged_chunks += 1;
                     }
