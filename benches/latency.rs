@@ -16,11 +16,11 @@ use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions};
 use std::io::Write;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-use trifuse::board::BoardModel;
+use trifuse::core::board::BoardModel;
+use trifuse::core::wire::{encode_frame, NOMINAL_FRAME_RATE_HZ};
 use trifuse::ros::msgs::{Imu, RosType};
 use trifuse::sim::scenario::by_name;
 use trifuse::sim::{SensorModel, VirtualBoard};
-use trifuse::wire::{encode_frame, NOMINAL_FRAME_RATE_HZ};
 
 fn in_private_netns() -> bool {
     std::fs::read_to_string("/proc/self/net/dev").is_ok_and(|s| {

@@ -7,8 +7,8 @@
 //! `--bench`) a 60 s smoke run.
 
 use nalgebra::{UnitQuaternion, Vector3};
-use trifuse::fusion::smoother::{SmoothInput, Smoother};
-use trifuse::fusion::KalmanParams;
+use trifuse::core::fusion::smoother::{SmoothInput, Smoother};
+use trifuse::core::fusion::KalmanParams;
 
 fn hwm_mib() -> f64 {
     std::fs::read_to_string("/proc/self/status")

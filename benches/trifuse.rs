@@ -15,18 +15,18 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use nalgebra::Vector3;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
-use trifuse::bag::{BagWriter, Compression};
-use trifuse::board::BoardModel;
-use trifuse::fusion::{Complementary, ComplementaryParams, Kalman, KalmanParams};
+use trifuse::bag::recorder::{Recorder, Topics};
+use trifuse::bag::writer::{BagWriter, Compression};
+use trifuse::core::board::BoardModel;
+use trifuse::core::fusion::{Complementary, ComplementaryParams, Kalman, KalmanParams};
+use trifuse::core::pipeline::{Output, Pipeline, PipelineConfig};
+use trifuse::core::wire::{encode_frame, Decoder, Frame, NOMINAL_FRAME_RATE_HZ, WIRE_FRAME_LEN};
 use trifuse::params::Params;
-use trifuse::pipeline::{Output, Pipeline, PipelineConfig};
-use trifuse::recorder::{Recorder, Topics};
 use trifuse::ros::cdr::CdrEncode;
 use trifuse::ros::convert::{messages, MessageConfig};
 use trifuse::ros::msgs::{to_cdr, Imu, Time};
 use trifuse::sim::scenario::by_name;
 use trifuse::sim::{SensorModel, VirtualBoard};
-use trifuse::wire::{encode_frame, Decoder, Frame, NOMINAL_FRAME_RATE_HZ, WIRE_FRAME_LEN};
 
 const FRAMES: usize = 16_384;
 /// Bytes per recorded serial read: the virtual board writes 4 frames at a time.
@@ -281,8 +281,11 @@ fn mcap_write(c: &mut Criterion, d: &Data) {
                 let mut total = Duration::ZERO;
                 for _ in 0..iters {
                     let mut w = BagWriter::create_with(&path, comp).expect("bag");
-                    w.add_topic::<Imu>("imu/data", &trifuse::bag::qos_yaml(true, false, Some(10)))
-                        .expect("topic");
+                    w.add_topic::<Imu>(
+                        "imu/data",
+                        &trifuse::bag::writer::qos_yaml(true, false, Some(10)),
+                    )
+                    .expect("topic");
                     let t0 = Instant::now();
                     for (i, m) in imu.iter().enumerate() {
                         let t = 1_000_000_000 + i as u64 * 1_220_703;

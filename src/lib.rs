@@ -1,35 +1,23 @@
-//! trifuse: driver and fusion core for the ADIS16350 + HMC1043 rotation-measurement board.
+//! trifuse: driver and fusion node for the ADIS16350 + HMC1043 rotation-measurement board.
 //!
-//! The pure core (`wire`, `board`, `calib`, `fusion`, `pipeline`, `sim`) does no I/O; the
-//! edges (`serial`, `ros`, `bag`) are thin. See `docs/ARCHITECTURE.md`.
+//! The folders are the layers (`docs/ARCHITECTURE.md`):
+//! - `core`: no I/O (wire, board, calibration math, fusion, pipeline, clock, health,
+//!   metrics); it imports nothing from the other layers (a unit test in `core` checks);
+//! - `sim`: the virtual board (and `sim::io`, which paces it into a writer);
+//! - `edge`: serial port, signals, the console log;
+//! - `ros`: messages, CDR, conversion, the DDS node and its services, rcl arguments;
+//! - `bag`: MCAP writer, reader, recover, the session recorder;
+//! - `params`: the parameter table and its loader (typed settings);
+//! - `offline`: tools over recordings (trial files, eval, calibrate, smooth);
+//! - `app`: the one run loop, its sources and sinks, and the configurations of it.
+//!
+//! The CLI (`src/cli/`) is the binaries' only module.
 
+pub mod app;
 pub mod bag;
-pub mod bag_read;
-pub mod board;
-pub mod calib;
-pub mod calibrate;
-pub mod clock;
-pub mod diagnostics;
-pub mod eval;
-pub mod filter_mode;
-pub mod fusion;
-pub mod lifecycle;
-pub mod link;
-pub mod logging;
-pub mod metrics;
-pub mod output;
+pub mod core;
+pub mod edge;
+pub mod offline;
 pub mod params;
-pub mod pipeline;
-pub mod recorder;
-pub mod replay;
 pub mod ros;
-pub mod ros_args;
-pub mod serial;
-pub mod session;
-pub mod signals;
 pub mod sim;
-pub mod sim_io;
-pub mod smooth_bag;
-pub mod testkit;
-pub mod trial;
-pub mod wire;

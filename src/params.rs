@@ -7,11 +7,11 @@
 //! an out-of-range value is refused with the file, the key and the reason. An integer
 //! is accepted where a double is declared (YAML writes `2` for `2.0`).
 
-use crate::board::{BoardModel, GyroRange, MagChain};
-use crate::calib::{MagCalibration, TempCoefficients};
-use crate::clock::TimestampSource;
-use crate::fusion::ComplementaryParams;
-use crate::pipeline::{GyroOffsetMode, PipelineConfig};
+use crate::core::board::{BoardModel, GyroRange, MagChain};
+use crate::core::calib::{MagCalibration, TempCoefficients};
+use crate::core::clock::TimestampSource;
+use crate::core::fusion::ComplementaryParams;
+use crate::core::pipeline::{GyroOffsetMode, PipelineConfig};
 use nalgebra::{Matrix3, Vector3};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -102,8 +102,8 @@ fn arr(
 
 /// Every parameter of the node. `config/trifuse.yaml` lists the same set with defaults.
 pub fn specs() -> Vec<Spec> {
-    let g = crate::board::adis16350::default_gyr_temp_coeff();
-    let a = crate::board::adis16350::default_acc_temp_coeff();
+    let g = crate::core::board::adis16350::default_gyr_temp_coeff();
+    let a = crate::core::board::adis16350::default_acc_temp_coeff();
     let chain = MagChain::default();
     vec![
         Spec { name: "frame_id", kind: Kind::Str { allowed: &[] }, default: Value::Str("imu_link".into()),
@@ -171,7 +171,7 @@ pub fn specs() -> Vec<Spec> {
             "complementary filter: largest deviation of |specific force| from g still used for tilt, m/s^2"),
         d("magnetic_declination_rad", -std::f64::consts::PI, std::f64::consts::PI, 0.0,
             "magnetic declination, east positive, rad (0: heading relative to magnetic north)"),
-        d("mag_latency_s", 0.0, 0.5, crate::board::hmc1043::MAG_LATENCY_FRAMES as f64 / crate::wire::NOMINAL_FRAME_RATE_HZ,
+        d("mag_latency_s", 0.0, 0.5, crate::core::board::hmc1043::MAG_LATENCY_FRAMES as f64 / crate::core::wire::NOMINAL_FRAME_RATE_HZ,
             "age of a magnetometer sample when its frame arrives, s (the firmware's mid-cycle: 16 frames)"),
         d("mag_norm_tolerance", 0.0, 10.0, 0.1,
             "magnetic disturbance gate: largest relative change of the field norm (0 = off)"),
@@ -393,10 +393,15 @@ impl Params {
         // The same check as the calibration file's key (a singular matrix drops every
         // field sample).
         if let (Value::DoubleArray(m), "mag_soft_iron") = (&checked, spec.name) {
-            crate::calib::mag_iron::check_soft_iron(m)?;
+            crate::core::calib::mag_iron::check_soft_iron(m)?;
         }
         self.values.insert(spec.name, checked);
         Ok(())
+    }
+
+    /// Chooses the filter (`trifuse eval --filter`), checked as the `filter` parameter.
+    pub fn set_filter(&mut self, name: &str) -> Result<(), String> {
+        self.set("filter", &Value::Str(name.to_string()))
     }
 
     /// The QoS override parameters, parsed (each was checked when it was set).
@@ -585,7 +590,7 @@ impl Params {
         Settings {
             link: LinkSettings {
                 port: self.str("port").to_string(),
-                baud: u32::try_from(self.int("baud")).unwrap_or(crate::wire::BAUD_RATE),
+                baud: u32::try_from(self.int("baud")).unwrap_or(crate::core::wire::BAUD_RATE),
                 reconnect: self.bool("reconnect"),
                 reconnect_max_backoff_s: self.f("reconnect_max_backoff_s"),
             },
@@ -668,7 +673,7 @@ impl Params {
                 mag_dip_tolerance_rad: self.f("mag_dip_tolerance_deg").to_radians(),
                 mag_reject_timeout_s: self.f("mag_reject_timeout_s"),
             },
-            kalman: crate::fusion::KalmanParams {
+            kalman: crate::core::fusion::KalmanParams {
                 gyr_noise_rad_s_sqrt_hz: self.f("kalman_gyr_noise_rad_s_sqrt_hz"),
                 bias_walk_rad_s_sqrt_s: self.f("kalman_bias_walk_rad_s_sqrt_s"),
                 bias_init_rad_s: self.f("kalman_bias_init_rad_s"),
@@ -689,12 +694,12 @@ impl Params {
                 decouple_heading: self.bool("kalman_decouple_heading"),
                 gyr_scale_max: self.f("kalman_gyr_scale_max"),
             },
-            line_byte_time_s: 10.0 / f64::from(crate::wire::BAUD_RATE),
+            line_byte_time_s: 10.0 / f64::from(crate::core::wire::BAUD_RATE),
             mag_latency_s: self.f("mag_latency_s"),
             filter: if self.str("filter") == "kalman" {
-                crate::pipeline::FilterKind::Kalman
+                crate::core::pipeline::FilterKind::Kalman
             } else {
-                crate::pipeline::FilterKind::Complementary
+                crate::core::pipeline::FilterKind::Complementary
             },
             timestamp_source: if self.str("timestamp_source") == "receive" {
                 TimestampSource::Receive

@@ -9,7 +9,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output};
 use std::time::Duration;
-use trifuse::bag_read::{BagReadError, BagReader};
+use trifuse::bag::reader::{BagReadError, BagReader};
 
 fn trifuse() -> Command {
     Command::new(env!("CARGO_BIN_EXE_trifuse"))
@@ -150,7 +150,7 @@ fn bad_bags_are_refused_with_the_file_and_the_problem() {
     std::fs::write(&text, "this is not a bag\n").unwrap();
     refused(&text, &["not an MCAP file"]);
 
-    let good = trifuse::bag_read::mcap_file(
+    let good = trifuse::bag::reader::mcap_file(
         &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("bags/seed_tilt"),
     )
     .unwrap();
@@ -211,7 +211,7 @@ fn recover_resynchronises_after_damage_anywhere() {
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let ours = trifuse::bag_read::BagReader::open(&out)
+        let ours = trifuse::bag::reader::BagReader::open(&out)
             .unwrap()
             .messages(false)
             .unwrap()

@@ -3,12 +3,13 @@
 //! and temperature-ramp bags, and re-fusing with other parameters. No DDS here.
 
 use std::path::PathBuf;
-use trifuse::bag_read::BagReader;
-use trifuse::board::BoardModel;
+use trifuse::app::replay::{replay, ParamsSource, ReplayOptions, ReplayReport};
+use trifuse::bag::chunks::serial_chunks;
+use trifuse::bag::reader::BagReader;
+use trifuse::core::board::BoardModel;
+use trifuse::core::wire::Decoder;
 use trifuse::params::{Params, Value};
-use trifuse::replay::{replay, serial_chunks, ParamsSource, ReplayOptions, ReplayReport};
 use trifuse::sim::SensorModel;
-use trifuse::wire::Decoder;
 
 fn bag(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -129,7 +130,7 @@ fn temperature_ramp_bag_gives_the_coefficients() {
             samples.push((s.temp_c, s.gyr_rad_s, s.acc_m_s2));
         }
     }
-    let fit = trifuse::calib::temperature::fit(&samples).expect("ramp spans enough degrees");
+    let fit = trifuse::core::calib::temperature::fit(&samples).expect("ramp spans enough degrees");
     let truth = SensorModel::default();
     let rel = |a: nalgebra::Vector3<f64>, b: nalgebra::Vector3<f64>| (a - b).norm() / b.norm();
     let eg = rel(
@@ -269,7 +270,7 @@ fn calibrate_commands_write_a_file_the_node_uses() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let c = trifuse::calib::Calibration::load(&cal).unwrap();
+    let c = trifuse::edge::files::load_calibration(&cal).unwrap();
     let truth = SensorModel::default();
     let g = c.gyro_offset_rad_s.as_ref().unwrap();
     let off = nalgebra::Vector3::new(g[0], g[1], g[2]);
@@ -338,7 +339,7 @@ fn calibrate_commands_write_a_file_the_node_uses() {
 /// reason, and the node using the file gets its heading back (19 deg RMSE without).
 #[test]
 fn calibrate_mag_recovers_the_iron_and_fixes_the_heading() {
-    use trifuse::board::BoardModel;
+    use trifuse::core::board::BoardModel;
     let dir = std::env::temp_dir().join(format!("trifuse-calmag-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let rec = dir.join("tumble.mcap");
@@ -377,7 +378,7 @@ fn calibrate_mag_recovers_the_iron_and_fixes_the_heading() {
         String::from_utf8_lossy(&out.stderr)
     );
     eprintln!("{stdout}");
-    let c = trifuse::calib::Calibration::load(&cal).unwrap();
+    let c = trifuse::edge::files::load_calibration(&cal).unwrap();
     // The simulated iron acts in sensor axes; in the body frame it is M h and M S M^T.
     let m = BoardModel::default().axes.mag_to_body;
     let iron = trifuse::sim::scenario::IRON;
@@ -472,7 +473,7 @@ fn allan_reads_the_simulated_noise_off_a_bag() {
     );
     eprintln!("{stdout}");
     let m = SensorModel::default();
-    let tau0 = 1.0 / trifuse::wire::NOMINAL_FRAME_RATE_HZ;
+    let tau0 = 1.0 / trifuse::core::wire::NOMINAL_FRAME_RATE_HZ;
     let arw = m.gyr_noise_rad_s.to_degrees() * tau0.sqrt() * 60.0;
     let vrw = m.acc_noise_m_s2 * tau0.sqrt() * 60.0;
     let value = |row: &str| -> f64 {
@@ -537,7 +538,7 @@ fn params_naming_calibration(dir: &std::path::Path, cal: &std::path::Path) -> Pa
 /// RMSE (deg) of a bag's imu/data against its ground truth, matched by stamp.
 fn imu_data_rmse_deg(bag: &std::path::Path) -> (f64, usize) {
     use trifuse::ros::msgs::{from_cdr, Imu, QuaternionStamped};
-    let r = trifuse::bag_read::BagReader::open(bag).unwrap();
+    let r = trifuse::bag::reader::BagReader::open(bag).unwrap();
     let msgs = r.messages(false).unwrap();
     let mut truth = std::collections::HashMap::new();
     for m in msgs.iter().filter(|m| m.topic.ends_with("ground_truth")) {
@@ -594,7 +595,7 @@ fn smooth_makes_a_bag_closer_to_the_truth() {
         "smoothed {after} vs recorded {before} deg"
     );
     let count = |b: &std::path::Path| {
-        trifuse::bag_read::BagReader::open(b)
+        trifuse::bag::reader::BagReader::open(b)
             .unwrap()
             .messages(false)
             .unwrap()

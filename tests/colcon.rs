@@ -124,7 +124,7 @@ fn colcon_build_installs_the_package_and_the_installed_node_runs() {
         "installed trifuse_node: {}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let r = trifuse::bag_read::BagReader::open(&bag).expect("the node's bag");
+    let r = trifuse::bag::reader::BagReader::open(&bag).expect("the node's bag");
     let msgs = r.messages(false).unwrap();
     let raw = msgs.iter().filter(|m| m.topic == "/imu/data_raw").count();
     let data = msgs.iter().filter(|m| m.topic == "/imu/data").count();

@@ -1,8 +1,8 @@
 //! Decoder under random corruption, truncation and garbage between frames: no panic,
 //! every intact frame recovered, counters consistent. Seeded, so failures reproduce.
 
+use trifuse::core::wire::{encode_frame, Decoder, Frame, StatusFlags, WIRE_FRAME_LEN};
 use trifuse::sim::Rng;
-use trifuse::wire::{encode_frame, Decoder, Frame, StatusFlags, WIRE_FRAME_LEN};
 
 fn frame(k: u16, r: &mut Rng) -> Frame {
     Frame {

@@ -146,15 +146,15 @@ fn kalman_filter_regression_on_two_broad_trials() {
 #[test]
 fn kalman_scores_do_not_depend_on_the_sample_rate() {
     use nalgebra::UnitQuaternion;
-    use trifuse::eval::{estimate, score};
-    use trifuse::fusion::{Fusion, Kalman, KalmanParams};
+    use trifuse::core::fusion::{Fusion, Kalman, KalmanParams};
+    use trifuse::offline::eval::{estimate, score};
     for name in [
         "08_undisturbed_fast_rotation_with_breaks_A.csv.gz",
         "33_disturbed_attached_magnet_2cm.csv.gz",
     ] {
-        let fine = trifuse::trial::load(&broad(name)).unwrap();
+        let fine = trifuse::offline::trial::load(&broad(name)).unwrap();
         let dt = 1.0 / fine.rate_hz;
-        let mut coarse = trifuse::trial::Trial {
+        let mut coarse = trifuse::offline::trial::Trial {
             rate_hz: fine.rate_hz / 3.0,
             samples: Vec::new(),
             ..fine.clone()

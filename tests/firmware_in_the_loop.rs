@@ -12,12 +12,12 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-use trifuse::bag_read::BagReader;
-use trifuse::board::BoardModel;
-use trifuse::metrics::{errors, Rmse};
-use trifuse::pipeline::{Pipeline, PipelineConfig};
+use trifuse::bag::reader::BagReader;
+use trifuse::core::board::BoardModel;
+use trifuse::core::metrics::{errors, Rmse};
+use trifuse::core::pipeline::{Pipeline, PipelineConfig};
+use trifuse::core::wire::{Decoder, Frame, StatusFlags};
 use trifuse::sim::{scenario, SensorModel, VirtualBoard};
-use trifuse::wire::{Decoder, Frame, StatusFlags};
 
 mod common;
 
@@ -149,7 +149,7 @@ fn firmware_in_simavr_sends_exactly_the_stimulus() {
     // Every frame the firmware sent, decoded from the bag's raw bytes.
     let reader = BagReader::open(&bag).unwrap();
     let msgs = reader.messages(false).unwrap();
-    let chunks = trifuse::replay::serial_chunks(&reader, &msgs).unwrap();
+    let chunks = trifuse::bag::chunks::serial_chunks(&reader, &msgs).unwrap();
     let mut d = Decoder::new();
     let got: Vec<Frame> = chunks
         .iter()
@@ -173,12 +173,12 @@ fn firmware_in_simavr_sends_exactly_the_stimulus() {
     );
     let mut mag_samples = 0;
     // The field codes the harness served: the stimulus file's last six columns.
-    let stim_mag: Vec<trifuse::wire::MagPhases> = std::fs::read_to_string(&stimulus)
+    let stim_mag: Vec<trifuse::core::wire::MagPhases> = std::fs::read_to_string(&stimulus)
         .unwrap()
         .lines()
         .map(|l| {
             let v: Vec<u16> = l.split(' ').map(|x| x.parse().unwrap()).collect();
-            trifuse::wire::MagPhases {
+            trifuse::core::wire::MagPhases {
                 set: [v[8], v[9], v[10]],
                 reset: [v[11], v[12], v[13]],
             }
@@ -256,7 +256,7 @@ fn firmware_in_simavr_sends_exactly_the_stimulus() {
         .map(|s| {
             (
                 100.0 + s.t_s,
-                trifuse::wire::encode_frame(&s.frame).to_vec(),
+                trifuse::core::wire::encode_frame(&s.frame).to_vec(),
             )
         })
         .collect();

@@ -34,16 +34,16 @@ fn bag_inputs_get_an_answer() {
     let dir = std::env::temp_dir().join(format!("trifuse-fuzzreg-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     for bag in found {
-        let _ = trifuse::replay::info(&bag);
-        if let Ok(r) = trifuse::bag_read::BagReader::open(&bag) {
+        let _ = trifuse::bag::info::info(&bag);
+        if let Ok(r) = trifuse::bag::reader::BagReader::open(&bag) {
             let _ = r.messages(true);
             let _ = r.channels(true);
         }
         let out = dir.join("recovered.mcap");
         let _ = std::fs::remove_file(&out);
-        match trifuse::bag_read::recover(&bag, &out) {
+        match trifuse::bag::reader::recover(&bag, &out) {
             Ok((n, _)) => {
-                let again = trifuse::bag_read::BagReader::open(&out).unwrap();
+                let again = trifuse::bag::reader::BagReader::open(&out).unwrap();
                 again
                     .check_complete()
                     .unwrap_or_else(|e| panic!("{}: recovered bag: {e}", bag.display()));
@@ -61,7 +61,7 @@ fn trial_inputs_get_an_answer() {
     let found = inputs("trial_");
     assert!(!found.is_empty());
     for f in found {
-        match trifuse::trial::load(&f) {
+        match trifuse::offline::trial::load(&f) {
             Ok(t) => assert!(t.rate_hz.is_finite() && t.rate_hz > 0.0, "{}", f.display()),
             Err(e) => assert!(e.to_string().contains("rate"), "{}: {e}", f.display()),
         }

@@ -2,7 +2,7 @@
 //! an independent Python implementation; the C firmware tests read the same file).
 //! Covers: decode of each vector's bytes equals its fields, encode of its fields equals its bytes.
 
-use trifuse::wire::{encode_frame, Decoder, Frame, MagPhases, StatusFlags};
+use trifuse::core::wire::{encode_frame, Decoder, Frame, MagPhases, StatusFlags};
 
 struct Vector {
     name: String,

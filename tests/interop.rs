@@ -113,7 +113,7 @@ fn replay_publishes_the_recorded_messages() {
         "replay at rate 2 took {took:.2} s"
     );
     assert!(sub.wait().unwrap().success());
-    let mcap = trifuse::bag_read::mcap_file(&bag).unwrap();
+    let mcap = trifuse::bag::reader::mcap_file(&bag).unwrap();
     let check = Command::new(&py)
         .arg(common::peers_dir().join("check_bag.py"))
         .arg(&mcap)
@@ -161,7 +161,7 @@ fn sim_time_follows_clock_through_jumps() {
     );
     clock.kill().ok();
     clock.wait().ok();
-    let r = trifuse::bag_read::BagReader::open(&bag).unwrap();
+    let r = trifuse::bag::reader::BagReader::open(&bag).unwrap();
     let msgs = r.messages(false).unwrap();
     let stamps: Vec<f64> = msgs
         .iter()

@@ -71,7 +71,7 @@ fn launch_ros_argv_runs_the_node_with_every_rcl_argument() {
     assert!(err.contains("enclave") && err.contains("not used"), "{err}");
     // The parameters reached the node: frame_id from the generated file, the covariance
     // from -p (after the files), the stddev from the /** file.
-    let r = trifuse::bag_read::BagReader::open(&bag).unwrap();
+    let r = trifuse::bag::reader::BagReader::open(&bag).unwrap();
     let raw = r
         .messages(false)
         .unwrap()
@@ -136,12 +136,12 @@ fn trifuse_node_runs_from_a_params_file_alone() {
     let mut vb = VirtualBoard::new(
         scenario::by_name("standstill").unwrap(),
         SensorModel::default(),
-        trifuse::board::BoardModel::default(),
+        trifuse::core::board::BoardModel::default(),
         3,
     );
     // 3 s of frames in real time (speed 1), then an orderly stop (SIGINT, as ros2
     // launch sends).
-    trifuse::sim_io::stream(&mut vb, (3.0 * 819.2) as u64, 1.0, &mut master, None, None)
+    trifuse::sim::io::stream(&mut vb, (3.0 * 819.2) as u64, 1.0, &mut master, None, None)
         .expect("write the pty");
     std::thread::sleep(std::time::Duration::from_millis(300));
     // SAFETY: signalling our own child.
@@ -150,7 +150,7 @@ fn trifuse_node_runs_from_a_params_file_alone() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(err.contains(&format!("reading {path}")), "{err}");
-    let r = trifuse::bag_read::BagReader::open(&bag).unwrap();
+    let r = trifuse::bag::reader::BagReader::open(&bag).unwrap();
     let n = r
         .messages(false)
         .unwrap()

@@ -3,10 +3,10 @@
 
 mod common;
 
-use trifuse::board::BoardModel;
-use trifuse::serial::SerialPort;
+use trifuse::core::board::BoardModel;
+use trifuse::core::wire::{Decoder, Frame, BAUD_RATE};
+use trifuse::edge::serial::SerialPort;
 use trifuse::sim::{scenario, SensorModel, VirtualBoard};
-use trifuse::wire::{Decoder, Frame, BAUD_RATE};
 
 #[test]
 fn virtual_board_through_a_pty_arrives_intact() {
@@ -27,7 +27,7 @@ fn virtual_board_through_a_pty_arrives_intact() {
     let writer = std::thread::spawn(move || {
         let mut vb = make();
         let n =
-            trifuse::sim_io::stream(&mut vb, frames, 0.0, &mut master, None, None).expect("write");
+            trifuse::sim::io::stream(&mut vb, frames, 0.0, &mut master, None, None).expect("write");
         (n, master)
     });
     let mut d = Decoder::new();

@@ -16,8 +16,8 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-use trifuse::bag_read::BagReader;
-use trifuse::board::BoardModel;
+use trifuse::bag::reader::BagReader;
+use trifuse::core::board::BoardModel;
 use trifuse::ros::msgs::{from_cdr, DiagnosticArray, Imu};
 use trifuse::sim::{scenario, SensorModel, VirtualBoard};
 
@@ -104,7 +104,7 @@ fn unplug_and_replug_reconnects_and_frames_resume() {
     let mut vb = board();
     std::thread::sleep(Duration::from_millis(500));
     let first = VirtualBoard::frames_for(3.0);
-    trifuse::sim_io::stream(&mut vb, first, 1.0, &mut m1, None, None).unwrap();
+    trifuse::sim::io::stream(&mut vb, first, 1.0, &mut m1, None, None).unwrap();
     std::thread::sleep(Duration::from_millis(200));
     drop(m1); // unplugged
     drop(s1);
@@ -123,7 +123,7 @@ fn unplug_and_replug_reconnects_and_frames_resume() {
         vb.next_frame();
     }
     let second = VirtualBoard::frames_for(3.0);
-    trifuse::sim_io::stream(&mut vb, second, 1.0, &mut m2, None, None).unwrap();
+    trifuse::sim::io::stream(&mut vb, second, 1.0, &mut m2, None, None).unwrap();
     std::thread::sleep(Duration::from_millis(200));
     // Unplugged and plugged back a second time.
     drop(m2);
@@ -148,7 +148,7 @@ fn unplug_and_replug_reconnects_and_frames_resume() {
         vb.next_frame();
     }
     let third = VirtualBoard::frames_for(2.0);
-    trifuse::sim_io::stream(&mut vb, third, 1.0, &mut m3, None, None).unwrap();
+    trifuse::sim::io::stream(&mut vb, third, 1.0, &mut m3, None, None).unwrap();
     std::thread::sleep(Duration::from_millis(300));
     assert!(stop(&mut node).success());
     let text = std::fs::read_to_string(&log).unwrap();
@@ -228,7 +228,7 @@ fn unplug_and_replug_reconnects_and_frames_resume() {
         .iter()
         .filter(|m| m.topic == "/diagnostics")
         .map(|m| from_cdr::<DiagnosticArray>(&m.data).unwrap())
-        .filter(|d| d.status[0].name == trifuse::session::LINK_STATUS_NAME)
+        .filter(|d| d.status[0].name == trifuse::app::session::LINK_STATUS_NAME)
         .collect();
     assert!(link_reports
         .iter()
@@ -277,7 +277,7 @@ fn missing_device_fails_clearly_or_waits_for_it() {
     let text = wait_for(&log, "ttyUSB9: opened", Duration::from_secs(5));
     assert!(text.contains("ttyUSB9: opened"), "{text}");
     let frames = VirtualBoard::frames_for(1.0);
-    trifuse::sim_io::stream(&mut board(), frames, 1.0, &mut m, None, None).unwrap();
+    trifuse::sim::io::stream(&mut board(), frames, 1.0, &mut m, None, None).unwrap();
     std::thread::sleep(Duration::from_millis(300));
     assert!(stop(&mut node).success());
     assert_eq!(common::count_messages(&bag, "/imu/data_raw"), frames);
@@ -434,7 +434,7 @@ fn bad_configuration_is_refused_with_file_key_and_reason() {
 
 /// Streams `seconds` of data at `rate_hz` as fast as the node takes it; returns the node's
 /// decoder counters from the bag.
-fn load(rate_hz: f64, seconds: f64) -> (u64, trifuse::pipeline::PipelineStats) {
+fn load(rate_hz: f64, seconds: f64) -> (u64, trifuse::core::pipeline::PipelineStats) {
     let dir = common::tmp_dir(&format!("load{rate_hz}"));
     let (mut m, _s, name) = pty();
     let bag = dir.join("load.mcap");
@@ -443,12 +443,12 @@ fn load(rate_hz: f64, seconds: f64) -> (u64, trifuse::pipeline::PipelineStats) {
     std::thread::sleep(Duration::from_millis(300));
     let mut vb = board().with_frame_rate(rate_hz);
     let frames = (seconds * rate_hz) as u64;
-    trifuse::sim_io::stream(&mut vb, frames, 0.0, &mut m, None, None).unwrap();
+    trifuse::sim::io::stream(&mut vb, frames, 0.0, &mut m, None, None).unwrap();
     std::thread::sleep(Duration::from_millis(500));
     assert!(stop(&mut node).success());
-    let r = trifuse::replay::replay(
+    let r = trifuse::app::replay::replay(
         &bag,
-        trifuse::replay::ReplayOptions {
+        trifuse::app::replay::ReplayOptions {
             params: None,
             rate: None,
             publish: None,
@@ -463,7 +463,10 @@ fn load(rate_hz: f64, seconds: f64) -> (u64, trifuse::pipeline::PipelineStats) {
 #[test]
 fn full_rate_and_line_rate_lose_nothing() {
     // CI's share: 60 s of data each (time-compressed); scripts/soak.sh runs 10 minutes.
-    for rate in [trifuse::wire::NOMINAL_FRAME_RATE_HZ, 460_800.0 / 410.0] {
+    for rate in [
+        trifuse::core::wire::NOMINAL_FRAME_RATE_HZ,
+        460_800.0 / 410.0,
+    ] {
         let (sent, s) = load(rate, 60.0);
         let d = s.decoder;
         assert_eq!(d.frames_ok, sent, "rate {rate}: frames");
@@ -523,7 +526,7 @@ fn ros_args_set_parameters_namespace_and_remaps() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(300));
-    trifuse::sim_io::stream(
+    trifuse::sim::io::stream(
         &mut board(),
         VirtualBoard::frames_for(3.0),
         0.0,
@@ -762,7 +765,7 @@ fn a_board_moving_at_start_is_said_once_with_what_to_do() {
         vb.next_frame();
     }
     std::thread::sleep(Duration::from_millis(300));
-    trifuse::sim_io::stream(
+    trifuse::sim::io::stream(
         &mut vb,
         VirtualBoard::frames_for(4.0),
         1.0,
@@ -808,7 +811,7 @@ fn a_full_disk_stops_the_recording_not_the_node() {
     }
     let mut node = c.spawn().unwrap();
     std::thread::sleep(Duration::from_millis(300));
-    trifuse::sim_io::stream(
+    trifuse::sim::io::stream(
         &mut board(),
         VirtualBoard::frames_for(6.0),
         1.0,

@@ -2,11 +2,11 @@
 //! stamps follow the host's time, not the board's, stay monotonic, and keep the serial
 //! latency jitter out. Also: a lost run of frames does not disturb them.
 
-use trifuse::board::BoardModel;
-use trifuse::pipeline::{Pipeline, PipelineConfig};
+use trifuse::core::board::BoardModel;
+use trifuse::core::pipeline::{Pipeline, PipelineConfig};
+use trifuse::core::wire::encode_frame;
 use trifuse::sim::scenario::by_name;
 use trifuse::sim::{Rng, SensorModel, VirtualBoard};
-use trifuse::wire::encode_frame;
 
 struct Run {
     /// (true sample time, stamp) per output.

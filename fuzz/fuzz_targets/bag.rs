@@ -4,7 +4,7 @@
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 use std::path::PathBuf;
-use trifuse::bag_read::{recover, BagReader};
+use trifuse::bag::reader::{recover, BagReader};
 
 fn scratch(name: &str) -> PathBuf {
     // tmpfs where there is one: a file per run, written and read back each input.
@@ -26,7 +26,7 @@ fuzz_target!(|data: &[u8]| {
         let _ = r.messages(false);
         let _ = r.messages(true);
     }
-    let _ = trifuse::replay::info(&input);
+    let _ = trifuse::bag::info::info(&input);
     if let Ok((n, _damaged)) = recover(&input, &output) {
         let again = BagReader::open(&output).expect("a recovered bag opens");
         again.check_complete().expect("a recovered bag is complete");

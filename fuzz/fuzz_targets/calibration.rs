@@ -3,7 +3,7 @@
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
-use trifuse::calib::file::Calibration;
+use trifuse::core::calib::file::Calibration;
 
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
@@ -13,7 +13,7 @@ fuzz_target!(|data: &[u8]| {
         let again = Calibration::parse(&c.to_yaml(), Path::new("again.yaml"))
             .expect("its own YAML parses");
         assert_eq!(c.to_yaml(), again.to_yaml());
-        let mut cfg = trifuse::pipeline::PipelineConfig::default();
+        let mut cfg = trifuse::core::pipeline::PipelineConfig::default();
         let _ = cfg.apply_calibration(&c, Path::new("fuzz.yaml"));
     }
 });

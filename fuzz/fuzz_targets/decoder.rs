@@ -3,8 +3,8 @@
 //! byte picks a split length); the counters add up; every output is finite.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
-use trifuse::pipeline::{Pipeline, PipelineConfig};
-use trifuse::wire::Decoder;
+use trifuse::core::pipeline::{Pipeline, PipelineConfig};
+use trifuse::core::wire::Decoder;
 
 fuzz_target!(|data: &[u8]| {
     let Some((&split, stream)) = data.split_first() else {

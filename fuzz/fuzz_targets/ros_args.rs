@@ -8,7 +8,7 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     let args: Vec<String> = text.split('\0').map(str::to_string).collect();
-    match trifuse::ros_args::parse(&args) {
+    match trifuse::ros::args::parse(&args) {
         Ok(a) => {
             let _ = a.log();
             let _ = a.notes();

@@ -5,7 +5,7 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    if let Ok(t) = trifuse::trial::parse(data, "fuzz.csv", "fuzz") {
+    if let Ok(t) = trifuse::offline::trial::parse(data, "fuzz.csv", "fuzz") {
         assert!(t.rate_hz.is_finite() && t.rate_hz > 0.0, "rate {}", t.rate_hz);
         for s in &t.samples {
             if let Some(q) = s.truth {

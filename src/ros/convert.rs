@@ -18,9 +18,9 @@ use super::msgs::{
     DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, MagneticField, Quaternion,
     Temperature, TfMessage, Time, Transform, TransformStamped, Vector3,
 };
-use crate::board::adis16350::TEMP_C_PER_LSB;
+use crate::core::board::adis16350::TEMP_C_PER_LSB;
+use crate::core::pipeline::Output;
 use crate::params::Params;
-use crate::pipeline::Output;
 use nalgebra::{UnitQuaternion, Vector3 as V3};
 
 /// The rotations between the pipeline's frames and the published ones.
@@ -124,7 +124,7 @@ fn diag(stddev: f64) -> [f64; 9] {
 }
 
 /// The messages of one sample.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Messages {
     pub imu_raw: Imu,
     pub imu: Option<Imu>,

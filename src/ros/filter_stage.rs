@@ -11,7 +11,7 @@
 //! `orientation_stddev^2` for the complementary filter.
 
 use super::msgs::{Imu, MagneticField};
-use crate::fusion::{FilterDriver, Fusion, Sample};
+use crate::core::fusion::{FilterDriver, Fusion, Sample};
 use nalgebra::Vector3;
 
 pub struct FilterStage {
@@ -88,7 +88,7 @@ impl FilterStage {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fusion::{Complementary, ComplementaryParams};
+    use crate::core::fusion::{Complementary, ComplementaryParams};
     use crate::ros::msgs::{Header, Time};
     use nalgebra::UnitQuaternion;
 

@@ -2,7 +2,7 @@
 //! true: `~/change_state`, `~/get_state`, `~/get_available_states`,
 //! `~/get_available_transitions`, `~/get_transition_graph`, and `~/transition_event`
 //! (reliable, keep last 10, as rclcpp's lifecycle node). The state machine is
-//! `crate::lifecycle`; the session does each transition's work.
+//! `crate::core::lifecycle`; the session does each transition's work.
 
 use super::msgs::{
     ChangeStateRequest, ChangeStateResponse, EmptyRequest, GetAvailableStatesResponse,
@@ -10,7 +10,7 @@ use super::msgs::{
     RosType, TransitionDescription, TransitionEvent,
 };
 use super::node::{create, server, RosConfig, RosError};
-use crate::lifecycle::{
+use crate::core::lifecycle::{
     Lifecycle, State, Transition, Work, TRANSITIONS, TRANSITION_CALLBACK_FAILURE,
     TRANSITION_CALLBACK_SUCCESS,
 };

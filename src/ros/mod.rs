@@ -1,5 +1,6 @@
 //! The ROS 2 edge: messages, conversion from pipeline outputs, and the DDS node.
 
+pub mod args;
 pub mod cdr;
 pub mod convert;
 pub mod filter_stage;

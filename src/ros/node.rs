@@ -83,7 +83,7 @@ pub struct ServiceCall {
 impl RosConfig {
     /// Absolute name of one of the node's relative topics, remaps applied.
     pub fn topic_name(&self, base: &str) -> String {
-        crate::ros_args::remap(&self.remaps, base, &self.namespace)
+        crate::ros::args::remap(&self.remaps, base, &self.namespace)
     }
 }
 
@@ -508,7 +508,7 @@ impl RosNode {
     /// Logs to `/rosout` (rcl_interfaces/Log, as rclcpp's loggers do). `warn` selects
     /// WARN over INFO.
     pub fn log(&self, warn: bool, msg: &str) {
-        use crate::logging::{to_rosout, Level};
+        use crate::edge::logging::{to_rosout, Level};
         use ros2_client::rosout::RosoutRaw;
         // `--log-level` and `--disable-rosout-logs` filter /rosout as they do stderr.
         if !to_rosout(if warn { Level::Warn } else { Level::Info }) {
@@ -525,14 +525,14 @@ impl RosNode {
             self._node.base_name(),
             msg,
             file!(),
-            "trifuse::session",
+            "trifuse::app::run_loop",
             line!(),
         );
     }
 
     /// Answers the parameter services from `params` (remote sets are validated and
-    /// applied there). Returns the names that changed.
-    pub fn serve_parameters(&self, params: &mut crate::params::Params) -> Vec<String> {
+    /// applied there). Returns the names that changed, with their new values.
+    pub fn serve_parameters(&self, params: &mut crate::params::Params) -> Vec<(String, String)> {
         let s = &self.params;
         let mut changed = Vec::new();
         // A failed send means the client left; nothing to do about it.
@@ -558,7 +558,14 @@ impl RosNode {
             changed.extend(c);
             let _ = s.set_atomically.send_response(id, resp);
         }
+        // With their new values, for the log line.
         changed
+            .into_iter()
+            .map(|name| {
+                let v = params.get(&name).map(|v| v.to_string()).unwrap_or_default();
+                (name, v)
+            })
+            .collect()
     }
 
     /// Answers a request; a failed send is reported as false (the client may be gone).
@@ -591,8 +598,8 @@ impl RosNode {
     /// transition's work (`lifecycle_services::LifecycleServers::serve`).
     pub fn serve_lifecycle(
         &self,
-        lc: &mut crate::lifecycle::Lifecycle,
-        work: impl FnMut(crate::lifecycle::Work) -> Result<String, String>,
+        lc: &mut crate::core::lifecycle::Lifecycle,
+        work: impl FnMut(crate::core::lifecycle::Work) -> Result<String, String>,
     ) -> Vec<super::lifecycle_services::Changed> {
         self.lifecycle
             .as_ref()
@@ -609,11 +616,9 @@ impl RosNode {
         latest
     }
 
-    /// Publishes only the diagnostics of `m`.
-    pub fn publish_diagnostics(&self, m: &Messages) -> usize {
-        m.diagnostics.as_ref().map_or(0, |d| {
-            usize::from(self.diagnostics.publish(d.clone()).is_err())
-        })
+    /// Publishes one diagnostics message (a status not tied to a sample).
+    pub fn publish_diagnostics(&self, d: &DiagnosticArray) -> usize {
+        usize::from(self.diagnostics.publish(d.clone()).is_err())
     }
 
     /// Publishes one sample's messages. A failed write (a best-effort drop, or a reliable

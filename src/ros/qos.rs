@@ -173,7 +173,7 @@ pub fn apply(base: QosProfile, topic: &str, overrides: &[Override]) -> QosProfil
 
 /// rosbag2's `offered_qos_profiles` YAML for `q` (what a recorded topic was offered with).
 pub fn bag_yaml(q: &QosProfile) -> String {
-    crate::bag::qos_yaml(
+    crate::bag::writer::qos_yaml(
         matches!(q.reliability, Reliability::Reliable { .. }),
         q.durability == Durability::TransientLocal,
         match q.history {

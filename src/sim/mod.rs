@@ -2,6 +2,7 @@
 //! sensor errors of [`SensorModel`], and the true orientation for each frame.
 //! Pure: the edges decide where the bytes go (pseudo-terminal, file, pipeline).
 
+pub mod io;
 mod rng;
 pub mod scenario;
 mod sensor_model;
@@ -10,12 +11,12 @@ pub use rng::Rng;
 pub use scenario::{Scenario, Trajectory, TrueState};
 pub use sensor_model::{default_acc_temp_coeff, default_gyr_temp_coeff, SensorModel};
 
-use crate::board::{adis16350, BoardModel};
-use crate::wire::{Frame, MagPhases, StatusFlags, NOMINAL_FRAME_RATE_HZ, SAMPLE_CLOCK_HZ};
+use crate::core::board::{adis16350, BoardModel};
+use crate::core::wire::{Frame, MagPhases, StatusFlags, NOMINAL_FRAME_RATE_HZ, SAMPLE_CLOCK_HZ};
 use nalgebra::{UnitQuaternion, Vector3};
 
 // The board's magnetometer cadence and latency (facts of the board, `board::hmc1043`).
-pub use crate::board::hmc1043::{FRAMES_PER_MAG, MAG_LATENCY_FRAMES};
+pub use crate::core::board::hmc1043::{FRAMES_PER_MAG, MAG_LATENCY_FRAMES};
 
 /// Gravity vector in ENU, m/s^2.
 const GRAVITY_WORLD: Vector3<f64> = Vector3::new(0.0, 0.0, -adis16350::STANDARD_GRAVITY_M_S2);

@@ -67,4 +67,4 @@ impl Default for SensorModel {
 
 // The board's characterised temperature coefficients (`board::adis16350`); the virtual
 // board drifts by them, and the pipeline's defaults remove them.
-pub use crate::board::adis16350::{default_acc_temp_coeff, default_gyr_temp_coeff};
+pub use crate::core::board::adis16350::{default_acc_temp_coeff, default_gyr_temp_coeff};

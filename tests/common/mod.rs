@@ -119,7 +119,7 @@ pub fn run_demo(args: &[&str], bag: &std::path::Path) -> String {
 
 /// Messages on `topic` in a bag (complete, strict read).
 pub fn count_messages(bag: &std::path::Path, topic: &str) -> u64 {
-    trifuse::bag_read::BagReader::open(bag)
+    trifuse::bag::reader::BagReader::open(bag)
         .expect("open the bag")
         .messages(false)
         .expect("read the bag")

@@ -1,0 +1,98 @@
+//! A service endpoint of the run loop: requests from outside (ROS 2 services, a managed
+//! node's transitions; a Zenoh endpoint next) that act on the running loop.
+//!
+//! A new endpoint is a new file implementing [`Endpoint`]; what it may do to the loop is
+//! [`Control`], the same for every endpoint.
+
+use super::source::Source;
+use crate::core::pipeline::Pipeline;
+use crate::params::Params;
+use nalgebra::Vector3;
+
+/// The loop's state that endpoints change.
+#[derive(Debug, Default)]
+pub(super) struct Switches {
+    pub active: bool,
+    pub shutdown: bool,
+    pub params_changed: bool,
+    /// The stream was restarted (an activation): the bag marks it.
+    pub stream_break: bool,
+}
+
+/// What an endpoint may do to the running loop.
+pub struct Control<'a> {
+    pub(super) pipeline: &'a mut Pipeline,
+    pub(super) params: &'a mut Params,
+    pub(super) source: &'a mut dyn Source,
+    pub(super) switches: &'a mut Switches,
+}
+
+impl Control<'_> {
+    /// Restarts the orientation filter (`~/reset`).
+    pub fn reset_filter(&mut self) {
+        self.pipeline.reset_filter();
+    }
+
+    /// Starts a gyro offset measurement unless one runs; true if this call started it.
+    /// Its result reaches every endpoint through [`Endpoint::gyro_calibration_done`].
+    pub fn calibrate_gyro(&mut self) -> bool {
+        if self.pipeline.gyro_calibration_pending() {
+            return false;
+        }
+        self.pipeline.start_gyro_calibration();
+        true
+    }
+
+    /// Changes the parameters (the run-time settable ones: `params::Spec::runtime`);
+    /// `f` returns what it changed, and the message parameters follow.
+    pub fn set_params<T>(&mut self, f: impl FnOnce(&mut Params) -> Vec<T>) -> Vec<T> {
+        let changed = f(self.params);
+        if !changed.is_empty() {
+            self.switches.params_changed = true;
+        }
+        changed
+    }
+
+    /// A managed node's configure: the device is opened.
+    pub fn open_source(&mut self) -> Result<String, String> {
+        self.source.open()
+    }
+
+    /// A managed node's cleanup: the device is closed.
+    pub fn close_source(&mut self) -> String {
+        self.source.close()
+    }
+
+    /// Publishing and recording start; the decoder restarts (bytes read while inactive
+    /// were dropped), and the bag marks it as a reconnect.
+    pub fn activate(&mut self) {
+        self.pipeline.reset_stream();
+        self.switches.active = true;
+        self.switches.stream_break = true;
+    }
+
+    /// Publishing and recording stop; the device stays open and is read.
+    pub fn deactivate(&mut self) {
+        self.switches.active = false;
+    }
+
+    /// The run ends after this turn.
+    pub fn shutdown(&mut self) {
+        self.switches.active = false;
+        self.switches.shutdown = true;
+    }
+}
+
+pub trait Endpoint {
+    /// Serves the requests that arrived; called once per turn of the loop.
+    fn serve(&mut self, ctl: &mut Control<'_>);
+
+    /// A gyro offset measurement finished (the offset, or why it failed).
+    fn gyro_calibration_done(&mut self, _result: &Result<Vector3<f64>, String>) {}
+
+    /// Once a second of host time while active: lines worth a warning (another node of
+    /// this name on the graph).
+    fn tick(&mut self) -> Vec<String> {
+        Vec::new()
+    }
+}

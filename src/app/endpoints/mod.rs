@@ -1,0 +1,3 @@
+//! The run loop's service endpoints, one file each (`endpoint::Endpoint`).
+
+pub mod ros;

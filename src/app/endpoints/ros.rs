@@ -1,0 +1,140 @@
+//! The ROS 2 services as a run-loop endpoint: `~/reset`, `~/calibrate_gyro`, the
+//! rcl_interfaces parameter services (run-time settable parameters), the lifecycle_msgs
+//! interface of a managed node (`lifecycle: true`; README "Managed node"), and the
+//! graph watch for another node of this name.
+//!
+//! Neither a service call nor a parameter set is recorded: replay of such a run is not
+//! byte-exact.
+
+use crate::app::endpoint::{Control, Endpoint};
+use crate::core::lifecycle::{Lifecycle, Work};
+use crate::edge::logging::{console, Level};
+use crate::ros::lifecycle_services::Changed;
+use crate::ros::node::{RosNode, Service, ServiceCall};
+use nalgebra::Vector3;
+use std::rc::Rc;
+
+pub struct RosEndpoint {
+    node: Rc<RosNode>,
+    /// The managed node's state machine (`lifecycle: true`).
+    lifecycle: Option<Lifecycle>,
+    /// `~/calibrate_gyro` calls waiting for the measurement to end.
+    calibrate_calls: Vec<ServiceCall>,
+}
+
+/// A line on the console and in `/rosout` (`warn`: WARN, else INFO).
+fn say(node: &RosNode, warn: bool, line: &str) {
+    console(Level::Info, line);
+    node.log(warn, line);
+}
+
+fn lifecycle_line(c: &Changed) -> String {
+    if c.label == "refused" {
+        format!("lifecycle: refused: {}", c.message)
+    } else if c.ok {
+        format!(
+            "lifecycle: {}: {} -> {} ({})",
+            c.label,
+            c.from.label(),
+            c.to.label(),
+            c.message
+        )
+    } else {
+        format!(
+            "lifecycle: {} failed, back to {}: {}",
+            c.label,
+            c.to.label(),
+            c.message
+        )
+    }
+}
+
+impl RosEndpoint {
+    pub fn new(node: Rc<RosNode>, managed: bool) -> Self {
+        RosEndpoint {
+            node,
+            lifecycle: managed.then(Lifecycle::default),
+            calibrate_calls: Vec::new(),
+        }
+    }
+
+    fn parameters(&mut self, ctl: &mut Control<'_>) {
+        let node = &self.node;
+        for (name, value) in ctl.set_params(|p| node.serve_parameters(p)) {
+            say(node, false, &format!("parameter {name} set to {value}"));
+        }
+    }
+
+    fn triggers(&mut self, ctl: &mut Control<'_>) {
+        for call in self.node.poll_services() {
+            match call.service {
+                Service::Reset => {
+                    ctl.reset_filter();
+                    say(&self.node, false, "~/reset: filter restarted");
+                    self.node.respond(call, true, "filter restarted".into());
+                }
+                Service::CalibrateGyro => {
+                    if ctl.calibrate_gyro() {
+                        console(
+                            Level::Info,
+                            "~/calibrate_gyro: measuring the gyro offset; keep the board still",
+                        );
+                    }
+                    self.calibrate_calls.push(call);
+                }
+            }
+        }
+    }
+
+    /// Each requested transition's work, done on the loop.
+    fn transitions(&mut self, ctl: &mut Control<'_>) {
+        let Some(lc) = self.lifecycle.as_mut() else {
+            return;
+        };
+        let changes = self.node.serve_lifecycle(lc, |work| match work {
+            Work::Configure => ctl.open_source(),
+            Work::Activate => {
+                ctl.activate();
+                Ok("publishing and recording".into())
+            }
+            Work::Deactivate => {
+                ctl.deactivate();
+                Ok("publishing stopped; the port stays open".into())
+            }
+            Work::Cleanup => Ok(ctl.close_source()),
+            Work::Shutdown => {
+                ctl.shutdown();
+                Ok("shutting down".into())
+            }
+        });
+        for c in changes {
+            say(&self.node, !c.ok, &lifecycle_line(&c));
+        }
+    }
+}
+
+impl Endpoint for RosEndpoint {
+    fn serve(&mut self, ctl: &mut Control<'_>) {
+        self.parameters(ctl);
+        self.triggers(ctl);
+        self.transitions(ctl);
+    }
+
+    fn gyro_calibration_done(&mut self, result: &Result<Vector3<f64>, String>) {
+        let (ok, msg) = match result {
+            Ok(o) => (
+                true,
+                format!("gyro offset [{:.6}, {:.6}, {:.6}] rad/s", o.x, o.y, o.z),
+            ),
+            Err(e) => (false, e.clone()),
+        };
+        say(&self.node, !ok, &format!("~/calibrate_gyro: {msg}"));
+        for call in self.calibrate_calls.drain(..) {
+            self.node.respond(call, ok, msg.clone());
+        }
+    }
+
+    fn tick(&mut self) -> Vec<String> {
+        self.node.duplicate_names()
+    }
+}

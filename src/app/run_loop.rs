@@ -1,0 +1,387 @@
+//! The one run loop: a byte [`Source`] -> the pipeline -> [`Sink`]s, with service
+//! [`Endpoint`]s acting on it. `run`, `demo` and `replay` are configurations of it
+//! (`live.rs`, `replay.rs`); each part is a file implementing a trait, so a new source,
+//! sink or endpoint (a second transport) needs no change here.
+//!
+//! One turn: the endpoints serve their requests; once a second of host time (while
+//! active) the source's link report goes to the sinks; the source is read; new bytes go
+//! to the sinks raw, then through the pipeline, and each output, converted to messages
+//! once, to every sink. While inactive (a managed node) the bytes are read and dropped.
+//!
+//! A failing sink: under [`OnSinkFailure::Drop`] (live runs: the robot needs the topics,
+//! not the bag) it is closed, the failure logged and reported on `/diagnostics` each
+//! second, and the run goes on; under [`OnSinkFailure::Stop`] (replay) the run ends with
+//! the error.
+
+use super::endpoint::{Control, Endpoint, Switches};
+use super::sink::{Sample, Sink, SinkError};
+use super::source::{Event, Source, SourceError};
+use super::stamp_clock::{host_now_s, StampClock};
+use crate::core::link::LinkState;
+use crate::core::output::PipelineStats;
+use crate::core::pipeline::Pipeline;
+use crate::edge::logging::{console, Level};
+use crate::edge::signals;
+use crate::params::Params;
+use crate::ros::convert::{diagnostic_array, messages, MessageConfig};
+use crate::ros::msgs::DiagnosticArray;
+use nalgebra::Vector3;
+use std::time::{Duration, Instant};
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Source(#[from] SourceError),
+    #[error(transparent)]
+    Sink(#[from] SinkError),
+}
+
+/// What a failing sink does to the run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OnSinkFailure {
+    /// The sink is closed and reported, the run goes on (live).
+    Drop,
+    /// The run ends with the error (replay).
+    Stop,
+}
+
+/// Name of the link status in `/diagnostics`.
+pub const LINK_STATUS_NAME: &str = "trifuse: link";
+
+/// The start-up standstill hint (README "Failure behaviour"): imu/data waits for the
+/// offset rather than publishing an orientation that drifts by an unknown offset.
+const MOVING_HINT: &str = "the board moves: imu/data starts once it stands still for gyro_offset_window_s (measuring the gyro offset); hold it still, or set gyro_offset_rad_s (e.g. from `trifuse calibrate gyro`) to start at once";
+
+pub struct Options {
+    pub on_sink_failure: OnSinkFailure,
+    /// Say once when the board moves during the start-up standstill (live runs).
+    pub standstill_hint: bool,
+    /// Start inactive (a managed node, until its endpoint activates it).
+    pub start_inactive: bool,
+}
+
+/// What a run did; each sink adds its own part ([`Sink::report`]).
+#[derive(Debug, Clone, Default)]
+pub struct RunReport {
+    pub stats: PipelineStats,
+    pub samples: u64,
+    pub publish_failures: u64,
+    /// (total, heading, inclination) RMSE in degrees against ground truth.
+    pub rmse_deg: Option<(f64, f64, f64)>,
+    pub scored: u64,
+    pub reconnects: u64,
+    /// A sink the run went on without (a recording that failed: a full disk).
+    pub sink_failure: Option<String>,
+    /// The comparison with the recorded outputs (replay).
+    pub golden: Option<super::sinks::golden::Golden>,
+    /// Gyro offset the pipeline ended with, rad/s.
+    pub gyro_offset_rad_s: Option<Vector3<f64>>,
+    /// Wall time of the loop, s (the set-up before it and the sinks' finishing after it
+    /// are not included).
+    pub process_s: f64,
+}
+
+pub struct RunLoop<'a> {
+    pub pipeline: Pipeline,
+    /// The parameters (endpoints may change the run-time settable ones).
+    pub params: Params,
+    pub source: &'a mut dyn Source,
+    pub sinks: Vec<Box<dyn Sink + 'a>>,
+    pub endpoints: Vec<Box<dyn Endpoint + 'a>>,
+    pub clock: Box<dyn StampClock + 'a>,
+    pub options: Options,
+}
+
+/// A sink the run goes on without, and the status it is reported under.
+struct Failed {
+    line: String,
+    status_name: &'static str,
+}
+
+/// The loop's working state between turns.
+struct Turn {
+    msg_cfg: MessageConfig,
+    switches: Switches,
+    failed: Vec<Failed>,
+    next_report: Instant,
+    last_link_state: LinkState,
+    waiting_logged: bool,
+    moving_logged: bool,
+    samples: u64,
+}
+
+impl RunLoop<'_> {
+    pub fn run(mut self) -> Result<RunReport, RunError> {
+        let start = Instant::now();
+        let mut t = Turn {
+            msg_cfg: self.message_config(),
+            switches: Switches {
+                active: !self.options.start_inactive,
+                ..Switches::default()
+            },
+            failed: Vec::new(),
+            next_report: Instant::now() + Duration::from_secs(1),
+            last_link_state: LinkState::Ok,
+            waiting_logged: false,
+            moving_logged: false,
+            samples: 0,
+        };
+        let mut buf = Vec::with_capacity(4096);
+        let mut notices = Vec::new();
+        let mut result = Ok(());
+        while !signals::stop_requested() {
+            self.serve(&mut t);
+            if t.switches.shutdown {
+                break;
+            }
+            if t.switches.active && Instant::now() >= t.next_report {
+                t.next_report += Duration::from_secs(1);
+                self.second(&mut t);
+            }
+            let event = self.source.next(&mut buf, &mut notices);
+            for line in notices.drain(..) {
+                self.notice(&line);
+            }
+            match event {
+                Ok(Event::Bytes { stamp }) if t.switches.active => {
+                    if let Err(e) = self.bytes(&mut t, &buf, stamp) {
+                        result = Err(e);
+                        break;
+                    }
+                }
+                Ok(Event::Break { stamp }) => {
+                    let port = self.source.name().to_string();
+                    let r = self.each_sink(&mut t, |s| s.stream_break(&port, stamp));
+                    self.pipeline.reset_stream();
+                    if let Err(e) = r {
+                        result = Err(e);
+                        break;
+                    }
+                }
+                // Inactive: the port is read so it does not fill, and the bytes dropped.
+                Ok(Event::Bytes { .. }) | Ok(Event::Idle) => {}
+                Ok(Event::End) => break,
+                Err(e) => {
+                    result = Err(RunError::Source(e));
+                    break;
+                }
+            }
+        }
+        let process_s = start.elapsed().as_secs_f64();
+        self.finish(t, result, process_s)
+    }
+
+    fn message_config(&self) -> MessageConfig {
+        MessageConfig {
+            hardware_id: self.source.name().to_string(),
+            ..MessageConfig::from_params(&self.params)
+        }
+    }
+
+    /// A line on the console (INFO) and in every sink's ROS log (WARN).
+    fn notice(&mut self, line: &str) {
+        console(Level::Info, line);
+        for s in &mut self.sinks {
+            s.log(true, line);
+        }
+    }
+
+    /// The endpoints' requests, and what they switched.
+    fn serve(&mut self, t: &mut Turn) {
+        if self.endpoints.is_empty() {
+            return;
+        }
+        let mut ctl = Control {
+            pipeline: &mut self.pipeline,
+            params: &mut self.params,
+            source: &mut *self.source,
+            switches: &mut t.switches,
+        };
+        for e in &mut self.endpoints {
+            e.serve(&mut ctl);
+        }
+        if let Some(r) = self.pipeline.take_gyro_calibration() {
+            for e in &mut self.endpoints {
+                e.gyro_calibration_done(&r);
+            }
+        }
+        if std::mem::take(&mut t.switches.params_changed) {
+            t.msg_cfg = self.message_config();
+        }
+        if std::mem::take(&mut t.switches.stream_break) {
+            // The activation's mark in the bag (host time, as a reconnect's).
+            let stamp = crate::ros::msgs::Time::from_secs_f64(host_now_s());
+            let port = self.source.name().to_string();
+            // A sink that fails here is handled as on any write (`each_sink`).
+            let _ = self.each_sink(t, |s| s.stream_break(&port, stamp));
+        }
+    }
+
+    /// Once a second: the endpoints' warnings, the link's report, failed sinks' status.
+    fn second(&mut self, t: &mut Turn) {
+        let lines: Vec<String> = self.endpoints.iter_mut().flat_map(|e| e.tick()).collect();
+        for line in lines {
+            self.notice(&line);
+        }
+        let host_s = host_now_s();
+        let Some(r) = self
+            .source
+            .link_report(host_s, &self.pipeline.stats().decoder)
+        else {
+            return;
+        };
+        if r.state != t.last_link_state && r.state != LinkState::Ok {
+            self.notice(&r.message);
+        }
+        t.last_link_state = r.state;
+        let stamp = self.clock.status_stamp(host_s);
+        let port = self.source.name().to_string();
+        let level = match r.state {
+            LinkState::Ok => 0,
+            LinkState::NoData => 1,
+            LinkState::NoValidFrames | LinkState::Disconnected => 2,
+        };
+        let link = diagnostic_array(stamp, level, LINK_STATUS_NAME, &r.message, &port, &r.values);
+        let failed: Vec<DiagnosticArray> = t
+            .failed
+            .iter()
+            .map(|f| diagnostic_array(stamp, 2, f.status_name, &f.line, &port, &[]))
+            .collect();
+        let _ = self.each_sink(t, |s| {
+            for d in &failed {
+                s.status(d, host_s, false)?;
+            }
+            s.status(&link, host_s, true)
+        });
+    }
+
+    /// New bytes: stamped, to the sinks raw, through the pipeline, each output to every
+    /// sink.
+    fn bytes(
+        &mut self,
+        t: &mut Turn,
+        data: &[u8],
+        stamp: Option<crate::ros::msgs::Time>,
+    ) -> Result<(), RunError> {
+        let stamp = match stamp.or_else(|| self.clock.now()) {
+            Some(s) => s,
+            None => {
+                // No time yet (use_sim_time, no /clock): nothing can be stamped, so
+                // nothing is used.
+                if !t.waiting_logged {
+                    console(
+                        Level::Info,
+                        "use_sim_time: waiting for /clock; data before it is not used",
+                    );
+                    t.waiting_logged = true;
+                }
+                return Ok(());
+            }
+        };
+        let port = self.source.name().to_string();
+        self.each_sink(t, |s| s.bytes(&port, data, stamp))?;
+        let recv = stamp.as_secs_f64();
+        let mut errors: Vec<(usize, SinkError)> = Vec::new();
+        let (sinks, source, msg_cfg, samples) = (
+            &mut self.sinks,
+            &mut *self.source,
+            &t.msg_cfg,
+            &mut t.samples,
+        );
+        self.pipeline.push_bytes(data, recv, &mut |o| {
+            let m = messages(o, msg_cfg);
+            let truth = source.truth(o.seq, *samples);
+            let sample = Sample {
+                output: o,
+                messages: &m,
+                receive_s: recv,
+                truth: truth.as_ref(),
+            };
+            for (i, s) in sinks.iter_mut().enumerate() {
+                if errors.iter().any(|(j, _)| *j == i) {
+                    continue;
+                }
+                if let Err(e) = s.sample(&sample) {
+                    errors.push((i, e));
+                }
+            }
+            *samples += 1;
+        });
+        self.failures(t, errors)?;
+        if self.options.standstill_hint
+            && !t.moving_logged
+            && self.pipeline.stats().offset_windows_moved > 0
+        {
+            t.moving_logged = true;
+            self.notice(MOVING_HINT);
+        }
+        Ok(())
+    }
+
+    /// Runs `f` on every sink; failures as the options say.
+    fn each_sink(
+        &mut self,
+        t: &mut Turn,
+        mut f: impl FnMut(&mut dyn Sink) -> Result<(), SinkError>,
+    ) -> Result<(), RunError> {
+        let errors: Vec<(usize, SinkError)> = self
+            .sinks
+            .iter_mut()
+            .enumerate()
+            .filter_map(|(i, s)| f(s.as_mut()).err().map(|e| (i, e)))
+            .collect();
+        self.failures(t, errors)
+    }
+
+    fn failures(&mut self, t: &mut Turn, errors: Vec<(usize, SinkError)>) -> Result<(), RunError> {
+        // Highest index first, so the indices of the others stay valid while removing.
+        for (i, e) in errors.into_iter().rev() {
+            if self.options.on_sink_failure == OnSinkFailure::Stop {
+                return Err(e.into());
+            }
+            let mut sink = self.sinks.remove(i);
+            let (line, status_name) = sink.fail(&e);
+            console(Level::Error, &line);
+            for s in &mut self.sinks {
+                s.log(true, &line);
+            }
+            sink.report(&mut RunReport::default());
+            t.failed.push(Failed { line, status_name });
+        }
+        Ok(())
+    }
+
+    /// Closes the source, then finishes every sink whatever happened (a source failure:
+    /// the bag without its final counters).
+    fn finish(
+        mut self,
+        t: Turn,
+        mut result: Result<(), RunError>,
+        process_s: f64,
+    ) -> Result<RunReport, RunError> {
+        self.source.close();
+        let stats = self.pipeline.stats();
+        let complete = !matches!(result, Err(RunError::Source(_)));
+        for s in &mut self.sinks {
+            let fin = s.finish(&stats, complete);
+            if result.is_ok() {
+                result = fin.map_err(RunError::from);
+            }
+        }
+        result?;
+        let mut report = RunReport {
+            stats,
+            samples: t.samples,
+            reconnects: self.source.reconnects(),
+            sink_failure: t.failed.into_iter().next().map(|f| f.line),
+            gyro_offset_rad_s: self.pipeline.gyro_offset(),
+            process_s,
+            ..RunReport::default()
+        };
+        for s in &self.sinks {
+            s.report(&mut report);
+        }
+        Ok(report)
+    }
+}

@@ -1,0 +1,74 @@
+//! A sink of the run loop: where the pipeline's outputs go.
+//!
+//! A new sink is a new file implementing [`Sink`]; the loop (`run_loop.rs`) does not
+//! change for it. The sinks today: `sinks/ros.rs` (the DDS publisher), `sinks/recorder.rs`
+//! (the bag), `sinks/truth.rs` (the ground-truth scorer), `sinks/golden.rs` (the
+//! comparison with a recording's outputs).
+
+use super::run_loop::RunReport;
+use crate::bag::writer::BagError;
+use crate::core::output::{Output, PipelineStats};
+use crate::ros::convert::Messages;
+use crate::ros::msgs::{DiagnosticArray, Time};
+use nalgebra::UnitQuaternion;
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum SinkError {
+    #[error(transparent)]
+    Bag(#[from] BagError),
+}
+
+/// One sample as every sink sees it.
+pub struct Sample<'a> {
+    pub output: &'a Output,
+    pub messages: &'a Messages,
+    /// The receive time the pipeline was given, s.
+    pub receive_s: f64,
+    /// The true orientation, when the source knows it.
+    pub truth: Option<&'a UnitQuaternion<f64>>,
+}
+
+pub trait Sink {
+    /// The raw bytes, exactly as the pipeline is given them (`port`: their hardware id).
+    fn bytes(&mut self, _port: &str, _data: &[u8], _stamp: Time) -> Result<(), SinkError> {
+        Ok(())
+    }
+
+    /// The byte stream broke at `stamp` (a reconnect, an activation).
+    fn stream_break(&mut self, port: &str, stamp: Time) -> Result<(), SinkError> {
+        self.bytes(port, &[], stamp)
+    }
+
+    /// One pipeline output with its messages.
+    fn sample(&mut self, s: &Sample<'_>) -> Result<(), SinkError>;
+
+    /// A status not tied to a sample (the link's 1 Hz report, a failed sink's status);
+    /// `recorded` is false for a status that goes to DDS only.
+    fn status(
+        &mut self,
+        _d: &DiagnosticArray,
+        _host_s: f64,
+        _recorded: bool,
+    ) -> Result<(), SinkError> {
+        Ok(())
+    }
+
+    /// A log line for the ROS log (`/rosout`); the console has it already.
+    fn log(&mut self, _warn: bool, _line: &str) {}
+
+    /// The end of the run: `complete` is false after a source failed (a bag is then
+    /// closed without its final counters).
+    fn finish(&mut self, _stats: &PipelineStats, _complete: bool) -> Result<(), SinkError> {
+        Ok(())
+    }
+
+    /// A failure the run goes on without this sink: it closes what it can and says what
+    /// happened (one line, and the `/diagnostics` status name it is reported under).
+    fn fail(&mut self, e: &SinkError) -> (String, &'static str) {
+        (e.to_string(), "trifuse")
+    }
+
+    /// Adds what this sink measured to the run's report.
+    fn report(&self, _r: &mut RunReport) {}
+}

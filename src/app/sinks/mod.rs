@@ -1,0 +1,6 @@
+//! The run loop's sinks, one file each (`sink::Sink`).
+
+pub mod golden;
+pub mod recorder;
+pub mod ros;
+pub mod truth;

@@ -1,0 +1,9 @@
+//! Bags: the MCAP writer (rosbag2 layout), the reader with typed errors and `recover`,
+//! the recorded serial chunks, `info`, and the recorder (which topics and metadata a run
+//! writes).
+
+pub mod chunks;
+pub mod info;
+pub mod reader;
+pub mod recorder;
+pub mod writer;

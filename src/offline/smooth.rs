@@ -1,0 +1,226 @@
+//! `trifuse smooth BAG --out BAG2` (edge): the bag with every `imu/data` orientation and
+//! covariance replaced by the offline smoother's (`fusion::smoother`), which uses the
+//! future too. Every other message and record is copied unchanged.
+//!
+//! Input: the bag's `imu/data_raw` (rate and force, body frame) and `imu/mag` (field),
+//! by their header stamps, from the first `imu/data` on (before it the node was still
+//! measuring the gyro offset, so those rates carry it); a field sample goes with the
+//! first inertial sample at or after its stamp, with the bag's `mag_latency_s` as its
+//! age. Output: an `imu/data` message is rewritten where the recorded one has
+//! the same stamp as a smoothed sample (the node publishes none while it calibrates, and
+//! smoothing invents none). Only ENU bags (`world_frame: enu`): the filter's world is ENU.
+//! The smoother's memory is bounded (`fusion::smoother`); the bag itself is read into
+//! memory, as every bag reader here does.
+
+use crate::bag::reader::{BagReadError, BagReader, StoredMessage};
+use crate::bag::writer::{BagError, BagWriter};
+use crate::core::fusion::smoother::{SmoothInput, Smoother};
+use crate::core::fusion::KalmanParams;
+use crate::ros::msgs::{from_cdr, Imu, MagneticField, RosType};
+use nalgebra::Vector3;
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum SmoothError {
+    #[error(transparent)]
+    Read(#[from] BagReadError),
+    #[error(transparent)]
+    Write(#[from] BagError),
+    #[error("{file}: no {what} topic to smooth")]
+    MissingTopic { file: PathBuf, what: &'static str },
+    #[error("{file}: message {index} on {topic} is not a valid {type_name}: {reason}")]
+    BadMessage {
+        file: PathBuf,
+        topic: String,
+        index: usize,
+        type_name: String,
+        reason: String,
+    },
+    #[error("{file}: recorded with world_frame: {frame}; smoothing needs an ENU bag")]
+    NotEnu { file: PathBuf, frame: String },
+    #[error("{file}: the parameters stored in the bag are unreadable: {reason}")]
+    StoredParams { file: PathBuf, reason: String },
+    #[error("{file}: already exists; choose another --out (nothing was written)")]
+    Exists { file: PathBuf },
+}
+
+/// What a smoothing run did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SmoothReport {
+    /// Inertial samples smoothed, and `imu/data` messages rewritten.
+    pub samples: usize,
+    pub rewritten: usize,
+    /// Messages copied unchanged.
+    pub copied: usize,
+}
+
+fn v3(v: &crate::ros::msgs::Vector3) -> Vector3<f64> {
+    Vector3::new(v.x, v.y, v.z)
+}
+
+/// Smooths `input` into `output` with the Kalman parameters and the field's latency of
+/// `params` (the bag's own parameters where `None`, as replay uses them).
+pub fn smooth_bag(
+    input: &Path,
+    output: &Path,
+    params: Option<&crate::params::Params>,
+) -> Result<SmoothReport, SmoothError> {
+    if output.exists() {
+        return Err(SmoothError::Exists {
+            file: output.into(),
+        });
+    }
+    let reader = BagReader::open(input)?;
+    let meta = reader.metadata()?;
+    let stored = match meta
+        .get(crate::bag::recorder::Recorder::SESSION_RECORD)
+        .and_then(|m| m.get("params_yaml"))
+    {
+        Some(yaml) => {
+            let mut p = crate::params::Params::default();
+            p.load_str(yaml, input, "trifuse", "/")
+                .map_err(|e| SmoothError::StoredParams {
+                    file: input.into(),
+                    reason: e.to_string(),
+                })?;
+            p
+        }
+        None => crate::params::Params::default(),
+    };
+    // The recording's frame is the bag's; the filter's parameters may be the caller's.
+    if stored.settings().output.world_ned {
+        return Err(SmoothError::NotEnu {
+            file: input.into(),
+            frame: "ned".to_string(),
+        });
+    }
+    let cfg = params.unwrap_or(&stored).pipeline_config();
+    let (p, mag_age_s): (KalmanParams, f64) = (cfg.kalman, cfg.mag_latency_s);
+    let channels = reader.channels(false)?;
+    let msgs = reader.messages(false)?;
+    let find = |suffix: &str, what: &'static str| {
+        channels
+            .keys()
+            .find(|t| t.ends_with(suffix))
+            .cloned()
+            .ok_or(SmoothError::MissingTopic {
+                file: input.into(),
+                what,
+            })
+    };
+    let raw_topic = find("imu/data_raw", "imu/data_raw")?;
+    let data_topic = find("imu/data", "imu/data")?;
+    let mag_topic = channels.keys().find(|t| t.ends_with("imu/mag")).cloned();
+    let bad = |m: &StoredMessage, index: usize, e: cdr_encoding::Error| SmoothError::BadMessage {
+        file: input.into(),
+        topic: m.topic.clone(),
+        index,
+        type_name: m.type_name.clone(),
+        reason: e.to_string(),
+    };
+
+    // Inputs in stamp order, each field sample with the next inertial sample.
+    let mut raw: Vec<(u64, Imu)> = Vec::new();
+    let mut mags: Vec<(u64, Vector3<f64>)> = Vec::new();
+    for (i, m) in msgs.iter().enumerate() {
+        if m.topic == raw_topic {
+            let imu: Imu = from_cdr(&m.data).map_err(|e| bad(m, i, e))?;
+            raw.push((imu.header.stamp.as_nanos(), imu));
+        } else if Some(&m.topic) == mag_topic.as_ref() {
+            let f: MagneticField = from_cdr(&m.data).map_err(|e| bad(m, i, e))?;
+            mags.push((f.header.stamp.as_nanos(), v3(&f.magnetic_field)));
+        }
+    }
+    raw.sort_by_key(|r| r.0);
+    mags.sort_by_key(|m| m.0);
+    // Before the first imu/data the node was measuring the gyro offset: those rates
+    // still carry it, and a filter that learnt it there would carry it on as an error.
+    let first_data = msgs
+        .iter()
+        .filter(|m| m.topic == data_topic)
+        .filter_map(|m| from_cdr::<Imu>(&m.data).ok())
+        .map(|i| i.header.stamp.as_nanos())
+        .min();
+    // The node starts its filter from the means over that standstill: so does this.
+    let mut init: Option<(Vector3<f64>, Option<Vector3<f64>>)> = None;
+    if let Some(first) = first_data {
+        let still: Vec<Vector3<f64>> = raw
+            .iter()
+            .filter(|r| r.0 < first)
+            .map(|r| v3(&r.1.linear_acceleration))
+            .collect();
+        let field: Vec<Vector3<f64>> = mags.iter().filter(|m| m.0 < first).map(|m| m.1).collect();
+        let mean = |v: &[Vector3<f64>]| v.iter().sum::<Vector3<f64>>() / v.len() as f64;
+        if !still.is_empty() {
+            init = Some((mean(&still), (!field.is_empty()).then(|| mean(&field))));
+        }
+        raw.retain(|r| r.0 >= first);
+    }
+    let mut sm = Smoother::new(p);
+    if let Some((acc, mag)) = &init {
+        sm.initialise(acc, mag.as_ref());
+    }
+    let mut smoothed = Vec::with_capacity(raw.len());
+    let mut next_mag = 0;
+    for (stamp, imu) in &raw {
+        let mut mag = None;
+        while next_mag < mags.len() && mags[next_mag].0 <= *stamp {
+            mag = Some(mags[next_mag].1);
+            next_mag += 1;
+        }
+        smoothed.extend(sm.push(SmoothInput {
+            t_s: imu.header.stamp.as_secs_f64(),
+            gyr_rad_s: v3(&imu.angular_velocity),
+            acc_m_s2: v3(&imu.linear_acceleration),
+            mag_t: mag.map(|m| (m, mag_age_s)),
+        }));
+    }
+    smoothed.extend(sm.finish());
+    let by_stamp: HashMap<u64, crate::core::fusion::smoother::Smoothed> = raw
+        .iter()
+        .zip(&smoothed)
+        .filter_map(|((s, _), o)| o.map(|o| (*s, o)))
+        .collect();
+
+    let mut w = BagWriter::create(output)?;
+    for (name, entries) in &meta {
+        w.write_metadata(name, entries.clone())?;
+    }
+    w.write_metadata(
+        "trifuse_smooth",
+        BTreeMap::from([
+            ("source".to_string(), input.display().to_string()),
+            (
+                "method".to_string(),
+                "two-filter smoother over the Kalman filter (fusion::smoother)".to_string(),
+            ),
+        ]),
+    )?;
+    for (topic, c) in &channels {
+        w.add_topic_raw(topic, &c.type_name, "ros2msg", &c.schema, &c.metadata)?;
+    }
+    let mut report = SmoothReport {
+        samples: raw.len(),
+        rewritten: 0,
+        copied: 0,
+    };
+    for (i, m) in msgs.iter().enumerate() {
+        if m.topic == data_topic && m.type_name == Imu::type_name() {
+            let mut imu: Imu = from_cdr(&m.data).map_err(|e| bad(m, i, e))?;
+            if let Some(s) = by_stamp.get(&imu.header.stamp.as_nanos()) {
+                imu.orientation = s.orientation.into();
+                imu.orientation_covariance =
+                    std::array::from_fn(|k| s.covariance_world[(k / 3, k % 3)]);
+                w.write(&m.topic, &imu, m.log_time_ns, m.publish_time_ns)?;
+                report.rewritten += 1;
+                continue;
+            }
+        }
+        w.write_cdr(&m.topic, &m.data, m.log_time_ns, m.publish_time_ns)?;
+        report.copied += 1;
+    }
+    w.finish()?;
+    Ok(report)
+}

@@ -1,0 +1,427 @@
+//! `--ros-args` handling that ros2-client lacks: the whole rcl argument grammar (rcl
+//! `arguments.c`; ROS 2 design "ROS command line arguments", Jazzy), long and short forms:
+//! - `--params-file FILE`;
+//! - `-p/--param [node:]name:=value` (values are YAML scalars, as in ROS: `1` int, `1.0`
+//!   double, `true`, `[1, 2]`);
+//! - `-r/--remap [node:]from:=to`, with `__ns`, `__node` (`__name`) and topic names;
+//! - `-e/--enclave ENCLAVE` (kept for the security work; not used yet, and said so);
+//! - `--log-level [logger:=]level` (debug, info, warn, error, fatal);
+//! - `--log-config-file FILE` (accepted; rcl hands it to the external logging library,
+//!   which this node does not have);
+//! - `--enable-/--disable-rosout-logs`, `--enable-/--disable-stdout-logs`,
+//!   `--enable-/--disable-external-lib-logs`;
+//! - `--` ends them; a second `--ros-args` continues them.
+//!
+//! A rule prefixed `node:` applies only to the node of that name (its name before or
+//! after `__node`), as rcl applies it. Node names and namespaces are checked by the ROS 2
+//! naming rules (`[A-Za-z_][A-Za-z0-9_]*`; namespaces absolute, such tokens separated by
+//! single `/`). Anything else is refused with the argument and the reason.
+
+use crate::edge::logging::Level;
+use std::path::PathBuf;
+use thiserror::Error;
+
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RosArgs {
+    pub params_files: Vec<PathBuf>,
+    /// `-p` assignments in order (applied after the files).
+    pub params: Vec<(String, serde_yaml::Value)>,
+    pub namespace: Option<String>,
+    pub node_name: Option<String>,
+    /// Topic remaps `from -> to`, names as written (relative or absolute).
+    pub remaps: Vec<(String, String)>,
+    /// `-e/--enclave`.
+    pub enclave: Option<String>,
+    /// `--log-level level` (the default logger's), and `logger:=level` rules.
+    pub log_level: Option<Level>,
+    pub logger_levels: Vec<(String, Level)>,
+    pub log_config_file: Option<PathBuf>,
+    /// `--enable-/--disable-*-logs`; `None`: rcl's default (enabled).
+    pub rosout_logs: Option<bool>,
+    pub stdout_logs: Option<bool>,
+    pub external_lib_logs: Option<bool>,
+}
+
+#[derive(Debug, Error, PartialEq)]
+pub enum RosArgsError {
+    #[error("--ros-args: {arg:?}: {reason}")]
+    Bad { arg: String, reason: String },
+}
+
+fn bad(arg: &str, reason: &str) -> RosArgsError {
+    RosArgsError::Bad {
+        arg: arg.into(),
+        reason: reason.into(),
+    }
+}
+
+/// A ROS 2 name token: `[A-Za-z_][A-Za-z0-9_]*`.
+fn token_ok(t: &str) -> bool {
+    let mut c = t.chars();
+    c.next()
+        .is_some_and(|f| f.is_ascii_alphabetic() || f == '_')
+        && c.all(|x| x.is_ascii_alphanumeric() || x == '_')
+}
+
+/// Checks a node name by the ROS 2 rules; the reason when it is not one.
+pub fn check_node_name(n: &str) -> Result<(), String> {
+    if token_ok(n) {
+        Ok(())
+    } else {
+        Err(format!(
+            "'{n}' is not a valid node name (letters, digits and '_', not starting with a digit)"
+        ))
+    }
+}
+
+/// Checks an absolute namespace by the ROS 2 rules (`/`, or `/a/b` of valid tokens).
+pub fn check_namespace(ns: &str) -> Result<(), String> {
+    if ns == "/" {
+        return Ok(());
+    }
+    let Some(rest) = ns.strip_prefix('/') else {
+        return Err(format!(
+            "the namespace '{ns}' must be absolute (start with /)"
+        ));
+    };
+    if rest.ends_with('/') {
+        return Err(format!("the namespace '{ns}' must not end with /"));
+    }
+    match rest.split('/').find(|t| !token_ok(t)) {
+        Some("") => Err(format!("the namespace '{ns}' has an empty token (//)")),
+        Some(t) => Err(format!(
+            "the namespace '{ns}' has the invalid token '{t}' (letters, digits and '_', not starting with a digit)"
+        )),
+        None => Ok(()),
+    }
+}
+
+/// `[node:]rest`: the node prefix of a targeted rule, if any (a `:` before the `:=`).
+fn split_target(kv: &str) -> (Option<&str>, &str) {
+    let assign = kv.find(":=").unwrap_or(kv.len());
+    match kv[..assign].find(':') {
+        Some(c) => (Some(&kv[..c]), &kv[c + 1..]),
+        None => (None, kv),
+    }
+}
+
+/// The node name the rules are matched against when no `__node` is given.
+pub const DEFAULT_NODE_NAME: &str = "trifuse";
+
+/// Parses the arguments that follow `--ros-args`, for a node named
+/// [`DEFAULT_NODE_NAME`] unless `__node` says otherwise.
+pub fn parse(args: &[String]) -> Result<RosArgs, RosArgsError> {
+    parse_for(args, DEFAULT_NODE_NAME)
+}
+
+/// [`parse`] for a node whose default name is `node`.
+pub fn parse_for(args: &[String], node: &str) -> Result<RosArgs, RosArgsError> {
+    let mut out = RosArgs::default();
+    // Targeted rules wait until the node's final name is known: (target, rule, is_param).
+    let mut rules: Vec<(Option<String>, String, bool)> = Vec::new();
+    let mut it = args.iter();
+    let flag = |v: &mut Option<bool>, on: bool| *v = Some(on);
+    while let Some(a) = it.next() {
+        let value = |it: &mut std::slice::Iter<String>, what: &str| {
+            it.next()
+                .cloned()
+                .ok_or_else(|| bad(a, &format!("needs {what}")))
+        };
+        match a.as_str() {
+            "--" => break,
+            "--ros-args" => {}
+            "--params-file" => out.params_files.push(value(&mut it, "a file")?.into()),
+            "-p" | "--param" => {
+                let kv = value(&mut it, "name:=value")?;
+                let (target, rule) = split_target(&kv);
+                rules.push((target.map(String::from), rule.to_string(), true));
+            }
+            "-r" | "--remap" => {
+                let kv = value(&mut it, "from:=to")?;
+                let (target, rule) = split_target(&kv);
+                rules.push((target.map(String::from), rule.to_string(), false));
+            }
+            "-e" | "--enclave" => out.enclave = Some(value(&mut it, "an enclave name")?),
+            "--log-level" => {
+                let v = value(&mut it, "a level, or logger:=level")?;
+                match v.split_once(":=") {
+                    Some((logger, level)) => {
+                        let l = Level::parse(level)
+                            .ok_or_else(|| bad(&v, "not a level (debug, info, warn, error, fatal)"))?;
+                        out.logger_levels.push((logger.to_string(), l));
+                    }
+                    None => {
+                        out.log_level = Some(
+                            Level::parse(&v)
+                                .ok_or_else(|| bad(&v, "not a level (debug, info, warn, error, fatal)"))?,
+                        )
+                    }
+                }
+            }
+            "--log-config-file" => out.log_config_file = Some(value(&mut it, "a file")?.into()),
+            "--enable-rosout-logs" => flag(&mut out.rosout_logs, true),
+            "--disable-rosout-logs" => flag(&mut out.rosout_logs, false),
+            "--enable-stdout-logs" => flag(&mut out.stdout_logs, true),
+            "--disable-stdout-logs" => flag(&mut out.stdout_logs, false),
+            "--enable-external-lib-logs" => flag(&mut out.external_lib_logs, true),
+            "--disable-external-lib-logs" => flag(&mut out.external_lib_logs, false),
+            other => {
+                return Err(bad(
+                    other,
+                    "not a ROS argument (expected --params-file, -p/--param, -r/--remap, -e/--enclave, --log-level, --log-config-file, --enable-/--disable-rosout-logs, --enable-/--disable-stdout-logs, --enable-/--disable-external-lib-logs or --)",
+                ))
+            }
+        }
+    }
+    // __node first (targeted ones too), so other targeted rules can match the new name.
+    let mut node_names = vec![node.to_string()];
+    for (target, rule, is_param) in &rules {
+        if *is_param || target.as_deref().is_some_and(|t| t != node) {
+            continue;
+        }
+        if let Some(n) = rule
+            .strip_prefix("__node:=")
+            .or(rule.strip_prefix("__name:="))
+        {
+            check_node_name(n).map_err(|e| bad(rule, &e))?;
+            out.node_name = Some(n.to_string());
+            node_names.push(n.to_string());
+        }
+    }
+    for (target, rule, is_param) in rules {
+        if target.as_ref().is_some_and(|t| !node_names.contains(t)) {
+            continue;
+        }
+        if is_param {
+            let (k, v) = rule
+                .split_once(":=")
+                .ok_or_else(|| bad(&rule, "expected name:=value"))?;
+            if k.is_empty() {
+                return Err(bad(&rule, "empty parameter name"));
+            }
+            let value: serde_yaml::Value = serde_yaml::from_str(v)
+                .map_err(|e| bad(&rule, &format!("value is not YAML: {e}")))?;
+            out.params.push((k.to_string(), value));
+            continue;
+        }
+        let (from, to) = rule
+            .split_once(":=")
+            .ok_or_else(|| bad(&rule, "expected from:=to"))?;
+        if from.is_empty() || to.is_empty() {
+            return Err(bad(&rule, "empty name"));
+        }
+        match from {
+            "__ns" => {
+                let ns = if to.len() > 1 {
+                    to.trim_end_matches('/')
+                } else {
+                    to
+                };
+                check_namespace(to).map_err(|e| bad(&rule, &e))?;
+                out.namespace = Some(ns.to_string());
+            }
+            "__node" | "__name" => {}
+            _ => out.remaps.push((from.to_string(), to.to_string())),
+        }
+    }
+    Ok(out)
+}
+
+impl RosArgs {
+    /// The log configuration these arguments set (`logging`).
+    pub fn log(&self) -> crate::edge::logging::LogConfig {
+        let d = crate::edge::logging::LogConfig::default();
+        crate::edge::logging::LogConfig {
+            level: self.log_level.unwrap_or(d.level),
+            stdout: self.stdout_logs.unwrap_or(d.stdout),
+            rosout: self.rosout_logs.unwrap_or(d.rosout),
+        }
+    }
+
+    /// Notes for the log about arguments that are accepted but have no effect yet.
+    pub fn notes(&self) -> Vec<String> {
+        let mut n = Vec::new();
+        if let Some(e) = &self.enclave {
+            n.push(format!(
+                "--enclave {e}: accepted; DDS security is not implemented yet, so the enclave is not used"
+            ));
+        }
+        if let Some(f) = &self.log_config_file {
+            n.push(format!(
+                "--log-config-file {}: accepted; this node has no external logging library to configure",
+                f.display()
+            ));
+        }
+        for (logger, l) in &self.logger_levels {
+            n.push(format!(
+                "--log-level {logger}:={l:?}: this node has one logger; the level applies to it only when the logger is the node's"
+            ));
+        }
+        n
+    }
+
+    /// The topic name after remaps (see [`remap`]).
+    pub fn remap(&self, name: &str, namespace: &str) -> String {
+        remap(&self.remaps, name, namespace)
+    }
+}
+
+/// The absolute name of relative topic `name` in `namespace` after `remaps`; a remap may
+/// name a topic relative to the namespace or absolute.
+pub fn remap(remaps: &[(String, String)], name: &str, namespace: &str) -> String {
+    let ns = namespace.trim_end_matches('/');
+    let abs = format!("{ns}/{name}");
+    for (from, to) in remaps {
+        let from_abs = if from.starts_with('/') {
+            from.clone()
+        } else {
+            format!("{ns}/{from}")
+        };
+        if from_abs == abs {
+            return if to.starts_with('/') {
+                to.clone()
+            } else {
+                format!("{ns}/{to}")
+            };
+        }
+    }
+    abs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn s(v: &[&str]) -> Vec<String> {
+        v.iter().map(|x| x.to_string()).collect()
+    }
+
+    #[test]
+    fn parses_the_usual_forms() {
+        let a = parse(&s(&[
+            "--params-file",
+            "p.yaml",
+            "-p",
+            "frame_id:=imu_front",
+            "-p",
+            "complementary_tilt_tau_s:=3",
+            "-r",
+            "__ns:=/robot1",
+            "-r",
+            "__node:=imu_front",
+            "-r",
+            "imu/data:=imu/filtered",
+        ]))
+        .unwrap();
+        assert_eq!(a.params_files, vec![PathBuf::from("p.yaml")]);
+        assert_eq!(
+            a.params[0],
+            (
+                "frame_id".to_string(),
+                serde_yaml::Value::String("imu_front".into())
+            )
+        );
+        assert_eq!(
+            a.params[1].1,
+            serde_yaml::from_str::<serde_yaml::Value>("3").unwrap()
+        );
+        assert_eq!(a.namespace.as_deref(), Some("/robot1"));
+        assert_eq!(a.node_name.as_deref(), Some("imu_front"));
+        assert_eq!(a.remap("imu/data", "/robot1"), "/robot1/imu/filtered");
+        assert_eq!(a.remap("imu/mag", "/robot1"), "/robot1/imu/mag");
+    }
+
+    #[test]
+    fn refuses_with_the_argument() {
+        assert!(parse(&s(&["-p", "frame_id"]))
+            .unwrap_err()
+            .to_string()
+            .contains("expected name:=value"));
+        assert!(parse(&s(&["-r", "__ns:=robot1"]))
+            .unwrap_err()
+            .to_string()
+            .contains("absolute"));
+        for (arg, why) in [
+            ("__node:=bad-name", "not a valid node name"),
+            ("__node:=1st", "not a valid node name"),
+            ("__ns:=/a//b", "empty token"),
+            ("__ns:=/a/", "must not end"),
+            ("__ns:=/a/2b", "invalid token"),
+        ] {
+            let e = parse(&s(&["-r", arg])).unwrap_err().to_string();
+            assert!(e.contains(why), "{arg}: {e}");
+        }
+        assert!(parse(&s(&["--bogus"]))
+            .unwrap_err()
+            .to_string()
+            .contains("\"--bogus\""));
+        assert!(parse(&s(&["-p"])).is_err());
+        assert!(parse(&s(&["--log-level", "loud"]))
+            .unwrap_err()
+            .to_string()
+            .contains("not a level"));
+    }
+
+    /// Every argument of rcl's grammar, long and short, as launch files pass them.
+    #[test]
+    fn accepts_the_whole_rcl_grammar() {
+        let a = parse(&s(&[
+            "-r",
+            "__node:=imu_front",
+            "--remap",
+            "__ns:=/robot1",
+            "--params-file",
+            "/tmp/launch_params.yaml",
+            "--param",
+            "frame_id:=front",
+            "-p",
+            "imu_front:world_frame:=ned",
+            "-p",
+            "other_node:frame_id:=nope",
+            "-r",
+            "imu_front:imu/data:=imu/filtered",
+            "-r",
+            "trifuse:imu/mag:=imu/field",
+            "-r",
+            "someone_else:imu/data_raw:=x",
+            "-e",
+            "/robot1/imu",
+            "--enclave",
+            "/robot1/imu2",
+            "--log-level",
+            "debug",
+            "--log-level",
+            "rcl:=warn",
+            "--log-config-file",
+            "/tmp/log.conf",
+            "--disable-rosout-logs",
+            "--enable-rosout-logs",
+            "--disable-stdout-logs",
+            "--enable-external-lib-logs",
+            "--disable-external-lib-logs",
+            "--",
+            "--not-ours",
+        ]))
+        .unwrap();
+        assert_eq!(a.node_name.as_deref(), Some("imu_front"));
+        assert_eq!(a.namespace.as_deref(), Some("/robot1"));
+        let names: Vec<&str> = a.params.iter().map(|p| p.0.as_str()).collect();
+        assert_eq!(
+            names,
+            ["frame_id", "world_frame"],
+            "other nodes' -p are ignored"
+        );
+        assert_eq!(a.remap("imu/data", "/robot1"), "/robot1/imu/filtered");
+        assert_eq!(a.remap("imu/mag", "/robot1"), "/robot1/imu/field");
+        assert_eq!(a.remap("imu/data_raw", "/robot1"), "/robot1/imu/data_raw");
+        assert_eq!(a.enclave.as_deref(), Some("/robot1/imu2"));
+        assert_eq!(a.log().level, Level::Debug);
+        assert!(a.log().rosout && !a.log().stdout);
+        assert_eq!(a.logger_levels, [("rcl".to_string(), Level::Warn)]);
+        assert_eq!(a.external_lib_logs, Some(false));
+        assert!(a
+            .notes()
+            .iter()
+            .any(|n| n.contains("enclave") && n.contains("not used")));
+    }
+}

@@ -1,0 +1,205 @@
+//! Virtual-board edge: writes its byte stream to a pseudo-terminal or a file, paced at
+//! the sensor's rate (or faster), and hands the ground truth to whoever scores it.
+
+use crate::core::wire::{encode_frame, NOMINAL_FRAME_RATE_HZ};
+use crate::edge::signals;
+use crate::sim::Rng;
+use crate::sim::VirtualBoard;
+use std::io::Write;
+use std::sync::mpsc::Sender;
+use std::time::{Duration, Instant};
+
+/// True orientation of one simulated frame.
+#[derive(Debug, Clone, Copy)]
+pub struct TruthSample {
+    pub index: u64,
+    pub q_body_to_world: nalgebra::UnitQuaternion<f64>,
+}
+
+/// Faults of a bad link, applied to the byte stream after the board encoded it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkFaults {
+    /// Probability per byte of one flipped bit.
+    pub bit_error_rate: f64,
+    /// Probability per byte that it is lost.
+    pub drop_rate: f64,
+    /// Every this many seconds, a burst of 30 random bytes (line noise). 0 = none.
+    pub noise_burst_every_s: f64,
+    /// Link outages (as in a cable pulled and plugged back): (start s, length s).
+    pub outages: [(f64, f64); 2],
+    pub seed: u64,
+}
+
+impl LinkFaults {
+    /// The corrupted-link preset: 1e-4 bit errors and drops per byte, a noise burst every
+    /// 2 s, and two outages of 0.5 s.
+    pub fn corrupted() -> Self {
+        LinkFaults {
+            bit_error_rate: 1e-4,
+            drop_rate: 1e-4,
+            noise_burst_every_s: 2.0,
+            outages: [(4.0, 0.5), (8.0, 0.5)],
+            seed: 77,
+        }
+    }
+
+    fn apply(&self, rng: &mut Rng, t_s: f64, dt_s: f64, bytes: &[u8], out: &mut Vec<u8>) {
+        if self
+            .outages
+            .iter()
+            .any(|(a, l)| *l > 0.0 && t_s >= *a && t_s < a + l)
+        {
+            return;
+        }
+        if self.noise_burst_every_s > 0.0
+            && (t_s / self.noise_burst_every_s).floor()
+                != ((t_s - dt_s) / self.noise_burst_every_s).floor()
+            && t_s > dt_s
+        {
+            out.extend((0..30).map(|_| rng.next_u64() as u8));
+        }
+        for &b in bytes {
+            if rng.uniform() < self.drop_rate {
+                continue;
+            }
+            if rng.uniform() < self.bit_error_rate {
+                out.push(b ^ (1 << (rng.next_u64() % 8)));
+            } else {
+                out.push(b);
+            }
+        }
+    }
+}
+
+/// Writes `frames` frames. `speed` 1.0 = real time, 0 = as fast as the sink takes them.
+/// Returns the number of frames written.
+pub fn stream(
+    board: &mut VirtualBoard,
+    frames: u64,
+    speed: f64,
+    out: &mut impl Write,
+    truth: Option<&Sender<TruthSample>>,
+    faults: Option<LinkFaults>,
+) -> std::io::Result<u64> {
+    let mut rng = Rng::new(faults.map_or(0, |f| f.seed));
+    let start = Instant::now();
+    // Write in batches of about 5 ms so the sleep granularity does not matter.
+    let batch = 4u64;
+    let mut buf = Vec::with_capacity(batch as usize * crate::core::wire::WIRE_FRAME_LEN);
+    let mut sent = 0;
+    while sent < frames && !signals::stop_requested() {
+        buf.clear();
+        let n = batch.min(frames - sent);
+        for _ in 0..n {
+            let sf = board.next_frame();
+            if let Some(tx) = truth {
+                // The scorer may have gone; the stream goes on regardless.
+                let _ = tx.send(TruthSample {
+                    index: sf.index,
+                    q_body_to_world: sf.truth,
+                });
+            }
+            let wire = encode_frame(&sf.frame);
+            match &faults {
+                Some(f) => f.apply(
+                    &mut rng,
+                    sf.t_s,
+                    1.0 / NOMINAL_FRAME_RATE_HZ,
+                    &wire,
+                    &mut buf,
+                ),
+                None => buf.extend_from_slice(&wire),
+            }
+        }
+        if speed > 0.0 {
+            let due = Duration::from_secs_f64(sent as f64 / board.frame_rate_hz() / speed);
+            if let Some(wait) = due.checked_sub(start.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+        out.write_all(&buf)?;
+        sent += n;
+    }
+    out.flush()?;
+    Ok(sent)
+}
+
+/// A writer into a pseudo-terminal that nobody may be reading: a real board sends
+/// whether anyone listens, so bytes that cannot be written (the terminal's buffer is full
+/// because no reader is attached, or the reader went away) are dropped and counted, and
+/// the board keeps its pace. Other errors are returned.
+pub struct Unheard<W> {
+    inner: W,
+    /// Bytes dropped because nobody read them.
+    pub dropped_bytes: u64,
+}
+
+impl<W: Write> Unheard<W> {
+    pub fn new(inner: W) -> Self {
+        Unheard {
+            inner,
+            dropped_bytes: 0,
+        }
+    }
+
+    fn unheard(e: &std::io::Error) -> bool {
+        use std::io::ErrorKind::{BrokenPipe, TimedOut, WouldBlock};
+        matches!(e.kind(), TimedOut | WouldBlock | BrokenPipe)
+            || e.raw_os_error() == Some(libc::EIO)
+    }
+}
+
+impl<W: Write> Write for Unheard<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match self.inner.write(buf) {
+            Err(e) if Self::unheard(&e) => {
+                self.dropped_bytes += buf.len() as u64;
+                Ok(buf.len())
+            }
+            r => r,
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        match self.inner.flush() {
+            Err(e) if Self::unheard(&e) => Ok(()),
+            r => r,
+        }
+    }
+}
+
+/// Firmware-in-the-loop stimulus: one line per sample with the ADIS16350 words (gyro xyz,
+/// accel xyz, temp, diag) and the bridges' SET and RESET codes for the field at that
+/// sample's time (instantaneous: the firmware's own acquisition adds its latency).
+pub fn write_stimulus(
+    board: &mut VirtualBoard,
+    frames: u64,
+    out: &mut impl Write,
+) -> std::io::Result<()> {
+    let mut field = board.reseeded(0x5EED_F1E1D);
+    for _ in 0..frames {
+        let sf = board.next_frame();
+        let f = sf.frame;
+        let temp = board.trajectory().state(sf.t_s).temp_c;
+        let m = field.mag_codes_at(sf.t_s, temp);
+        let words = [
+            f.gyro_words[0],
+            f.gyro_words[1],
+            f.gyro_words[2],
+            f.accel_words[0],
+            f.accel_words[1],
+            f.accel_words[2],
+            f.temp_word,
+            f.diag_stat,
+            m.set[0],
+            m.set[1],
+            m.set[2],
+            m.reset[0],
+            m.reset[1],
+            m.reset[2],
+        ];
+        let line: Vec<String> = words.iter().map(|v| v.to_string()).collect();
+        writeln!(out, "{}", line.join(" "))?;
+    }
+    out.flush()
+}
