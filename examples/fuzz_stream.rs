@@ -1,4 +1,4 @@
-//! Long randomised run of `trifuse::core::testkit::stream_case` on every core.
+//! Long randomised run of `trifuse::sim::testkit::stream_case` on every core.
 //! usage: cargo run --release --example fuzz_stream -- [CASES] [FRAMES_PER_CASE]
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
@@ -23,7 +23,7 @@ fn main() {
                     if seed >= cases {
                         return None;
                     }
-                    match trifuse::core::testkit::stream_case(seed, frames) {
+                    match trifuse::sim::testkit::stream_case(seed, frames) {
                         Ok(c) => {
                             bytes.fetch_add(c.bytes, Ordering::Relaxed);
                             decoded.fetch_add(c.frames_decoded, Ordering::Relaxed);

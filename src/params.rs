@@ -71,6 +71,20 @@ pub struct Spec {
     pub kind: Kind,
     pub default: Value,
     pub description: &'static str,
+    /// A remote set may change it while the node runs (`ros::param_services`): only the
+    /// parameters that shape the published messages. The others configure the port, the
+    /// pipeline or the filter, built once at start-up; their descriptors say read_only.
+    pub runtime: bool,
+}
+
+impl Spec {
+    /// Settable while running.
+    fn at_runtime(self) -> Self {
+        Spec {
+            runtime: true,
+            ..self
+        }
+    }
 }
 
 fn d(name: &'static str, min: f64, max: f64, default: f64, description: &'static str) -> Spec {
@@ -79,6 +93,7 @@ fn d(name: &'static str, min: f64, max: f64, default: f64, description: &'static
         kind: Kind::Double { min, max },
         default: Value::Double(default),
         description,
+        runtime: false,
     }
 }
 fn arr(
@@ -97,6 +112,7 @@ fn arr(
         },
         default: Value::DoubleArray(default),
         description,
+        runtime: false,
     }
 }
 
@@ -105,47 +121,55 @@ pub fn specs() -> Vec<Spec> {
     let g = crate::core::board::adis16350::default_gyr_temp_coeff();
     let a = crate::core::board::adis16350::default_acc_temp_coeff();
     let chain = MagChain::default();
+    // The filters' and the pipeline's defaults are written once, where their structs
+    // document them (VQF-style: meaning, unit, range, default); the table takes them.
+    let pc = PipelineConfig::default();
+    let (k, c) = (pc.kalman, pc.complementary);
+    let standstill_window_s = match pc.gyro_offset {
+        GyroOffsetMode::Standstill { window_s, .. } => window_s,
+        GyroOffsetMode::Stored(_) => 0.0,
+    };
     vec![
         Spec { name: "frame_id", kind: Kind::Str { allowed: &[] }, default: Value::Str("imu_link".into()),
-            description: "frame_id of every published message (REP-145 default imu_link)" },
+            description: "frame_id of every published message (REP-145 default imu_link)", runtime: true },
         Spec { name: "world_frame", kind: Kind::Str { allowed: &["enu", "ned"] }, default: Value::Str("enu".into()),
-            description: "world frame of imu/data: enu (REP-103, body x forward y left z up) or ned (body forward-right-down; vectors (x, -y, -z))" },
+            description: "world frame of imu/data: enu (REP-103, body x forward y left z up) or ned (body forward-right-down; vectors (x, -y, -z))", runtime: true },
         arr("mounting_rpy_deg", &[3], 360.0, vec![0.0; 3],
-            "board-to-body mounting rotation, roll pitch yaw about fixed x y z (URDF rpy), deg; published vectors and orientation are the body's"),
+            "board-to-body mounting rotation, roll pitch yaw about fixed x y z (URDF rpy), deg; published vectors and orientation are the body's").at_runtime(),
         Spec { name: "service_mapping", kind: Kind::Str { allowed: &["enhanced", "cyclone"] }, default: Value::Str("enhanced".into()),
-            description: "request/reply mapping of ~/calibrate_gyro and ~/reset: enhanced (rmw_fastrtps clients, ROS 2's default) or cyclone (rmw_cyclonedds clients)" },
+            description: "request/reply mapping of ~/calibrate_gyro and ~/reset: enhanced (rmw_fastrtps clients, ROS 2's default) or cyclone (rmw_cyclonedds clients)", runtime: false },
         Spec { name: "publish_tf", kind: Kind::Bool, default: Value::Bool(false),
-            description: "broadcast the orientation on /tf as fixed_frame -> frame_id (rotation only), at 102.4 Hz" },
+            description: "broadcast the orientation on /tf as fixed_frame -> frame_id (rotation only), at 102.4 Hz", runtime: false },
         Spec { name: "fixed_frame", kind: Kind::Str { allowed: &[] }, default: Value::Str("odom".into()),
-            description: "parent frame of the /tf transform (as imu_filter_madgwick's fixed_frame)" },
+            description: "parent frame of the /tf transform (as imu_filter_madgwick's fixed_frame)", runtime: false },
         Spec { name: "filter", kind: Kind::Str { allowed: &["kalman", "complementary"] }, default: Value::Str("kalman".into()),
-            description: "orientation filter: kalman (MEKF with gyro bias and scale; BROAD 9D 1.68 / 6D 1.75 deg, the best on every robustness variant, docs/fusion.md) or complementary (the seed's, Fig. 9, on quaternions; BROAD 2.31 / 2.58 deg)" },
+            description: "orientation filter: kalman (MEKF with gyro bias and scale; BROAD 9D 1.68 / 6D 1.75 deg, the best on every robustness variant, docs/fusion.md) or complementary (the seed's, Fig. 9, on quaternions; BROAD 2.31 / 2.58 deg)", runtime: false },
         Spec { name: "timestamp_source", kind: Kind::Str { allowed: &["device", "receive"] }, default: Value::Str("device".into()),
-            description: "stamps from the board's sample clock mapped to host time (device) or the host receive time (receive)" },
+            description: "stamps from the board's sample clock mapped to host time (device) or the host receive time (receive)", runtime: false },
         Spec { name: "use_sim_time", kind: Kind::Bool, default: Value::Bool(false),
-            description: "take time from /clock (rosgraph_msgs/Clock) instead of the system clock" },
+            description: "take time from /clock (rosgraph_msgs/Clock) instead of the system clock", runtime: false },
         Spec { name: "calibration_file", kind: Kind::Str { allowed: &[] }, default: Value::Str(String::new()),
-            description: "calibration file written by `trifuse calibrate` (its values replace the parameters); empty: none" },
+            description: "calibration file written by `trifuse calibrate` (its values replace the parameters); empty: none", runtime: false },
         Spec { name: "bag_compression", kind: Kind::Str { allowed: &["zstd", "lz4", "none"] }, default: Value::Str("zstd".into()),
-            description: "chunk compression of recorded bags: zstd (smallest), lz4 or none (fastest; docs/benchmarks.md)" },
+            description: "chunk compression of recorded bags: zstd (smallest), lz4 or none (fastest; docs/benchmarks.md)", runtime: false },
         Spec { name: "port", kind: Kind::Str { allowed: &[] }, default: Value::Str("/dev/trifuse".into()),
-            description: "serial device of the board (`trifuse run`, `trifuse_node`); /dev/trifuse is the link config/99-trifuse.rules makes; `run --port` overrides it" },
+            description: "serial device of the board (`trifuse run`, `trifuse_node`); /dev/trifuse is the link config/99-trifuse.rules makes; `run --port` overrides it", runtime: false },
         Spec { name: "baud", kind: Kind::Int { min: 9600, max: 4_000_000, allowed: &[9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600] }, default: Value::Int(460_800),
-            description: "UART baud rate; the firmware sends at 460800 (firmware/PROTOCOL.md); `run --baud` overrides it" },
+            description: "UART baud rate; the firmware sends at 460800 (firmware/PROTOCOL.md); `run --baud` overrides it", runtime: false },
         Spec { name: "record", kind: Kind::Str { allowed: &[] }, default: Value::Str(String::new()),
-            description: "record a bag while running: a .mcap file, else a rosbag2 directory; empty: no recording; `run --record` overrides it" },
+            description: "record a bag while running: a .mcap file, else a rosbag2 directory; empty: no recording; `run --record` overrides it", runtime: false },
         Spec { name: "no_publish", kind: Kind::Bool, default: Value::Bool(false),
-            description: "record only: open no DDS participant; `run --no-publish` overrides it" },
+            description: "record only: open no DDS participant; `run --no-publish` overrides it", runtime: false },
         Spec { name: "lifecycle", kind: Kind::Bool, default: Value::Bool(false),
-            description: "managed node: start unconfigured and follow lifecycle_msgs ~/change_state (configure opens the port, activate publishes and records, deactivate stops, cleanup closes the port, shutdown exits)" },
+            description: "managed node: start unconfigured and follow lifecycle_msgs ~/change_state (configure opens the port, activate publishes and records, deactivate stops, cleanup closes the port, shutdown exits)", runtime: false },
         Spec { name: "reconnect", kind: Kind::Bool, default: Value::Bool(true),
-            description: "keep retrying when the port is missing at start or is lost (unplugged)" },
+            description: "keep retrying when the port is missing at start or is lost (unplugged)", runtime: false },
         d("reconnect_max_backoff_s", 0.05, 60.0, 2.0, "longest wait between reconnect attempts, s (starts at 0.1 s, doubling)"),
         Spec { name: "gyro_range_dps", kind: Kind::Int { min: 75, max: 300, allowed: &[75, 150, 300] }, default: Value::Int(300),
-            description: "ADIS16350 gyro range set in SENS_AVG, deg/s: 75, 150 or 300" },
-        d("gyro_offset_window_s", 0.1, 3600.0, 2.0,
+            description: "ADIS16350 gyro range set in SENS_AVG, deg/s: 75, 150 or 300", runtime: false },
+        d("gyro_offset_window_s", 0.1, 3600.0, standstill_window_s,
             "standstill averaging time for the start-up gyro offset, s (the seed's Allan minimum is 300 s)"),
-        d("gyro_offset_max_rms_dps", 0.01, 100.0, 3.0,
+        d("gyro_offset_max_rms_dps", 0.01, 100.0, crate::core::pipeline::STANDSTILL_MAX_RMS_DPS,
             "largest gyro rms about the mean that still counts as standstill, deg/s"),
         arr("gyro_offset_rad_s", &[0, 3], 1.0, vec![],
             "stored gyro offset, rad/s, body x y z; empty: measure at standstill on start-up"),
@@ -158,67 +182,67 @@ pub fn specs() -> Vec<Spec> {
             "soft-iron correction matrix, row-major 3x3, applied after the hard-iron offset"),
         d("mag_adc_vref_v", 1.0, 3.5, chain.vref_v, "AD7706 reference voltage, V"),
         Spec { name: "mag_adc_pga_gain", kind: Kind::Int { min: 1, max: 128, allowed: &[1, 2, 4, 8, 16, 32, 64, 128] },
-            default: Value::Int(chain.pga_gain as i64), description: "AD7706 PGA gain" },
+            default: Value::Int(chain.pga_gain as i64), description: "AD7706 PGA gain", runtime: false },
         d("mag_inamp_gain", 1.0, 10000.0, chain.inamp_gain, "instrumentation-amplifier gain before the ADC"),
         d("mag_bridge_supply_v", 1.0, 12.0, chain.bridge_supply_v, "HMC1043 bridge supply, V"),
         d("mag_sensitivity_mv_per_v_per_gauss", 0.1, 10.0, chain.sensitivity_mv_per_v_per_gauss,
             "HMC1043 bridge sensitivity, mV per V of supply per gauss"),
-        d("complementary_tilt_tau_s", 0.01, 1000.0, 2.0,
+        d("complementary_tilt_tau_s", 0.01, 1000.0, c.tilt_tau_s,
             "complementary filter: time constant of the tilt correction, s (gain k = dt/(tau+dt))"),
-        d("complementary_heading_tau_s", 0.01, 1000.0, 4.0,
+        d("complementary_heading_tau_s", 0.01, 1000.0, c.heading_tau_s,
             "complementary filter: time constant of the heading correction, s"),
-        d("complementary_acc_reject_m_s2", 0.01, 100.0, 2.0,
+        d("complementary_acc_reject_m_s2", 0.01, 100.0, c.acc_reject_m_s2,
             "complementary filter: largest deviation of |specific force| from g still used for tilt, m/s^2"),
-        d("magnetic_declination_rad", -std::f64::consts::PI, std::f64::consts::PI, 0.0,
+        d("magnetic_declination_rad", -std::f64::consts::PI, std::f64::consts::PI, c.declination_rad,
             "magnetic declination, east positive, rad (0: heading relative to magnetic north)"),
-        d("mag_latency_s", 0.0, 0.5, crate::core::board::hmc1043::MAG_LATENCY_FRAMES as f64 / crate::core::wire::NOMINAL_FRAME_RATE_HZ,
+        d("mag_latency_s", 0.0, 0.5, pc.mag_latency_s,
             "age of a magnetometer sample when its frame arrives, s (the firmware's mid-cycle: 16 frames)"),
-        d("mag_norm_tolerance", 0.0, 10.0, 0.1,
+        d("mag_norm_tolerance", 0.0, 10.0, c.mag_norm_tolerance,
             "magnetic disturbance gate: largest relative change of the field norm (0 = off)"),
-        d("mag_dip_tolerance_deg", 0.0, 90.0, 10.0,
+        d("mag_dip_tolerance_deg", 0.0, 90.0, c.mag_dip_tolerance_rad.to_degrees(),
             "magnetic disturbance gate: largest change of the dip angle, deg (0 = off)"),
-        d("mag_reject_timeout_s", 0.001, 3600.0, 60.0,
+        d("mag_reject_timeout_s", 0.001, 3600.0, c.mag_reject_timeout_s,
             "complementary filter: longest time a disturbed field is left out, s; after it the field is used at half the gain"),
-        d("kalman_gyr_noise_rad_s_sqrt_hz", 1e-6, 1.0, 0.004,
+        d("kalman_gyr_noise_rad_s_sqrt_hz", 1e-6, 1.0, k.gyr_noise_rad_s_sqrt_hz,
             "Kalman filter: gyro noise density, rad/s/sqrt(Hz)"),
-        d("kalman_bias_walk_rad_s_sqrt_s", 0.0, 0.1, 5e-5,
+        d("kalman_bias_walk_rad_s_sqrt_s", 0.0, 0.1, k.bias_walk_rad_s_sqrt_s,
             "Kalman filter: gyro bias random walk, rad/s/sqrt(s) (how fast the bias may wander)"),
-        d("kalman_bias_init_rad_s", 1e-6, 1.0, 0.01,
+        d("kalman_bias_init_rad_s", 1e-6, 1.0, k.bias_init_rad_s,
             "Kalman filter: initial gyro bias uncertainty, rad/s"),
-        d("kalman_acc_noise_rad_sqrt_s", 1e-6, 10.0, 0.012,
+        d("kalman_acc_noise_rad_sqrt_s", 1e-6, 10.0, k.acc_noise_rad_sqrt_s,
             "Kalman filter: gravity-direction noise density of the low-passed accelerometer, rad*sqrt(s) (tilt time constant = this / gyro noise)"),
-        d("kalman_acc_reject_m_s2", 0.01, 100.0, 2.0,
+        d("kalman_acc_reject_m_s2", 0.01, 100.0, k.acc_reject_m_s2,
             "Kalman filter: largest deviation of |specific force| from g still used, m/s^2"),
-        d("kalman_bias_acc_max_m_s2", 0.0, 100.0, 0.5,
+        d("kalman_bias_acc_max_m_s2", 0.0, 100.0, k.bias_acc_max_m_s2,
             "Kalman filter: the accelerometer corrects the gyro bias only while the rms of |specific force| - g over 1 s stays below this, m/s^2 (0 = always)"),
-        d("kalman_acc_lowpass_tau_s", 0.0, 10.0, 3.0,
+        d("kalman_acc_lowpass_tau_s", 0.0, 10.0, k.acc_lowpass_tau_s,
             "Kalman filter: time constant of the specific force's low-pass in the world frame, s (0 = off)"),
-        d("kalman_mag_noise_rad_sqrt_s", 1e-6, 100.0, 0.15,
+        d("kalman_mag_noise_rad_sqrt_s", 1e-6, 100.0, k.mag_noise_rad_sqrt_s,
             "Kalman filter: heading noise density of the magnetometer, rad*sqrt(s)"),
-        d("kalman_mag_norm_tolerance", 0.0, 10.0, 0.1,
+        d("kalman_mag_norm_tolerance", 0.0, 10.0, k.mag_norm_tolerance,
             "Kalman filter: magnetic disturbance gate, largest relative change of the field norm (0 = off)"),
-        d("kalman_mag_dip_tolerance_deg", 0.0, 90.0, 10.0,
+        d("kalman_mag_dip_tolerance_deg", 0.0, 90.0, k.mag_dip_tolerance_rad.to_degrees(),
             "Kalman filter: magnetic disturbance gate, largest change of the dip angle, deg (0 = off)"),
-        d("kalman_mag_reject_timeout_s", 0.001, 1e6, 60.0,
+        d("kalman_mag_reject_timeout_s", 0.001, 1e6, k.mag_reject_timeout_s,
             "Kalman filter: longest time a disturbed field is left out, s; after it the field is used with its noise doubled"),
-        d("kalman_mag_new_time_s", 0.001, 1e6, 20.0,
+        d("kalman_mag_new_time_s", 0.001, 1e6, k.mag_new_time_s,
             "Kalman filter: rotation time a new field must keep its norm and dip before it becomes the reference, s"),
-        d("kalman_mag_ref_tau_s", 0.0, 1e6, 10.0,
+        d("kalman_mag_ref_tau_s", 0.0, 1e6, k.mag_ref_tau_s,
             "Kalman filter: time constant with which the field's reference norm and dip follow the accepted field, s (0 = the first field stays the reference)"),
-        d("kalman_rest_gyr_dps", 0.0, 100.0, 2.0,
+        d("kalman_rest_gyr_dps", 0.0, 100.0, k.rest_gyr_rad_s.to_degrees(),
             "Kalman filter: rest detection, largest rms deviation of the rate from its 0.5 s mean, deg/s (variation, not size: any bias is found at rest)"),
-        d("kalman_rest_acc_m_s2", 0.0, 10.0, 1.0,
+        d("kalman_rest_acc_m_s2", 0.0, 10.0, k.rest_acc_m_s2,
             "Kalman filter: rest detection, largest rms deviation of the specific force from its 0.5 s mean, m/s^2"),
-        d("kalman_rest_time_s", 0.01, 600.0, 1.0,
+        d("kalman_rest_time_s", 0.01, 600.0, k.rest_time_s,
             "Kalman filter: rest detection, time the board must stay still, s"),
-        d("kalman_gyr_scale_max", 0.0, 0.1, 0.003,
+        d("kalman_gyr_scale_max", 0.0, 0.1, k.gyr_scale_max,
             "Kalman filter: largest gyro scale-factor error estimated per axis, fraction (also its prior standard deviation; 0 = no scale estimation)"),
         Spec { name: "kalman_decouple_heading", kind: Kind::Bool, default: Value::Bool(true),
-            description: "Kalman filter: the accelerometer corrects no heading and the magnetometer nothing but the heading" },
-        d("angular_velocity_stddev", 0.0, 10.0, 0.0105, "gyro noise for angular_velocity_covariance, rad/s (0.6 deg/s)"),
-        d("linear_acceleration_stddev", 0.0, 100.0, 0.343, "accelerometer noise for linear_acceleration_covariance, m/s^2 (35 mg)"),
-        d("magnetic_field_stddev", 0.0, 1e-3, 2e-8, "magnetometer noise for magnetic_field_covariance, T"),
-        d("orientation_stddev", 0.0, 3.2, 0.01, "orientation uncertainty for orientation_covariance, rad"),
+            description: "Kalman filter: the accelerometer corrects no heading and the magnetometer nothing but the heading", runtime: false },
+        d("angular_velocity_stddev", 0.0, 10.0, 0.0105, "gyro noise for angular_velocity_covariance, rad/s (0.6 deg/s)").at_runtime(),
+        d("linear_acceleration_stddev", 0.0, 100.0, 0.343, "accelerometer noise for linear_acceleration_covariance, m/s^2 (35 mg)").at_runtime(),
+        d("magnetic_field_stddev", 0.0, 1e-3, 2e-8, "magnetometer noise for magnetic_field_covariance, T").at_runtime(),
+        d("orientation_stddev", 0.0, 3.2, 0.01, "orientation uncertainty for orientation_covariance, rad").at_runtime(),
     ]
 }
 
@@ -827,6 +851,23 @@ mod tests {
         let mut p = Params::default();
         p.load_str(text, Path::new("test.yaml"), "trifuse", "/")?;
         Ok(p)
+    }
+
+    /// Each default is written once, in the struct that documents it; the table takes it
+    /// from there. Loading the table's defaults gives those structs back exactly (so no
+    /// default is lost or changed on its way through a parameter, units included).
+    #[test]
+    fn the_tables_defaults_are_the_structs_defaults() {
+        let mut from_table = Params::default().pipeline_config();
+        let structs = PipelineConfig::default();
+        // The line time comes from the port's baud, not a parameter.
+        from_table.line_byte_time_s = structs.line_byte_time_s;
+        assert_eq!(from_table, structs);
+        assert_eq!(
+            from_table.kalman,
+            crate::core::fusion::KalmanParams::default()
+        );
+        assert_eq!(from_table.complementary, ComplementaryParams::default());
     }
 
     #[test]

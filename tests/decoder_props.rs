@@ -1,4 +1,4 @@
-//! Property test of the decoder and the frame-to-sample path (`trifuse::core::testkit`): random
+//! Property test of the decoder and the frame-to-sample path (`trifuse::sim::testkit`): random
 //! streams with bit flips, truncations, garbage, duplicated and reordered frames, counter
 //! wrap-around and rail values. CI runs TRIFUSE_PROP_CASES cases (default 3000);
 //! `scripts/fuzz.sh` runs ten million.
@@ -12,7 +12,7 @@ fn random_damage_never_breaks_the_invariants() {
     let mut intact = 0;
     let mut decoded = 0;
     for seed in 0..cases {
-        let c = trifuse::core::testkit::stream_case(seed, 40).unwrap_or_else(|e| panic!("{e}"));
+        let c = trifuse::sim::testkit::stream_case(seed, 40).unwrap_or_else(|e| panic!("{e}"));
         intact += c.frames_intact;
         decoded += c.frames_decoded;
     }

@@ -228,7 +228,7 @@ fn unplug_and_replug_reconnects_and_frames_resume() {
         .iter()
         .filter(|m| m.topic == "/diagnostics")
         .map(|m| from_cdr::<DiagnosticArray>(&m.data).unwrap())
-        .filter(|d| d.status[0].name == trifuse::app::session::LINK_STATUS_NAME)
+        .filter(|d| d.status[0].name == trifuse::app::run_loop::LINK_STATUS_NAME)
         .collect();
     assert!(link_reports
         .iter()

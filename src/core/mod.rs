@@ -12,5 +12,59 @@ pub mod link;
 pub mod metrics;
 pub mod output;
 pub mod pipeline;
-pub mod testkit;
 pub mod wire;
+
+#[cfg(test)]
+mod tests {
+    /// The layer rule, checked on the sources: no core file (outside its tests) names a
+    /// module of another layer, or does I/O.
+    #[test]
+    fn the_core_imports_no_other_layer_and_does_no_io() {
+        let forbidden = [
+            "crate::app",
+            "crate::bag",
+            "crate::edge",
+            "crate::offline",
+            "crate::params",
+            "crate::ros",
+            "crate::sim",
+            "std::fs",
+            "std::net",
+            "std::process",
+            "std::thread",
+            "std::io::Read",
+            "serialport",
+            "mcap::",
+            "ros2_client",
+            "rustdds",
+        ];
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/core");
+        let mut files = vec![root.clone()];
+        let mut checked = 0;
+        while let Some(p) = files.pop() {
+            if p.is_dir() {
+                files.extend(std::fs::read_dir(&p).unwrap().map(|e| e.unwrap().path()));
+                continue;
+            }
+            if p.extension().is_none_or(|e| e != "rs") {
+                continue;
+            }
+            let text = std::fs::read_to_string(&p).unwrap();
+            // The unit tests may use the simulator and files; the code may not.
+            let code = text.split("#[cfg(test)]").next().unwrap_or("");
+            for (n, line) in code.lines().enumerate() {
+                let line = line.split("//").next().unwrap_or("");
+                for f in forbidden {
+                    assert!(
+                        !line.contains(f),
+                        "{}:{}: the core names {f}: {line}",
+                        p.display(),
+                        n + 1
+                    );
+                }
+            }
+            checked += 1;
+        }
+        assert!(checked > 20, "only {checked} core files found");
+    }
+}

@@ -22,6 +22,15 @@ pub enum GyroOffsetMode {
     Stored(Vector3<f64>),
 }
 
+/// Default standstill averaging time for the start-up gyro offset, s (parameter
+/// `gyro_offset_window_s`, 0.1..3600): long enough to average the ADIS16350's
+/// 0.6 deg/s rms noise to 0.01 deg/s, short enough not to keep a robot waiting; the
+/// seed's Allan minimum (300 s) is the limit for a stored offset (`trifuse calibrate`).
+pub const STANDSTILL_WINDOW_S: f64 = 2.0;
+/// Default largest gyro rms about the mean that still counts as standstill, deg/s
+/// (parameter `gyro_offset_max_rms_dps`, 0.01..100): five times the ADIS16350's noise.
+pub const STANDSTILL_MAX_RMS_DPS: f64 = 3.0;
+
 /// Everything the pipeline needs; built from the parameter file by `params`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PipelineConfig {
@@ -51,8 +60,8 @@ impl Default for PipelineConfig {
             },
             mag_cal: MagCalibration::default(),
             gyro_offset: GyroOffsetMode::Standstill {
-                window_s: 2.0,
-                max_rms_rad_s: 3f64.to_radians(),
+                window_s: STANDSTILL_WINDOW_S,
+                max_rms_rad_s: STANDSTILL_MAX_RMS_DPS.to_radians(),
             },
             complementary: ComplementaryParams::default(),
             kalman: crate::core::fusion::KalmanParams::default(),

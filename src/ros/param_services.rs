@@ -3,26 +3,15 @@
 //! and the same validation as at start-up. ros2-client's own parameter services are off
 //! because their descriptors carry no description or range.
 //!
-//! Which parameters may change while running: those that only shape the published
-//! messages (`RUNTIME`). Every other parameter is `read_only` in its descriptor and a set
-//! is refused with that reason: they configure the serial port, the pipeline or the
-//! filter, which are built once at start-up.
+//! Which parameters may change while running: the table says (`params::Spec::runtime`:
+//! those that only shape the published messages). Every other parameter is `read_only` in
+//! its descriptor and a set is refused with that reason: they configure the serial port,
+//! the pipeline or the filter, which are built once at start-up.
 //!
 //! The message types follow rcl_interfaces (jazzy) field for field; the handler is pure.
 
 use crate::params::{specs, Kind, Params, Spec, Value};
 use serde::{Deserialize, Serialize};
-
-/// Parameters a remote set may change while the node runs.
-pub const RUNTIME: &[&str] = &[
-    "frame_id",
-    "angular_velocity_stddev",
-    "linear_acceleration_stddev",
-    "magnetic_field_stddev",
-    "orientation_stddev",
-    "world_frame",
-    "mounting_rpy_deg",
-];
 
 /// rcl_interfaces/ParameterType constants.
 pub mod ptype {
@@ -164,7 +153,7 @@ fn describe(s: &Spec) -> ParameterDescriptor {
         name: s.name.into(),
         r#type: spec_type(&s.kind),
         description: s.description.into(),
-        read_only: !RUNTIME.contains(&s.name),
+        read_only: !s.runtime,
         ..ParameterDescriptor::default()
     };
     match &s.kind {
@@ -271,10 +260,10 @@ pub fn describe_many(req: &DescribeParametersRequest) -> DescribeParametersRespo
 
 /// Validates one remote set against the table and the run-time rule, without applying it.
 fn check_one(params: &Params, p: &Parameter) -> Result<Value, String> {
-    if params.get(&p.name).is_none() {
+    let Some(spec) = specs().into_iter().find(|s| s.name == p.name) else {
         return Err(format!("unknown parameter '{}'", p.name));
-    }
-    if !RUNTIME.contains(&p.name.as_str()) {
+    };
+    if !spec.runtime {
         return Err(format!(
             "'{}' is read-only while running: set it in the parameter file or with -p and restart",
             p.name

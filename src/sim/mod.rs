@@ -6,6 +6,7 @@ pub mod io;
 mod rng;
 pub mod scenario;
 mod sensor_model;
+pub mod testkit;
 
 pub use rng::Rng;
 pub use scenario::{Scenario, Trajectory, TrueState};
