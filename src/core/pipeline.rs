@@ -150,6 +150,81 @@ pub const MAG_MAX_T: f64 = 1e-3;
 /// (`fusion::driver`).
 pub use crate::core::fusion::driver::MAX_GAP_S;
 
+/// Sums of the specific force and the field over the start-up standstill: their
+/// directions give the initial attitude (the sum serves as well as the mean).
+#[derive(Debug, Clone, Copy, Default)]
+struct StartupAttitude {
+    acc_sum_m_s2: Vector3<f64>,
+    mag_sum_t: Vector3<f64>,
+    mag_count: u32,
+}
+
+impl StartupAttitude {
+    fn add(&mut self, acc_m_s2: &Vector3<f64>, mag: Option<&MagSample>) {
+        self.acc_sum_m_s2 += acc_m_s2;
+        if let Some(m) = mag {
+            self.mag_sum_t += m.mag_t;
+            self.mag_count += 1;
+        }
+    }
+
+    /// The mean field, if any arrived.
+    fn mag_mean_t(&self) -> Option<Vector3<f64>> {
+        (self.mag_count > 0).then(|| self.mag_sum_t / f64::from(self.mag_count))
+    }
+}
+
+/// The temperature averaged over periods of `TEMPERATURE_PERIOD_S` of device time.
+#[derive(Debug, Clone, Copy)]
+struct TemperatureMean {
+    sum_c: f64,
+    count: u32,
+    /// Device time the period started, s (NaN before the first sample).
+    start_s: f64,
+}
+
+impl TemperatureMean {
+    fn new() -> Self {
+        TemperatureMean {
+            sum_c: 0.0,
+            count: 0,
+            start_s: f64::NAN,
+        }
+    }
+
+    /// Adds one reading; the period's mean once it is complete.
+    fn push(&mut self, temp_c: f64, device_s: f64) -> Option<f64> {
+        // A clock that went back (a restart) begins a new period.
+        if !self.start_s.is_finite() || device_s < self.start_s {
+            *self = TemperatureMean {
+                sum_c: 0.0,
+                count: 0,
+                start_s: device_s,
+            };
+        }
+        self.sum_c += temp_c;
+        self.count += 1;
+        // The samples so far cover [start, now + one frame); half a frame of slack.
+        let dt = 1.0 / NOMINAL_FRAME_RATE_HZ;
+        (device_s + dt - self.start_s >= TEMPERATURE_PERIOD_S - 0.5 * dt).then(|| {
+            let mean = self.sum_c / f64::from(self.count);
+            *self = TemperatureMean {
+                sum_c: 0.0,
+                count: 0,
+                start_s: device_s + 1.0 / NOMINAL_FRAME_RATE_HZ,
+            };
+            mean
+        })
+    }
+}
+
+/// A gyro offset measurement asked for while running.
+struct Recalibration {
+    estimator: GyroOffsetEstimator,
+    /// Device time it must finish by, s.
+    deadline_s: f64,
+}
+
 pub struct Pipeline {
     cfg: PipelineConfig,
     decoder: Decoder,
@@ -159,17 +234,16 @@ pub struct Pipeline {
     /// The filter, run by the one driver (gaps, restarts, bad samples: `fusion::driver`).
     driver: crate::core::fusion::FilterDriver,
     last_mag_counter: Option<u8>,
-    /// Sums of accelerometer and field over the standstill window, for the initial attitude.
-    init_acc: Vector3<f64>,
-    init_mag: (Vector3<f64>, u32),
+    /// Accelerometer and field over the standstill window, for the initial attitude.
+    startup: StartupAttitude,
     diagnostics: crate::core::diagnostics::Diagnostics,
     last_seq: Option<u64>,
     stats: PipelineStats,
-    /// Temperature sum, count and the device time the period started.
-    temp_sum: (f64, u32, f64),
-    /// A gyro offset measurement asked for while running (`~/calibrate_gyro`): the
-    /// estimator and the device time it must finish by. The old offset stays in use.
-    recal: Option<(GyroOffsetEstimator, f64)>,
+    /// The mean temperature published every `TEMPERATURE_PERIOD_S`.
+    temperature: TemperatureMean,
+    /// A gyro offset measurement asked for while running (`~/calibrate_gyro`). The old
+    /// offset stays in use.
+    recal: Option<Recalibration>,
     recal_result: Option<Result<Vector3<f64>, String>>,
     /// Device time of the last sample, s.
     last_device_s: f64,
@@ -198,12 +272,11 @@ impl Pipeline {
             gyro_offset,
             driver: crate::core::fusion::FilterDriver::new(build_filter(&cfg)),
             last_mag_counter: None,
-            init_acc: Vector3::zeros(),
-            init_mag: (Vector3::zeros(), 0),
+            startup: StartupAttitude::default(),
             diagnostics: crate::core::diagnostics::Diagnostics::new(),
             last_seq: None,
             stats: PipelineStats::default(),
-            temp_sum: (0.0, 0, f64::NAN),
+            temperature: TemperatureMean::new(),
             recal: None,
             recal_result: None,
             last_device_s: 0.0,
@@ -283,82 +356,10 @@ impl Pipeline {
         self.last_seq = Some(seq);
         let time = self.clock.map(frame.sample_clock, advanced, receive_s);
         self.last_device_s = time.device_s;
-        let raw = self.cfg.board.imu(frame);
-        let (gyr, acc) = self
-            .cfg
-            .temp
-            .apply(&raw.gyr_rad_s, &raw.acc_m_s2, raw.temp_c);
-        if !(gyr.iter().chain(acc.iter()).all(|v| v.is_finite()) && raw.temp_c.is_finite()) {
-            self.stats.implausible_samples += 1;
-            return None;
-        }
-
-        let new_mag = frame.status.has(StatusFlags::MAG_VALID)
-            && self.last_mag_counter != Some(frame.mag_counter);
-        let mag = new_mag
-            .then(|| {
-                self.last_mag_counter = Some(frame.mag_counter);
-                let m = self.cfg.board.mag(frame);
-                MagSample {
-                    mag_t: self.cfg.mag_cal.apply(&m.mag_t),
-                    ..m
-                }
-            })
-            .filter(|m| {
-                // Earth's field is 22..67 uT; outside 1 uT..1 mT the reading is broken
-                // (zero field: a dead bridge or ADC; huge or not finite: bad scaling).
-                let n = m.mag_t.norm();
-                let ok = n.is_finite() && (MAG_MIN_T..=MAG_MAX_T).contains(&n);
-                if ok {
-                    self.stats.mag_samples += 1;
-                } else {
-                    self.stats.implausible_mag += 1;
-                }
-                ok
-            });
-
-        if self.gyro_offset.is_none() {
-            if let Some(est) = self.offset_est.as_mut() {
-                self.init_acc += acc;
-                if let Some(m) = &mag {
-                    self.init_mag.0 += m.mag_t;
-                    self.init_mag.1 += 1;
-                }
-                match est.push(&gyr) {
-                    OffsetResult::Done(o) => {
-                        self.gyro_offset = Some(o);
-                        let m = (self.init_mag.1 > 0)
-                            .then(|| self.init_mag.0 / f64::from(self.init_mag.1));
-                        // Direction only matters, so the sum serves as well as the mean.
-                        self.driver.initialise(&self.init_acc, m.as_ref());
-                    }
-                    OffsetResult::Moved(_) => {
-                        self.stats.offset_windows_moved += 1;
-                        self.init_acc = Vector3::zeros();
-                        self.init_mag = (Vector3::zeros(), 0);
-                    }
-                    OffsetResult::Pending => {}
-                }
-            }
-        }
-        if let Some((est, deadline)) = self.recal.as_mut() {
-            match est.push(&gyr) {
-                OffsetResult::Done(o) => {
-                    self.gyro_offset = Some(o);
-                    self.recal_result = Some(Ok(o));
-                    self.recal = None;
-                }
-                _ if time.device_s > *deadline => {
-                    self.recal_result = Some(Err(format!(
-                        "the board did not stand still for {:.1} s within {:.0} s; the offset in use is kept",
-                        self.recal_window().0,
-                        RECAL_TIMEOUT_S
-                    )));
-                    self.recal = None;
-                }
-                _ => {}
-            }
-        }
+        let (raw, gyr, acc) = self.corrected_imu(frame)?;
+        let mag = self.new_mag(frame);
+        self.startup_offset(&gyr, &acc, mag.as_ref());
+        self.recalibration(&gyr, time.device_s);
         let imu = ImuSample {
             gyr_rad_s: gyr - self.gyro_offset.unwrap_or_else(Vector3::zeros),
             acc_m_s2: acc,
@@ -369,40 +370,8 @@ impl Pipeline {
         } else {
             Phase::Calibrating
         };
-        let orientation = if phase == Phase::Running {
-            // The device clock's step; a clipped accelerometer or gyro: no accelerometer
-            // correction with it.
-            self.driver.step(&crate::core::fusion::Sample {
-                t_s: time.device_s,
-                dt_s: Some(time.dt_s),
-                gyr_rad_s: &imu.gyr_rad_s,
-                acc_m_s2: &imu.acc_m_s2,
-                trust_acc: !imu.saturated,
-                mag: mag.as_ref().map(|m| (&m.mag_t, self.cfg.mag_latency_s)),
-                // The board flags a clipped word; no guessing from repeated readings.
-                gyr_clipped: Some(imu.saturated),
-            })
-        } else {
-            if mag.is_some() {
-                self.driver.note_mag(time.device_s);
-            }
-            None
-        };
-        let temperature_c = {
-            let (sum, n, start) = &mut self.temp_sum;
-            if !start.is_finite() || time.device_s < *start {
-                (*sum, *n, *start) = (0.0, 0, time.device_s);
-            }
-            *sum += raw.temp_c;
-            *n += 1;
-            // The samples so far cover [start, now + one frame); half a frame of slack.
-            let dt = 1.0 / NOMINAL_FRAME_RATE_HZ;
-            (time.device_s + dt - *start >= TEMPERATURE_PERIOD_S - 0.5 * dt).then(|| {
-                let mean = *sum / f64::from(*n);
-                (*sum, *n, *start) = (0.0, 0, time.device_s + 1.0 / NOMINAL_FRAME_RATE_HZ);
-                mean
-            })
-        };
+        let orientation = self.fuse(phase, &time, &imu, mag.as_ref());
+        let temperature_c = self.temperature.push(raw.temp_c, time.device_s);
         let mut out = Output {
             seq,
             time,
@@ -424,6 +393,123 @@ impl Pipeline {
         Some(out)
     }
 
+    /// The frame's gyro and accelerometer in SI, temperature drift removed: (raw sample,
+    /// gyro rad/s, specific force m/s^2); `None` (counted) when not finite.
+    fn corrected_imu(&mut self, frame: &Frame) -> Option<(ImuSample, Vector3<f64>, Vector3<f64>)> {
+        let raw = self.cfg.board.imu(frame);
+        let (gyr, acc) = self
+            .cfg
+            .temp
+            .apply(&raw.gyr_rad_s, &raw.acc_m_s2, raw.temp_c);
+        if !(gyr.iter().chain(acc.iter()).all(|v| v.is_finite()) && raw.temp_c.is_finite()) {
+            self.stats.implausible_samples += 1;
+            return None;
+        }
+        Some((raw, gyr, acc))
+    }
+
+    /// The frame's field if it is a new one, iron removed; a reading no Earth field can
+    /// give is counted and dropped.
+    fn new_mag(&mut self, frame: &Frame) -> Option<MagSample> {
+        let new_mag = frame.status.has(StatusFlags::MAG_VALID)
+            && self.last_mag_counter != Some(frame.mag_counter);
+        if !new_mag {
+            return None;
+        }
+        self.last_mag_counter = Some(frame.mag_counter);
+        let m = self.cfg.board.mag(frame);
+        let m = MagSample {
+            mag_t: self.cfg.mag_cal.apply(&m.mag_t),
+            ..m
+        };
+        // Earth's field is 22..67 uT; outside 1 uT..1 mT the reading is broken (zero
+        // field: a dead bridge or ADC; huge or not finite: bad scaling).
+        let n = m.mag_t.norm();
+        if n.is_finite() && (MAG_MIN_T..=MAG_MAX_T).contains(&n) {
+            self.stats.mag_samples += 1;
+            Some(m)
+        } else {
+            self.stats.implausible_mag += 1;
+            None
+        }
+    }
+
+    /// The start-up standstill: the gyro offset, then the filter's initial attitude.
+    fn startup_offset(&mut self, gyr: &Vector3<f64>, acc: &Vector3<f64>, mag: Option<&MagSample>) {
+        if self.gyro_offset.is_some() {
+            return;
+        }
+        let Some(est) = self.offset_est.as_mut() else {
+            return;
+        };
+        self.startup.add(acc, mag);
+        match est.push(gyr) {
+            OffsetResult::Done(o) => {
+                self.gyro_offset = Some(o);
+                let m = self.startup.mag_mean_t();
+                self.driver
+                    .initialise(&self.startup.acc_sum_m_s2, m.as_ref());
+            }
+            OffsetResult::Moved(_) => {
+                self.stats.offset_windows_moved += 1;
+                self.startup = StartupAttitude::default();
+            }
+            OffsetResult::Pending => {}
+        }
+    }
+
+    /// A measurement asked for while running (`~/calibrate_gyro`): its outcome.
+    fn recalibration(&mut self, gyr: &Vector3<f64>, device_s: f64) {
+        let Some(r) = self.recal.as_mut() else {
+            return;
+        };
+        match r.estimator.push(gyr) {
+            OffsetResult::Done(o) => {
+                self.gyro_offset = Some(o);
+                self.recal_result = Some(Ok(o));
+                self.recal = None;
+            }
+            _ if device_s > r.deadline_s => {
+                self.recal_result = Some(Err(format!(
+                    "the board did not stand still for {:.1} s within {:.0} s; the offset in use is kept",
+                    self.recal_window().0,
+                    RECAL_TIMEOUT_S
+                )));
+                self.recal = None;
+            }
+            _ => {}
+        }
+    }
+
+    /// The filter's step once the offset is known; before, only the field's arrival is
+    /// noted (the dead-magnetometer watch).
+    fn fuse(
+        &mut self,
+        phase: Phase,
+        time: &crate::core::clock::SampleTime,
+        imu: &ImuSample,
+        mag: Option<&MagSample>,
+    ) -> Option<nalgebra::UnitQuaternion<f64>> {
+        if phase != Phase::Running {
+            if mag.is_some() {
+                self.driver.note_mag(time.device_s);
+            }
+            return None;
+        }
+        // The device clock's step; a clipped accelerometer or gyro: no accelerometer
+        // correction with it.
+        self.driver.step(&crate::core::fusion::Sample {
+            t_s: time.device_s,
+            dt_s: Some(time.dt_s),
+            gyr_rad_s: &imu.gyr_rad_s,
+            acc_m_s2: &imu.acc_m_s2,
+            trust_acc: !imu.saturated,
+            mag: mag.map(|m| (&m.mag_t, self.cfg.mag_latency_s)),
+            // The board flags a clipped word; no guessing from repeated readings.
+            gyr_clipped: Some(imu.saturated),
+        })
+    }
+
     /// After a reconnect: drop the partial frame; counters and filter state stay.
     pub fn reset_stream(&mut self) {
         self.decoder.reset_stream();
@@ -441,7 +527,7 @@ impl Pipeline {
                 max_rms_rad_s,
             } => (window_s, max_rms_rad_s),
             // A stored offset: measure with the default window and threshold.
-            GyroOffsetMode::Stored(_) => (2.0, 3f64.to_radians()),
+            GyroOffsetMode::Stored(_) => (STANDSTILL_WINDOW_S, STANDSTILL_MAX_RMS_DPS.to_radians()),
         }
     }
 
@@ -451,10 +537,10 @@ impl Pipeline {
     pub fn start_gyro_calibration(&mut self) {
         let (window_s, max_rms) = self.recal_window();
         let start = self.last_device_s;
-        self.recal = Some((
-            GyroOffsetEstimator::new(window_s, NOMINAL_FRAME_RATE_HZ, max_rms),
-            start + window_s + RECAL_TIMEOUT_S,
-        ));
+        self.recal = Some(Recalibration {
+            estimator: GyroOffsetEstimator::new(window_s, NOMINAL_FRAME_RATE_HZ, max_rms),
+            deadline_s: start + window_s + RECAL_TIMEOUT_S,
+        });
         self.recal_result = None;
     }
 

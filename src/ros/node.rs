@@ -324,168 +324,188 @@ pub fn sensor_topic(
     )
 }
 
+/// The four sensor topics' publishers.
+struct SensorPublishers {
+    imu_raw: Publisher<Imu>,
+    imu: Publisher<Imu>,
+    mag: Publisher<MagneticField>,
+    temperature: Publisher<Temperature>,
+}
+
+/// The sensor topics, with their QoS (overrides applied): an override naming a topic the
+/// node does not publish is a typo, and refused.
+fn sensor_publishers(node: &mut Node, cfg: &RosConfig) -> Result<SensorPublishers, RosError> {
+    let ours: Vec<String> = ["imu/data_raw", "imu/data", "imu/mag", "imu/temperature"]
+        .iter()
+        .map(|b| cfg.topic_name(b))
+        .collect();
+    if let Some(o) = cfg.qos_overrides.iter().find(|o| !ours.contains(&o.topic)) {
+        return Err(RosError::Name {
+            name: format!("qos_overrides.{}", o.topic),
+            reason: format!(
+                "the node publishes no such topic (its sensor topics: {})",
+                ours.join(", ")
+            ),
+        });
+    }
+    let mut publisher = |base: &str, t: (&str, &str)| {
+        let topic = sensor_topic(node, cfg, base, t, super::qos::sensor_publisher_qos())?;
+        Ok::<_, RosError>((topic, format!("{base} publisher")))
+    };
+    let (t_raw, w_raw) = publisher("imu/data_raw", Imu::NAME)?;
+    let (t_imu, w_imu) = publisher("imu/data", Imu::NAME)?;
+    let (t_mag, w_mag) = publisher("imu/mag", MagneticField::NAME)?;
+    let (t_temp, w_temp) = publisher("imu/temperature", Temperature::NAME)?;
+    Ok(SensorPublishers {
+        imu_raw: create(&w_raw, node.create_publisher(&t_raw, None))?,
+        imu: create(&w_imu, node.create_publisher(&t_imu, None))?,
+        mag: create(&w_mag, node.create_publisher(&t_mag, None))?,
+        temperature: create(&w_temp, node.create_publisher(&t_temp, None))?,
+    })
+}
+
+/// A global topic (`/diagnostics`, `/tf`, `/clock`) of type `pkg/msg/ty`.
+fn global_topic(
+    node: &mut Node,
+    leaf: &str,
+    (pkg, ty): (&str, &str),
+    qos: &QosProfile,
+) -> Result<rustdds::Topic, RosError> {
+    let full = format!("/{leaf}");
+    let name = Name::new("/", leaf).map_err(|e| RosError::Name {
+        name: full.clone(),
+        reason: format!("{e:?}"),
+    })?;
+    create(
+        &full,
+        node.create_topic(&name, MessageTypeName::new(pkg, ty), qos),
+    )
+}
+
+/// The rcl_interfaces parameter services, under the node's private names.
+fn param_servers(
+    node: &mut Node,
+    cfg: &RosConfig,
+    node_path: &str,
+    q: &QosProfile,
+) -> Result<ParamServers, RosError> {
+    let rcl = |t| ("rcl_interfaces", t);
+    Ok(ParamServers {
+        list: server(
+            node,
+            cfg,
+            node_path,
+            "list_parameters",
+            rcl("ListParameters"),
+            q,
+        )?,
+        get: server(
+            node,
+            cfg,
+            node_path,
+            "get_parameters",
+            rcl("GetParameters"),
+            q,
+        )?,
+        get_types: server(
+            node,
+            cfg,
+            node_path,
+            "get_parameter_types",
+            rcl("GetParameterTypes"),
+            q,
+        )?,
+        set: server(
+            node,
+            cfg,
+            node_path,
+            "set_parameters",
+            rcl("SetParameters"),
+            q,
+        )?,
+        set_atomically: server(
+            node,
+            cfg,
+            node_path,
+            "set_parameters_atomically",
+            rcl("SetParametersAtomically"),
+            q,
+        )?,
+        describe: server(
+            node,
+            cfg,
+            node_path,
+            "describe_parameters",
+            rcl("DescribeParameters"),
+            q,
+        )?,
+    })
+}
+
+/// `/tf`: global, reliable, keep last 100 (tf2_ros's TransformBroadcaster).
+fn tf_publisher(node: &mut Node) -> Result<Publisher<TfMessage>, RosError> {
+    let qos = QosProfile::publisher_default().history(History::KeepLast { depth: 100 });
+    let t = global_topic(node, "tf", TfMessage::NAME, &qos)?;
+    create("/tf publisher", node.create_publisher(&t, None))
+}
+
+/// `/clock` (use_sim_time): best effort keeps last 1 and matches reliable and
+/// best-effort publishers.
+fn clock_subscription(node: &mut Node) -> Result<ros2_client::Subscription<Clock>, RosError> {
+    let qos = QosProfile::subscription_default().history(History::KeepLast { depth: 1 });
+    let t = global_topic(node, "clock", ("rosgraph_msgs", "Clock"), &qos)?;
+    create("/clock subscription", node.create_subscription(&t, None))
+}
+
 impl RosNode {
     pub fn new(cfg: &RosConfig) -> Result<Self, RosError> {
         let (context, mut node) = open_node(cfg)?;
-        let topic = |node: &mut Node, base: &str, t: (&str, &str)| {
-            sensor_topic(node, cfg, base, t, super::qos::sensor_publisher_qos())
-        };
-        // An override naming a topic the node does not publish is a typo: refuse it.
-        let ours: Vec<String> = ["imu/data_raw", "imu/data", "imu/mag", "imu/temperature"]
-            .iter()
-            .map(|b| cfg.topic_name(b))
-            .collect();
-        if let Some(o) = cfg.qos_overrides.iter().find(|o| !ours.contains(&o.topic)) {
-            return Err(RosError::Name {
-                name: format!("qos_overrides.{}", o.topic),
-                reason: format!(
-                    "the node publishes no such topic (its sensor topics: {})",
-                    ours.join(", ")
-                ),
-            });
-        }
-        let t_raw = topic(&mut node, "imu/data_raw", Imu::NAME)?;
-        let t_imu = topic(&mut node, "imu/data", Imu::NAME)?;
-        let t_mag = topic(&mut node, "imu/mag", MagneticField::NAME)?;
-        let t_temp = topic(&mut node, "imu/temperature", Temperature::NAME)?;
+        let sensors = sensor_publishers(&mut node, cfg)?;
         // /diagnostics: global, reliable, keep last 10 (as diagnostic_updater publishes it).
-        let diag_qos = super::qos::diagnostics_qos();
-        let t_diag = create(
-            "/diagnostics",
-            node.create_topic(
-                &Name::new("/", "diagnostics").map_err(|e| RosError::Name {
-                    name: "/diagnostics".into(),
-                    reason: format!("{e:?}"),
-                })?,
-                MessageTypeName::new(DiagnosticArray::NAME.0, DiagnosticArray::NAME.1),
-                &diag_qos,
-            ),
+        let t_diag = global_topic(
+            &mut node,
+            "diagnostics",
+            DiagnosticArray::NAME,
+            &super::qos::diagnostics_qos(),
+        )?;
+        let diagnostics = create(
+            "/diagnostics publisher",
+            node.create_publisher(&t_diag, None),
         )?;
         // Services are private names: /<ns>/<node>/calibrate_gyro.
         let node_path = format!("{}/{}", cfg.namespace.trim_end_matches('/'), cfg.node_name);
         // rmw_qos_profile_services_default: reliable, volatile, keep last 10.
-        let service_qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
+        let q = &QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
         let trigger = ("std_srvs", "Trigger");
-        let q = &service_qos;
         let calibrate_gyro = server(&mut node, cfg, &node_path, "calibrate_gyro", trigger, q)?;
         let reset = server(&mut node, cfg, &node_path, "reset", trigger, q)?;
-        let rcl = |t| ("rcl_interfaces", t);
-        let params = ParamServers {
-            list: server(
-                &mut node,
-                cfg,
-                &node_path,
-                "list_parameters",
-                rcl("ListParameters"),
-                q,
-            )?,
-            get: server(
-                &mut node,
-                cfg,
-                &node_path,
-                "get_parameters",
-                rcl("GetParameters"),
-                q,
-            )?,
-            get_types: server(
-                &mut node,
-                cfg,
-                &node_path,
-                "get_parameter_types",
-                rcl("GetParameterTypes"),
-                q,
-            )?,
-            set: server(
-                &mut node,
-                cfg,
-                &node_path,
-                "set_parameters",
-                rcl("SetParameters"),
-                q,
-            )?,
-            set_atomically: server(
-                &mut node,
-                cfg,
-                &node_path,
-                "set_parameters_atomically",
-                rcl("SetParametersAtomically"),
-                q,
-            )?,
-            describe: server(
-                &mut node,
-                cfg,
-                &node_path,
-                "describe_parameters",
-                rcl("DescribeParameters"),
-                q,
-            )?,
-        };
-        // /tf: global, reliable, keep last 100 (tf2_ros's TransformBroadcaster).
-        let tf = if cfg.publish_tf {
-            let qos = QosProfile::publisher_default().history(History::KeepLast { depth: 100 });
-            let t = create(
-                "/tf",
-                node.create_topic(
-                    &Name::new("/", "tf").map_err(|e| RosError::Name {
-                        name: "/tf".into(),
-                        reason: format!("{e:?}"),
-                    })?,
-                    MessageTypeName::new(TfMessage::NAME.0, TfMessage::NAME.1),
-                    &qos,
-                ),
-            )?;
-            Some(create("/tf publisher", node.create_publisher(&t, None))?)
-        } else {
-            None
-        };
-        let lifecycle = if cfg.lifecycle {
-            Some(super::lifecycle_services::LifecycleServers::new(
-                &mut node, cfg, &node_path,
-            )?)
-        } else {
-            None
-        };
+        let params = param_servers(&mut node, cfg, &node_path, q)?;
+        let tf = cfg
+            .publish_tf
+            .then(|| tf_publisher(&mut node))
+            .transpose()?;
+        let lifecycle = cfg
+            .lifecycle
+            .then(|| super::lifecycle_services::LifecycleServers::new(&mut node, cfg, &node_path))
+            .transpose()?;
         let graph = NameWatch::new(&context, node.fully_qualified_name())?;
+        let clock = cfg
+            .use_sim_time
+            .then(|| clock_subscription(&mut node))
+            .transpose()?;
         Ok(RosNode {
+            imu_raw: sensors.imu_raw,
+            imu: sensors.imu,
+            mag: sensors.mag,
+            temperature: sensors.temperature,
+            diagnostics,
             tf,
-            lifecycle,
-            graph,
             calibrate_gyro,
             reset,
             params,
-            imu_raw: create(
-                "imu/data_raw publisher",
-                node.create_publisher(&t_raw, None),
-            )?,
-            imu: create("imu/data publisher", node.create_publisher(&t_imu, None))?,
-            mag: create("imu/mag publisher", node.create_publisher(&t_mag, None))?,
-            temperature: create(
-                "imu/temperature publisher",
-                node.create_publisher(&t_temp, None),
-            )?,
-            diagnostics: create(
-                "/diagnostics publisher",
-                node.create_publisher(&t_diag, None),
-            )?,
-            clock: if cfg.use_sim_time {
-                // Best effort keeps last 1 and matches reliable and best-effort /clock publishers.
-                let qos =
-                    QosProfile::subscription_default().history(History::KeepLast { depth: 1 });
-                let name = Name::new("/", "clock").map_err(|e| RosError::Name {
-                    name: "/clock".into(),
-                    reason: format!("{e:?}"),
-                })?;
-                let t = create(
-                    "/clock",
-                    node.create_topic(&name, MessageTypeName::new("rosgraph_msgs", "Clock"), &qos),
-                )?;
-                Some(create(
-                    "/clock subscription",
-                    node.create_subscription(&t, None),
-                )?)
-            } else {
-                None
-            },
+            lifecycle,
+            clock,
+            graph,
             _node: node,
             _context: context,
         })
