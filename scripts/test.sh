@@ -39,7 +39,7 @@ fi
 export TRIFUSE_PYTHON="$PWD/.venv/bin/python"
 
 # --- Cargo tools -----------------------------------------------------------------------
-# cargo-ament-build: what colcon-ros-cargo calls (tests/colcon.rs); cargo-fuzz: the
+# cargo-ament-build: what colcon-ros-cargo calls (tests/ros_colcon.rs); cargo-fuzz: the
 # coverage-guided fuzzers (scripts/fuzz.sh). Both build on stable Rust.
 command -v cargo-ament-build >/dev/null || { log "installing cargo-ament-build"; cargo install --locked -q cargo-ament-build@0.1.11; }
 command -v cargo-fuzz >/dev/null || { log "installing cargo-fuzz"; cargo install --locked -q cargo-fuzz@0.13.2; }
@@ -66,8 +66,8 @@ cargo test --release --lib --bins --tests --examples -- --include-ignored --skip
 log "benches as smoke tests (criterion runs each benchmark once; the live latency run lasts 2 s)"
 # Timing figures come from scripts/bench.sh, not from here.
 cargo test --release --bench trifuse --bench latency --bench smoother 2>&1 | tee "$bout"
-log "colcon build in a fresh workspace, and the installed node (tests/colcon.rs)"
-cargo test --release --test colcon -- --ignored 2>&1 | tee -a "$out"
+log "colcon build in a fresh workspace, and the installed node (tests/ros_colcon.rs)"
+cargo test --release --test ros_colcon -- --ignored 2>&1 | tee -a "$out"
 log "coverage-guided fuzzing, 30 s per target (scripts/fuzz.sh; 10-minute figures in docs/reliability.md)"
 fout=$(mktemp)
 trap 'rm -f "$out" "$bout" "$fout"' EXIT

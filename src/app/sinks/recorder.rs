@@ -53,11 +53,12 @@ impl Sink for RecorderSink {
     }
 
     fn finish(&mut self, stats: &PipelineStats, complete: bool) -> Result<(), SinkError> {
-        Ok(if complete {
-            self.rec.finish(stats)?
+        if complete {
+            self.rec.finish(stats)?;
         } else {
-            self.rec.abandon()?
-        })
+            self.rec.abandon()?;
+        }
+        Ok(())
     }
 
     /// A write error (a full disk, a file-size limit): the bag is closed as far as it

@@ -55,9 +55,7 @@ fn board() -> VirtualBoard {
 }
 
 fn params(dir: &Path, body: &str) -> PathBuf {
-    let p = dir.join("params.yaml");
-    std::fs::write(&p, format!("trifuse:\n  ros__parameters:\n{body}")).unwrap();
-    p
+    common::write_params(dir, body)
 }
 
 fn run_node(port: &Path, params: Option<&Path>, bag: Option<&Path>, stderr: &Path) -> Child {

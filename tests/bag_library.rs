@@ -2,6 +2,8 @@
 //! golden replay, decoder counters on the corrupted link, calibration from the standstill
 //! and temperature-ramp bags, and re-fusing with other parameters. No DDS here.
 
+mod common;
+
 use std::path::PathBuf;
 use trifuse::app::replay::{replay, ParamsSource, ReplayOptions, ReplayReport};
 use trifuse::bag::chunks::serial_chunks;
@@ -523,16 +525,7 @@ fn allan_reads_the_simulated_noise_off_a_bag() {
 
 /// A parameter file in `dir` that sets `calibration_file` to `cal`.
 fn params_naming_calibration(dir: &std::path::Path, cal: &std::path::Path) -> PathBuf {
-    let params = dir.join("p.yaml");
-    std::fs::write(
-        &params,
-        format!(
-            "trifuse:\n  ros__parameters:\n    calibration_file: {}\n",
-            cal.display()
-        ),
-    )
-    .unwrap();
-    params
+    common::write_params(dir, &format!("    calibration_file: {}\n", cal.display()))
 }
 
 /// RMSE (deg) of a bag's imu/data against its ground truth, matched by stamp.
