@@ -103,7 +103,7 @@
     # Magnetic declination, east positive, rad (-pi..pi). 0: yaw relative to magnetic north.
     magnetic_declination_rad: 0.0
     # Kalman filter (filter: kalman) parameters; all rate-independent (densities and time
-    # constants), documented in src/fusion/kalman.rs; defaults chosen on BROAD
+    # constants), documented in src/core/fusion/kalman.rs; defaults chosen on BROAD
     # (docs/fusion.md). The declination above applies to it too.
     # Kalman filter: gyro noise density, rad/s/sqrt(Hz) (1e-6..1.0).
     kalman_gyr_noise_rad_s_sqrt_hz: 0.004
