@@ -220,10 +220,10 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
             .map(|(file, calibration)| LoadedCalibration { file, calibration }),
     )
     .map_err(ReplayError::Calibration)?;
-    let recorded: Vec<Vec<u8>> = msgs
-        .into_iter()
+    let recorded: Vec<&[u8]> = msgs
+        .iter()
         .filter(|m| is_output(m) && !is_link_report(m))
-        .map(|m| m.data)
+        .map(|m| m.data.as_slice())
         .collect();
     let recorded_stats = meta.get(Recorder::STATS_RECORD).cloned();
     let mut sinks: Vec<Box<dyn Sink>> = vec![

@@ -99,11 +99,55 @@ struct Failed {
     status_name: &'static str,
 }
 
+/// The sinks of a run, and those it went on without.
+struct Sinks<'a> {
+    list: Vec<Box<dyn Sink + 'a>>,
+    on_failure: OnSinkFailure,
+    failed: Vec<Failed>,
+}
+
+impl Sinks<'_> {
+    /// Runs `f` on every sink; failures as `on_failure` says.
+    fn each(
+        &mut self,
+        mut f: impl FnMut(&mut dyn Sink) -> Result<(), SinkError>,
+    ) -> Result<(), RunError> {
+        let errors: Vec<(usize, SinkError)> = self
+            .list
+            .iter_mut()
+            .enumerate()
+            .filter_map(|(i, s)| f(s.as_mut()).err().map(|e| (i, e)))
+            .collect();
+        self.failures(errors)
+    }
+
+    fn failures(&mut self, errors: Vec<(usize, SinkError)>) -> Result<(), RunError> {
+        // Highest index first, so the indices of the others stay valid while removing.
+        for (i, e) in errors.into_iter().rev() {
+            if self.on_failure == OnSinkFailure::Stop {
+                return Err(e.into());
+            }
+            let mut sink = self.list.remove(i);
+            let (line, status_name) = sink.fail(&e);
+            console(Level::Error, &line);
+            self.log(true, &line);
+            self.failed.push(Failed { line, status_name });
+        }
+        Ok(())
+    }
+
+    fn log(&mut self, warn: bool, line: &str) {
+        for s in &mut self.list {
+            s.log(warn, line);
+        }
+    }
+}
+
 /// The loop's working state between turns.
-struct Turn {
+struct Turn<'a> {
     msg_cfg: MessageConfig,
     switches: Switches,
-    failed: Vec<Failed>,
+    sinks: Sinks<'a>,
     next_report: Instant,
     last_link_state: LinkState,
     waiting_logged: bool,
@@ -111,7 +155,7 @@ struct Turn {
     samples: u64,
 }
 
-impl RunLoop<'_> {
+impl<'a> RunLoop<'a> {
     pub fn run(mut self) -> Result<RunReport, RunError> {
         let start = Instant::now();
         let mut t = Turn {
@@ -120,7 +164,11 @@ impl RunLoop<'_> {
                 active: !self.options.start_inactive,
                 ..Switches::default()
             },
-            failed: Vec::new(),
+            sinks: Sinks {
+                list: std::mem::take(&mut self.sinks),
+                on_failure: self.options.on_sink_failure,
+                failed: Vec::new(),
+            },
             next_report: Instant::now() + Duration::from_secs(1),
             last_link_state: LinkState::Ok,
             waiting_logged: false,
@@ -141,7 +189,7 @@ impl RunLoop<'_> {
             }
             let event = self.source.next(&mut buf, &mut notices);
             for line in notices.drain(..) {
-                self.notice(&line);
+                notice(&mut t, &line);
             }
             match event {
                 Ok(Event::Bytes { stamp }) if t.switches.active => {
@@ -151,8 +199,8 @@ impl RunLoop<'_> {
                     }
                 }
                 Ok(Event::Break { stamp }) => {
-                    let port = self.source.name().to_string();
-                    let r = self.each_sink(&mut t, |s| s.stream_break(&port, stamp));
+                    let port = self.source.name();
+                    let r = t.sinks.each(|s| s.stream_break(port, stamp));
                     self.pipeline.reset_stream();
                     if let Err(e) = r {
                         result = Err(e);
@@ -179,16 +227,8 @@ impl RunLoop<'_> {
         }
     }
 
-    /// A line on the console (INFO) and in every sink's ROS log (WARN).
-    fn notice(&mut self, line: &str) {
-        console(Level::Info, line);
-        for s in &mut self.sinks {
-            s.log(true, line);
-        }
-    }
-
     /// The endpoints' requests, and what they switched.
-    fn serve(&mut self, t: &mut Turn) {
+    fn serve(&mut self, t: &mut Turn<'a>) {
         if self.endpoints.is_empty() {
             return;
         }
@@ -212,17 +252,17 @@ impl RunLoop<'_> {
         if std::mem::take(&mut t.switches.stream_break) {
             // The activation's mark in the bag (host time, as a reconnect's).
             let stamp = crate::ros::msgs::Time::from_secs_f64(host_now_s());
-            let port = self.source.name().to_string();
-            // A sink that fails here is handled as on any write (`each_sink`).
-            let _ = self.each_sink(t, |s| s.stream_break(&port, stamp));
+            let port = self.source.name();
+            // A live run drops a sink that fails here, as on any write.
+            let _ = t.sinks.each(|s| s.stream_break(port, stamp));
         }
     }
 
     /// Once a second: the endpoints' warnings, the link's report, failed sinks' status.
-    fn second(&mut self, t: &mut Turn) {
+    fn second(&mut self, t: &mut Turn<'a>) {
         let lines: Vec<String> = self.endpoints.iter_mut().flat_map(|e| e.tick()).collect();
         for line in lines {
-            self.notice(&line);
+            notice(t, &line);
         }
         let host_s = host_now_s();
         let Some(r) = self
@@ -232,27 +272,29 @@ impl RunLoop<'_> {
             return;
         };
         if r.state != t.last_link_state && r.state != LinkState::Ok {
-            self.notice(&r.message);
+            notice(t, &r.message);
         }
         t.last_link_state = r.state;
         let stamp = self.clock.status_stamp(host_s);
-        let port = self.source.name().to_string();
+        let port = self.source.name();
         let level = match r.state {
             LinkState::Ok => 0,
             LinkState::NoData => 1,
             LinkState::NoValidFrames | LinkState::Disconnected => 2,
         };
-        let link = diagnostic_array(stamp, level, LINK_STATUS_NAME, &r.message, &port, &r.values);
+        let link = diagnostic_array(stamp, level, LINK_STATUS_NAME, &r.message, port, &r.values);
         let failed: Vec<DiagnosticArray> = t
+            .sinks
             .failed
             .iter()
-            .map(|f| diagnostic_array(stamp, 2, f.status_name, &f.line, &port, &[]))
+            .map(|f| diagnostic_array(stamp, 2, f.status_name, &f.line, port, &[]))
             .collect();
-        let _ = self.each_sink(t, |s| {
+        let _ = t.sinks.each(|s| {
+            s.status(&link, host_s, true)?;
             for d in &failed {
                 s.status(d, host_s, false)?;
             }
-            s.status(&link, host_s, true)
+            Ok(())
         });
     }
 
@@ -260,7 +302,7 @@ impl RunLoop<'_> {
     /// sink.
     fn bytes(
         &mut self,
-        t: &mut Turn,
+        t: &mut Turn<'a>,
         data: &[u8],
         stamp: Option<crate::ros::msgs::Time>,
     ) -> Result<(), RunError> {
@@ -279,12 +321,12 @@ impl RunLoop<'_> {
                 return Ok(());
             }
         };
-        let port = self.source.name().to_string();
-        self.each_sink(t, |s| s.bytes(&port, data, stamp))?;
+        let port = self.source.name();
+        t.sinks.each(|s| s.bytes(port, data, stamp))?;
         let recv = stamp.as_secs_f64();
         let mut errors: Vec<(usize, SinkError)> = Vec::new();
         let (sinks, source, msg_cfg, samples) = (
-            &mut self.sinks,
+            &mut t.sinks.list,
             &mut *self.source,
             &t.msg_cfg,
             &mut t.samples,
@@ -308,46 +350,13 @@ impl RunLoop<'_> {
             }
             *samples += 1;
         });
-        self.failures(t, errors)?;
+        t.sinks.failures(errors)?;
         if self.options.standstill_hint
             && !t.moving_logged
             && self.pipeline.stats().offset_windows_moved > 0
         {
             t.moving_logged = true;
-            self.notice(MOVING_HINT);
-        }
-        Ok(())
-    }
-
-    /// Runs `f` on every sink; failures as the options say.
-    fn each_sink(
-        &mut self,
-        t: &mut Turn,
-        mut f: impl FnMut(&mut dyn Sink) -> Result<(), SinkError>,
-    ) -> Result<(), RunError> {
-        let errors: Vec<(usize, SinkError)> = self
-            .sinks
-            .iter_mut()
-            .enumerate()
-            .filter_map(|(i, s)| f(s.as_mut()).err().map(|e| (i, e)))
-            .collect();
-        self.failures(t, errors)
-    }
-
-    fn failures(&mut self, t: &mut Turn, errors: Vec<(usize, SinkError)>) -> Result<(), RunError> {
-        // Highest index first, so the indices of the others stay valid while removing.
-        for (i, e) in errors.into_iter().rev() {
-            if self.options.on_sink_failure == OnSinkFailure::Stop {
-                return Err(e.into());
-            }
-            let mut sink = self.sinks.remove(i);
-            let (line, status_name) = sink.fail(&e);
-            console(Level::Error, &line);
-            for s in &mut self.sinks {
-                s.log(true, &line);
-            }
-            sink.report(&mut RunReport::default());
-            t.failed.push(Failed { line, status_name });
+            notice(t, MOVING_HINT);
         }
         Ok(())
     }
@@ -355,15 +364,15 @@ impl RunLoop<'_> {
     /// Closes the source, then finishes every sink whatever happened (a source failure:
     /// the bag without its final counters).
     fn finish(
-        mut self,
-        t: Turn,
+        self,
+        mut t: Turn<'a>,
         mut result: Result<(), RunError>,
         process_s: f64,
     ) -> Result<RunReport, RunError> {
         self.source.close();
         let stats = self.pipeline.stats();
         let complete = !matches!(result, Err(RunError::Source(_)));
-        for s in &mut self.sinks {
+        for s in &mut t.sinks.list {
             let fin = s.finish(&stats, complete);
             if result.is_ok() {
                 result = fin.map_err(RunError::from);
@@ -374,14 +383,20 @@ impl RunLoop<'_> {
             stats,
             samples: t.samples,
             reconnects: self.source.reconnects(),
-            sink_failure: t.failed.into_iter().next().map(|f| f.line),
+            sink_failure: t.sinks.failed.first().map(|f| f.line.clone()),
             gyro_offset_rad_s: self.pipeline.gyro_offset(),
             process_s,
             ..RunReport::default()
         };
-        for s in &self.sinks {
+        for s in &t.sinks.list {
             s.report(&mut report);
         }
         Ok(report)
     }
+}
+
+/// A line on the console (INFO) and in every sink's ROS log (WARN).
+fn notice(t: &mut Turn<'_>, line: &str) {
+    console(Level::Info, line);
+    t.sinks.log(true, line);
 }

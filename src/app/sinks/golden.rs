@@ -24,15 +24,16 @@ impl Golden {
     }
 }
 
-pub struct GoldenComparator {
-    /// The recorded output messages' CDR, in the recorder's order.
-    recorded: Vec<Vec<u8>>,
+pub struct GoldenComparator<'a> {
+    /// The recorded output messages' CDR, in the recorder's order (borrowed from the
+    /// bag read before the run: nothing is copied or freed while it runs).
+    recorded: Vec<&'a [u8]>,
     golden: Golden,
     cdr_buf: Vec<u8>,
 }
 
-impl GoldenComparator {
-    pub fn new(recorded: Vec<Vec<u8>>) -> Self {
+impl<'a> GoldenComparator<'a> {
+    pub fn new(recorded: Vec<&'a [u8]>) -> Self {
         GoldenComparator {
             golden: Golden {
                 recorded: recorded.len() as u64,
@@ -49,7 +50,7 @@ impl GoldenComparator {
         let i = g.replayed as usize;
         g.replayed += 1;
         match self.recorded.get(i) {
-            Some(r) if *r == self.cdr_buf => g.identical += 1,
+            Some(r) if *r == self.cdr_buf.as_slice() => g.identical += 1,
             _ => {
                 g.first_difference
                     .get_or_insert((i as u64, topic.to_string()));
@@ -58,7 +59,7 @@ impl GoldenComparator {
     }
 }
 
-impl Sink for GoldenComparator {
+impl Sink for GoldenComparator<'_> {
     fn sample(&mut self, s: &Sample<'_>) -> Result<(), SinkError> {
         let m = s.messages;
         // The recorder's order: data_raw, data, mag, temperature, diagnostics.
