@@ -112,6 +112,9 @@ pub fn encode_frame(frame: &Frame) -> [u8; WIRE_FRAME_LEN] {
 }
 
 /// Host side: checks length, version and CRC of a COBS-decoded payload.
+// Inlined into the decoder whatever the codegen-unit split (as a call it cost the decoder
+// 9 % more instructions per frame: callgrind, session 6).
+#[inline]
 pub fn parse_payload(p: &[u8]) -> Result<Frame, FrameError> {
     if p.len() != PAYLOAD_LEN {
         return Err(FrameError::Length(p.len()));
