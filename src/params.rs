@@ -11,6 +11,7 @@ use crate::core::board::{BoardModel, GyroRange, MagChain};
 use crate::core::calib::{MagCalibration, TempCoefficients};
 use crate::core::clock::TimestampSource;
 use crate::core::fusion::ComplementaryParams;
+use crate::core::fusion::{FilterConfig, FilterKind};
 use crate::core::pipeline::{GyroOffsetMode, PipelineConfig};
 use nalgebra::{Matrix3, Vector3};
 use std::collections::BTreeMap;
@@ -124,7 +125,7 @@ pub fn specs() -> Vec<Spec> {
     // The filters' and the pipeline's defaults are written once, where their structs
     // document them (VQF-style: meaning, unit, range, default); the table takes them.
     let pc = PipelineConfig::default();
-    let (k, c) = (pc.kalman, pc.complementary);
+    let (k, c) = (pc.filter.kalman, pc.filter.complementary);
     let standstill_window_s = match pc.gyro_offset {
         GyroOffsetMode::Standstill { window_s, .. } => window_s,
         GyroOffsetMode::Stored(_) => 0.0,
@@ -648,6 +649,47 @@ impl Params {
         }
     }
 
+    /// The filter concern: which filter, and both filters' parameters.
+    pub fn filter_config(&self) -> FilterConfig {
+        FilterConfig {
+            kind: if self.str("filter") == "kalman" {
+                FilterKind::Kalman
+            } else {
+                FilterKind::Complementary
+            },
+            complementary: ComplementaryParams {
+                tilt_tau_s: self.f("complementary_tilt_tau_s"),
+                heading_tau_s: self.f("complementary_heading_tau_s"),
+                declination_rad: self.f("magnetic_declination_rad"),
+                acc_reject_m_s2: self.f("complementary_acc_reject_m_s2"),
+                mag_norm_tolerance: self.f("mag_norm_tolerance"),
+                mag_dip_tolerance_rad: self.f("mag_dip_tolerance_deg").to_radians(),
+                mag_reject_timeout_s: self.f("mag_reject_timeout_s"),
+            },
+            kalman: crate::core::fusion::KalmanParams {
+                gyr_noise_rad_s_sqrt_hz: self.f("kalman_gyr_noise_rad_s_sqrt_hz"),
+                bias_walk_rad_s_sqrt_s: self.f("kalman_bias_walk_rad_s_sqrt_s"),
+                bias_init_rad_s: self.f("kalman_bias_init_rad_s"),
+                acc_noise_rad_sqrt_s: self.f("kalman_acc_noise_rad_sqrt_s"),
+                acc_reject_m_s2: self.f("kalman_acc_reject_m_s2"),
+                bias_acc_max_m_s2: self.f("kalman_bias_acc_max_m_s2"),
+                acc_lowpass_tau_s: self.f("kalman_acc_lowpass_tau_s"),
+                mag_noise_rad_sqrt_s: self.f("kalman_mag_noise_rad_sqrt_s"),
+                mag_norm_tolerance: self.f("kalman_mag_norm_tolerance"),
+                mag_dip_tolerance_rad: self.f("kalman_mag_dip_tolerance_deg").to_radians(),
+                mag_reject_timeout_s: self.f("kalman_mag_reject_timeout_s"),
+                mag_ref_tau_s: self.f("kalman_mag_ref_tau_s"),
+                mag_new_time_s: self.f("kalman_mag_new_time_s"),
+                declination_rad: self.f("magnetic_declination_rad"),
+                rest_gyr_rad_s: self.f("kalman_rest_gyr_dps").to_radians(),
+                rest_acc_m_s2: self.f("kalman_rest_acc_m_s2"),
+                rest_time_s: self.f("kalman_rest_time_s"),
+                decouple_heading: self.bool("kalman_decouple_heading"),
+                gyr_scale_max: self.f("kalman_gyr_scale_max"),
+            },
+        }
+    }
+
     /// The pipeline configuration these parameters describe.
     pub fn pipeline_config(&self) -> PipelineConfig {
         let soft = match self.values.get("mag_soft_iron") {
@@ -688,43 +730,9 @@ impl Params {
                 soft_iron: soft,
             },
             gyro_offset,
-            complementary: ComplementaryParams {
-                tilt_tau_s: self.f("complementary_tilt_tau_s"),
-                heading_tau_s: self.f("complementary_heading_tau_s"),
-                declination_rad: self.f("magnetic_declination_rad"),
-                acc_reject_m_s2: self.f("complementary_acc_reject_m_s2"),
-                mag_norm_tolerance: self.f("mag_norm_tolerance"),
-                mag_dip_tolerance_rad: self.f("mag_dip_tolerance_deg").to_radians(),
-                mag_reject_timeout_s: self.f("mag_reject_timeout_s"),
-            },
-            kalman: crate::core::fusion::KalmanParams {
-                gyr_noise_rad_s_sqrt_hz: self.f("kalman_gyr_noise_rad_s_sqrt_hz"),
-                bias_walk_rad_s_sqrt_s: self.f("kalman_bias_walk_rad_s_sqrt_s"),
-                bias_init_rad_s: self.f("kalman_bias_init_rad_s"),
-                acc_noise_rad_sqrt_s: self.f("kalman_acc_noise_rad_sqrt_s"),
-                acc_reject_m_s2: self.f("kalman_acc_reject_m_s2"),
-                bias_acc_max_m_s2: self.f("kalman_bias_acc_max_m_s2"),
-                acc_lowpass_tau_s: self.f("kalman_acc_lowpass_tau_s"),
-                mag_noise_rad_sqrt_s: self.f("kalman_mag_noise_rad_sqrt_s"),
-                mag_norm_tolerance: self.f("kalman_mag_norm_tolerance"),
-                mag_dip_tolerance_rad: self.f("kalman_mag_dip_tolerance_deg").to_radians(),
-                mag_reject_timeout_s: self.f("kalman_mag_reject_timeout_s"),
-                mag_ref_tau_s: self.f("kalman_mag_ref_tau_s"),
-                mag_new_time_s: self.f("kalman_mag_new_time_s"),
-                declination_rad: self.f("magnetic_declination_rad"),
-                rest_gyr_rad_s: self.f("kalman_rest_gyr_dps").to_radians(),
-                rest_acc_m_s2: self.f("kalman_rest_acc_m_s2"),
-                rest_time_s: self.f("kalman_rest_time_s"),
-                decouple_heading: self.bool("kalman_decouple_heading"),
-                gyr_scale_max: self.f("kalman_gyr_scale_max"),
-            },
+            filter: self.filter_config(),
             line_byte_time_s: 10.0 / f64::from(crate::core::wire::BAUD_RATE),
             mag_latency_s: self.f("mag_latency_s"),
-            filter: if self.str("filter") == "kalman" {
-                crate::core::pipeline::FilterKind::Kalman
-            } else {
-                crate::core::pipeline::FilterKind::Complementary
-            },
             timestamp_source: if self.str("timestamp_source") == "receive" {
                 TimestampSource::Receive
             } else {
@@ -739,6 +747,9 @@ impl Params {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
     pub link: LinkSettings,
+    /// The pipeline, with the filter concern nested where the pipeline runs it:
+    /// `pipeline.filter` (`FilterConfig`: the `filter` choice, `complementary_*`,
+    /// `kalman_*`; also `Params::filter_config` for `trifuse filter`).
     pub pipeline: PipelineConfig,
     pub output: OutputSettings,
     pub record: RecordSettings,
@@ -864,10 +875,13 @@ mod tests {
         from_table.line_byte_time_s = structs.line_byte_time_s;
         assert_eq!(from_table, structs);
         assert_eq!(
-            from_table.kalman,
+            from_table.filter.kalman,
             crate::core::fusion::KalmanParams::default()
         );
-        assert_eq!(from_table.complementary, ComplementaryParams::default());
+        assert_eq!(
+            from_table.filter.complementary,
+            ComplementaryParams::default()
+        );
     }
 
     #[test]

@@ -61,7 +61,7 @@ pub fn run(params: &Params, ros: &RosConfig) -> Result<FilterSummary, FilterMode
         node.create_publisher::<Imu>(&t_out, None),
     )?;
     let mut stage = FilterStage::new(
-        crate::core::pipeline::build_filter(&params.pipeline_config()),
+        params.filter_config().build(),
         params.settings().output.orientation_stddev,
     );
     let mut s = FilterSummary::default();

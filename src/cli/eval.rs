@@ -68,7 +68,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     let filter = if a.offline {
         "offline_kalman".to_string()
     } else {
-        params.settings().pipeline.filter.name().to_string()
+        params.settings().pipeline.filter.kind.name().to_string()
     };
     let cfg = params.pipeline_config();
     for d in a.plots.iter().chain(a.export.iter()) {
@@ -85,9 +85,9 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         let t = trifuse::offline::trial::load(path)
             .with_context(|| format!("reading trial {}", path.display()))?;
         let est = if a.offline {
-            trifuse::offline::eval::run_offline(&t, cfg.kalman, a.six_d)
+            trifuse::offline::eval::run_offline(&t, cfg.filter.kalman, a.six_d)
         } else {
-            trifuse::offline::eval::run(&t, trifuse::core::pipeline::build_filter(&cfg), a.six_d)
+            trifuse::offline::eval::run(&t, cfg.filter.build(), a.six_d)
         };
         if let Some(d) = &a.export {
             export_csv(d, &t.name, &est)?;

@@ -21,7 +21,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         ros.topic_name("imu/data_raw"),
         ros.topic_name("imu/mag"),
         ros.topic_name("imu/data"),
-        params.settings().pipeline.filter.name(),
+        params.settings().pipeline.filter.kind.name(),
         ros.domain_id
     );
     let s = trifuse::app::filter_node::run(&params, &ros).context("filter node")?;

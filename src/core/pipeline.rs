@@ -4,7 +4,6 @@
 use crate::core::board::{BoardModel, ImuSample, MagSample};
 use crate::core::calib::{GyroOffsetEstimator, MagCalibration, OffsetResult, TempCoefficients};
 use crate::core::clock::{ClockMapper, TimestampSource};
-use crate::core::fusion::{Complementary, ComplementaryParams};
 use crate::core::wire::{Decoder, Frame, Order, StatusFlags, NOMINAL_FRAME_RATE_HZ};
 use nalgebra::Vector3;
 
@@ -38,11 +37,8 @@ pub struct PipelineConfig {
     pub temp: TempCoefficients,
     pub mag_cal: MagCalibration,
     pub gyro_offset: GyroOffsetMode,
-    pub complementary: ComplementaryParams,
-    /// The Kalman filter's parameters (`kalman_*`; declination shared).
-    pub kalman: crate::core::fusion::KalmanParams,
-    /// Which filter runs (`filter` parameter).
-    pub filter: FilterKind,
+    /// Which filter runs and its parameters.
+    pub filter: FilterConfig,
     pub timestamp_source: TimestampSource,
     /// Time one byte takes on the line, s (10 bits at the baud rate).
     pub line_byte_time_s: f64,
@@ -63,9 +59,7 @@ impl Default for PipelineConfig {
                 window_s: STANDSTILL_WINDOW_S,
                 max_rms_rad_s: STANDSTILL_MAX_RMS_DPS.to_radians(),
             },
-            complementary: ComplementaryParams::default(),
-            kalman: crate::core::fusion::KalmanParams::default(),
-            filter: FilterKind::Kalman,
+            filter: FilterConfig::default(),
             timestamp_source: TimestampSource::Device,
             line_byte_time_s: 10.0 / f64::from(crate::core::wire::BAUD_RATE),
             mag_latency_s: crate::core::board::hmc1043::MAG_LATENCY_FRAMES as f64
@@ -101,36 +95,7 @@ impl PipelineConfig {
     }
 }
 
-/// The `filter` parameter.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FilterKind {
-    /// The seed's complementary filter, on quaternions.
-    Complementary,
-    /// The multiplicative EKF (the default; docs/fusion.md).
-    Kalman,
-}
-
-impl FilterKind {
-    /// The `filter` parameter's value for it.
-    pub fn name(self) -> &'static str {
-        match self {
-            FilterKind::Complementary => "complementary",
-            FilterKind::Kalman => "kalman",
-        }
-    }
-}
-
-/// The filter `cfg.filter` names, with its parameters (also `trifuse filter`'s).
-pub fn build_filter(cfg: &PipelineConfig) -> crate::core::fusion::Fusion {
-    match cfg.filter {
-        FilterKind::Complementary => {
-            crate::core::fusion::Fusion::Complementary(Complementary::new(cfg.complementary))
-        }
-        FilterKind::Kalman => crate::core::fusion::Fusion::Kalman(Box::new(
-            crate::core::fusion::Kalman::new(cfg.kalman),
-        )),
-    }
-}
+pub use crate::core::fusion::{FilterConfig, FilterKind};
 
 pub use crate::core::output::{Output, Phase, PipelineStats};
 
@@ -270,7 +235,7 @@ impl Pipeline {
             clock: ClockMapper::new(cfg.timestamp_source, 500.0),
             offset_est,
             gyro_offset,
-            driver: crate::core::fusion::FilterDriver::new(build_filter(&cfg)),
+            driver: crate::core::fusion::FilterDriver::new(cfg.filter.build()),
             last_mag_counter: None,
             startup: StartupAttitude::default(),
             diagnostics: crate::core::diagnostics::Diagnostics::new(),
@@ -616,7 +581,10 @@ mod tests {
         // (session 4: complementary 0.42, Kalman 0.35).
         for filter in [FilterKind::Complementary, FilterKind::Kalman] {
             let cfg = PipelineConfig {
-                filter,
+                filter: FilterConfig {
+                    kind: filter,
+                    ..FilterConfig::default()
+                },
                 ..PipelineConfig::default()
             };
             let (total, n, p) = run_scenario("seed_tilt", cfg);
@@ -877,7 +845,10 @@ mod tests {
     #[test]
     fn kalman_filter_runs_in_the_pipeline() {
         let cfg = PipelineConfig {
-            filter: FilterKind::Kalman,
+            filter: FilterConfig {
+                kind: FilterKind::Kalman,
+                ..FilterConfig::default()
+            },
             ..PipelineConfig::default()
         };
         let (total, _, _) = run_scenario("seed_tilt", cfg);
@@ -894,10 +865,13 @@ mod tests {
     fn kalman_filter_is_not_taught_by_shaking() {
         let run = |bias_acc_max_m_s2: f64| {
             let cfg = PipelineConfig {
-                filter: FilterKind::Kalman,
-                kalman: crate::core::fusion::KalmanParams {
-                    bias_acc_max_m_s2,
-                    ..crate::core::fusion::KalmanParams::default()
+                filter: FilterConfig {
+                    kind: FilterKind::Kalman,
+                    kalman: crate::core::fusion::KalmanParams {
+                        bias_acc_max_m_s2,
+                        ..crate::core::fusion::KalmanParams::default()
+                    },
+                    ..FilterConfig::default()
                 },
                 ..PipelineConfig::default()
             };
@@ -916,7 +890,10 @@ mod tests {
     #[test]
     fn kalman_covariance_reaches_imu_data() {
         let cfg = PipelineConfig {
-            filter: FilterKind::Kalman,
+            filter: FilterConfig {
+                kind: FilterKind::Kalman,
+                ..FilterConfig::default()
+            },
             ..PipelineConfig::default()
         };
         let fs = frames(6000, |_, _| {});
@@ -945,7 +922,10 @@ mod tests {
         assert!(sd(8) < 5.0 && sd(8) > sd(0), "heading stddev {} deg", sd(8));
         // The complementary filter has none: the parameter's diagonal.
         let comp = PipelineConfig {
-            filter: FilterKind::Complementary,
+            filter: FilterConfig {
+                kind: FilterKind::Complementary,
+                ..FilterConfig::default()
+            },
             ..PipelineConfig::default()
         };
         let (_, outs) = run_frames(comp, &fs);
@@ -965,7 +945,10 @@ mod tests {
             r.values.iter().find(|(n, _)| n == k)?.1.parse().ok()
         };
         let cfg = PipelineConfig {
-            filter: FilterKind::Kalman,
+            filter: FilterConfig {
+                kind: FilterKind::Kalman,
+                ..FilterConfig::default()
+            },
             ..PipelineConfig::default()
         };
         let (_, outs) = run_frames(cfg, &fs);
@@ -975,7 +958,10 @@ mod tests {
         let s = key(&outs, "filter_gyro_scale_x").expect("scale in the report");
         assert!(s.abs() <= 0.003, "scale {s}");
         let comp = PipelineConfig {
-            filter: FilterKind::Complementary,
+            filter: FilterConfig {
+                kind: FilterKind::Complementary,
+                ..FilterConfig::default()
+            },
             ..PipelineConfig::default()
         };
         let (_, outs) = run_frames(comp, &fs);

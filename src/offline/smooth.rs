@@ -97,7 +97,7 @@ pub fn smooth_bag(
         });
     }
     let cfg = params.unwrap_or(&stored).pipeline_config();
-    let (p, mag_age_s): (KalmanParams, f64) = (cfg.kalman, cfg.mag_latency_s);
+    let (p, mag_age_s): (KalmanParams, f64) = (cfg.filter.kalman, cfg.mag_latency_s);
     let channels = reader.channels(false)?;
     let msgs = reader.messages(false)?;
     let find = |suffix: &str, what: &'static str| {

@@ -14,6 +14,57 @@ pub use kalman::{Kalman, KalmanParams};
 
 use nalgebra::{UnitQuaternion, Vector3};
 
+/// The `filter` parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FilterKind {
+    /// The seed's complementary filter, on quaternions.
+    Complementary,
+    /// The multiplicative EKF (the default; docs/fusion.md).
+    Kalman,
+}
+
+impl FilterKind {
+    /// The `filter` parameter's value for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            FilterKind::Complementary => "complementary",
+            FilterKind::Kalman => "kalman",
+        }
+    }
+}
+
+/// Which filter runs, and both filters' parameters (the settings' filter concern).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilterConfig {
+    pub kind: FilterKind,
+    pub complementary: ComplementaryParams,
+    /// The Kalman filter's parameters (`kalman_*`; declination shared).
+    pub kalman: KalmanParams,
+}
+
+impl Default for FilterConfig {
+    fn default() -> Self {
+        FilterConfig {
+            kind: FilterKind::Kalman,
+            complementary: ComplementaryParams::default(),
+            kalman: KalmanParams::default(),
+        }
+    }
+}
+
+impl FilterConfig {
+    /// The filter `kind` names, with its parameters (the pipeline's, `trifuse filter`'s
+    /// and `eval`'s).
+    pub fn build(&self) -> Fusion {
+        match self.kind {
+            FilterKind::Complementary => {
+                Fusion::Complementary(Complementary::new(self.complementary))
+            }
+            FilterKind::Kalman => Fusion::Kalman(Box::new(Kalman::new(self.kalman))),
+        }
+    }
+}
+
 /// The filter the node (by the `filter` parameter) and `trifuse eval` run. Dispatch is a match, not a
 /// trait object: the hot loop stays free of indirection.
 // One filter per pipeline, never in a collection: the variants' sizes do not matter,
