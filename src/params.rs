@@ -124,12 +124,13 @@ pub fn specs() -> Vec<Spec> {
     let chain = MagChain::default();
     // The filters' and the pipeline's defaults are written once, where their structs
     // document them (VQF-style: meaning, unit, range, default); the table takes them.
-    let pc = PipelineConfig::default();
-    let (k, c) = (pc.filter.kalman, pc.filter.complementary);
-    let standstill_window_s = match pc.gyro_offset {
-        GyroOffsetMode::Standstill { window_s, .. } => window_s,
-        GyroOffsetMode::Stored(_) => 0.0,
-    };
+    // (Not from `PipelineConfig::default()`: its board model parses the axis map, and the
+    // table is read on every set.)
+    let (k, c) = (
+        crate::core::fusion::KalmanParams::default(),
+        ComplementaryParams::default(),
+    );
+    let standstill_window_s = crate::core::pipeline::STANDSTILL_WINDOW_S;
     vec![
         Spec { name: "frame_id", kind: Kind::Str { allowed: &[] }, default: Value::Str("imu_link".into()),
             description: "frame_id of every published message (REP-145 default imu_link)", runtime: true },
@@ -196,7 +197,7 @@ pub fn specs() -> Vec<Spec> {
             "complementary filter: largest deviation of |specific force| from g still used for tilt, m/s^2"),
         d("magnetic_declination_rad", -std::f64::consts::PI, std::f64::consts::PI, c.declination_rad,
             "magnetic declination, east positive, rad (0: heading relative to magnetic north)"),
-        d("mag_latency_s", 0.0, 0.5, pc.mag_latency_s,
+        d("mag_latency_s", 0.0, 0.5, crate::core::pipeline::MAG_LATENCY_S,
             "age of a magnetometer sample when its frame arrives, s (the firmware's mid-cycle: 16 frames)"),
         d("mag_norm_tolerance", 0.0, 10.0, c.mag_norm_tolerance,
             "magnetic disturbance gate: largest relative change of the field norm (0 = off)"),

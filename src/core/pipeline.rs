@@ -30,6 +30,11 @@ pub const STANDSTILL_WINDOW_S: f64 = 2.0;
 /// (parameter `gyro_offset_max_rms_dps`, 0.01..100): five times the ADIS16350's noise.
 pub const STANDSTILL_MAX_RMS_DPS: f64 = 3.0;
 
+/// Default age of a magnetometer sample when its frame arrives, s (parameter
+/// `mag_latency_s`, 0..0.5): the firmware's mid-cycle, `MAG_LATENCY_FRAMES` frames.
+pub const MAG_LATENCY_S: f64 = crate::core::board::hmc1043::MAG_LATENCY_FRAMES as f64
+    / crate::core::wire::NOMINAL_FRAME_RATE_HZ;
+
 /// Everything the pipeline needs; built from the parameter file by `params`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PipelineConfig {
@@ -62,8 +67,7 @@ impl Default for PipelineConfig {
             filter: FilterConfig::default(),
             timestamp_source: TimestampSource::Device,
             line_byte_time_s: 10.0 / f64::from(crate::core::wire::BAUD_RATE),
-            mag_latency_s: crate::core::board::hmc1043::MAG_LATENCY_FRAMES as f64
-                / crate::core::wire::NOMINAL_FRAME_RATE_HZ,
+            mag_latency_s: MAG_LATENCY_S,
         }
     }
 }
