@@ -551,6 +551,17 @@ mod tests {
         assert!(e.contains("mag_soft_iron") && e.contains("c.yaml"), "{e}");
     }
 
+    /// The default configuration with the filter `kind`.
+    fn with_filter(kind: FilterKind) -> PipelineConfig {
+        PipelineConfig {
+            filter: FilterConfig {
+                kind,
+                ..FilterConfig::default()
+            },
+            ..PipelineConfig::default()
+        }
+    }
+
     use super::*;
     use crate::core::metrics::{errors, Rmse};
     use crate::core::wire::encode_frame;
@@ -584,13 +595,7 @@ mod tests {
         // The seed's prototype reached about 2 deg; the goal is 0.5 deg, for both filters
         // (session 4: complementary 0.42, Kalman 0.35).
         for filter in [FilterKind::Complementary, FilterKind::Kalman] {
-            let cfg = PipelineConfig {
-                filter: FilterConfig {
-                    kind: filter,
-                    ..FilterConfig::default()
-                },
-                ..PipelineConfig::default()
-            };
+            let cfg = with_filter(filter);
             let (total, n, p) = run_scenario("seed_tilt", cfg);
             eprintln!("seed_tilt {filter:?} RMSE {total:.3} deg");
             assert!(total < 0.5, "{filter:?}: RMSE {total} deg");
@@ -848,13 +853,7 @@ mod tests {
 
     #[test]
     fn kalman_filter_runs_in_the_pipeline() {
-        let cfg = PipelineConfig {
-            filter: FilterConfig {
-                kind: FilterKind::Kalman,
-                ..FilterConfig::default()
-            },
-            ..PipelineConfig::default()
-        };
+        let cfg = with_filter(FilterKind::Kalman);
         let (total, _, _) = run_scenario("seed_tilt", cfg);
         eprintln!("seed_tilt kalman RMSE {total:.3} deg");
         // Measured 0.30 deg (0.21..0.40 over noise seeds 1-5); the goal is 0.5 deg
@@ -893,13 +892,7 @@ mod tests {
     /// so not a made-up diagonal): symmetric, positive, a fraction of a degree at rest.
     #[test]
     fn kalman_covariance_reaches_imu_data() {
-        let cfg = PipelineConfig {
-            filter: FilterConfig {
-                kind: FilterKind::Kalman,
-                ..FilterConfig::default()
-            },
-            ..PipelineConfig::default()
-        };
+        let cfg = with_filter(FilterKind::Kalman);
         let fs = frames(6000, |_, _| {});
         let (_, outs) = run_frames(cfg, &fs);
         let mc = crate::ros::convert::MessageConfig::from_params(&crate::params::Params::default());
@@ -925,13 +918,7 @@ mod tests {
         );
         assert!(sd(8) < 5.0 && sd(8) > sd(0), "heading stddev {} deg", sd(8));
         // The complementary filter has none: the parameter's diagonal.
-        let comp = PipelineConfig {
-            filter: FilterConfig {
-                kind: FilterKind::Complementary,
-                ..FilterConfig::default()
-            },
-            ..PipelineConfig::default()
-        };
+        let comp = with_filter(FilterKind::Complementary);
         let (_, outs) = run_frames(comp, &fs);
         let imu = crate::ros::convert::messages(outs.last().unwrap(), &mc)
             .imu
@@ -948,26 +935,14 @@ mod tests {
             let r = outs.iter().rev().find_map(|o| o.report.clone())?;
             r.values.iter().find(|(n, _)| n == k)?.1.parse().ok()
         };
-        let cfg = PipelineConfig {
-            filter: FilterConfig {
-                kind: FilterKind::Kalman,
-                ..FilterConfig::default()
-            },
-            ..PipelineConfig::default()
-        };
+        let cfg = with_filter(FilterKind::Kalman);
         let (_, outs) = run_frames(cfg, &fs);
         // At rest after the start-up offset: the residual bias is small, the scale unmoved.
         let b = key(&outs, "filter_gyro_bias_z_rad_s").expect("bias in the report");
         assert!(b.abs() < 0.01, "residual bias {b} rad/s");
         let s = key(&outs, "filter_gyro_scale_x").expect("scale in the report");
         assert!(s.abs() <= 0.003, "scale {s}");
-        let comp = PipelineConfig {
-            filter: FilterConfig {
-                kind: FilterKind::Complementary,
-                ..FilterConfig::default()
-            },
-            ..PipelineConfig::default()
-        };
+        let comp = with_filter(FilterKind::Complementary);
         let (_, outs) = run_frames(comp, &fs);
         assert!(key(&outs, "filter_gyro_bias_z_rad_s").is_none());
         assert!(key(&outs, "frames_ok").is_some());
