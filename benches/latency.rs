@@ -18,7 +18,8 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use trifuse::core::board::BoardModel;
 use trifuse::core::wire::{encode_frame, NOMINAL_FRAME_RATE_HZ};
-use trifuse::ros::msgs::{Imu, RosType};
+use trifuse::iface::msgs::Imu;
+use trifuse::iface::schema::RosType;
 use trifuse::sim::scenario::by_name;
 use trifuse::sim::{SensorModel, VirtualBoard};
 

@@ -15,16 +15,17 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use nalgebra::Vector3;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
-use trifuse::bag::recorder::{Recorder, Topics};
+use trifuse::bag::recorder::{Recorder, RecorderConfig};
 use trifuse::bag::writer::{BagWriter, Compression};
 use trifuse::core::board::BoardModel;
 use trifuse::core::fusion::{Complementary, ComplementaryParams, Kalman, KalmanParams};
 use trifuse::core::pipeline::{Output, Pipeline, PipelineConfig};
 use trifuse::core::wire::{encode_frame, Decoder, Frame, NOMINAL_FRAME_RATE_HZ, WIRE_FRAME_LEN};
+use trifuse::iface::cdr::to_cdr;
+use trifuse::iface::cdr::CdrEncode;
+use trifuse::iface::convert::messages;
+use trifuse::iface::msgs::{Imu, Time};
 use trifuse::params::Params;
-use trifuse::ros::cdr::CdrEncode;
-use trifuse::ros::convert::{messages, MessageConfig};
-use trifuse::ros::msgs::{to_cdr, Imu, Time};
 use trifuse::sim::scenario::by_name;
 use trifuse::sim::{SensorModel, VirtualBoard};
 
@@ -229,7 +230,7 @@ fn filters(c: &mut Criterion, d: &Data) {
 }
 
 fn cdr(c: &mut Criterion, d: &Data) {
-    let cfg = MessageConfig::from_params(&Params::default());
+    let cfg = Params::default().settings().output.message_config();
     let msgs: Vec<_> = d.outputs.iter().map(|o| messages(o, &cfg)).collect();
     let imu: Vec<_> = msgs.iter().filter_map(|m| m.imu.clone()).collect();
     let mag: Vec<_> = msgs.iter().filter_map(|m| m.mag.clone()).collect();
@@ -259,7 +260,7 @@ fn cdr(c: &mut Criterion, d: &Data) {
 }
 
 fn mcap_write(c: &mut Criterion, d: &Data) {
-    let cfg = MessageConfig::from_params(&Params::default());
+    let cfg = Params::default().settings().output.message_config();
     let imu: Vec<Vec<u8>> = d
         .outputs
         .iter()
@@ -283,7 +284,9 @@ fn mcap_write(c: &mut Criterion, d: &Data) {
                     let mut w = BagWriter::create_with(&path, comp).expect("bag");
                     w.add_topic::<Imu>(
                         "imu/data",
-                        &trifuse::bag::writer::qos_yaml(true, false, Some(10)),
+                        &trifuse::bag::writer::qos_yaml(
+                            &trifuse::iface::qos::QosIntent::Sensor.qos(),
+                        ),
                     )
                     .expect("topic");
                     let t0 = Instant::now();
@@ -305,7 +308,7 @@ fn mcap_write(c: &mut Criterion, d: &Data) {
 /// Bytes -> frames -> SI -> filter -> messages (-> CDR, -> MCAP), per frame.
 fn pipeline(c: &mut Criterion, d: &Data) {
     let params = Params::default();
-    let cfg = MessageConfig::from_params(&params);
+    let cfg = params.settings().output.message_config();
     let mut g = c.benchmark_group("pipeline");
     g.throughput(Throughput::Elements(FRAMES as u64));
     g.bench_function("to_messages", |b| {
@@ -353,9 +356,20 @@ fn pipeline(c: &mut Criterion, d: &Data) {
             b.iter_custom(|iters| {
                 let mut total = Duration::ZERO;
                 for _ in 0..iters {
-                    let mut rec =
-                        Recorder::create(&path, Topics::new(""), false, &params, "bench", 460_800)
-                            .expect("bag");
+                    let settings = params.settings();
+                    let mut rec = Recorder::create(
+                        &path,
+                        RecorderConfig {
+                            names: trifuse::iface::catalogue::TopicNames::resolve("/", &[]),
+                            with_truth: false,
+                            compression: settings.record.compression,
+                            params_yaml: params.to_yaml(),
+                            qos_overrides: &settings.ros.qos_overrides,
+                            source: "bench",
+                            baud: 460_800,
+                        },
+                    )
+                    .expect("bag");
                     let mut p = Pipeline::new(PipelineConfig::default());
                     let t0 = Instant::now();
                     for (i, c) in d.bytes.chunks(READ_BYTES).enumerate() {

@@ -144,7 +144,7 @@ pub fn specs() -> Vec<Spec> {
             description: "broadcast the orientation on /tf as fixed_frame -> frame_id (rotation only), at 102.4 Hz", runtime: false },
         Spec { name: "fixed_frame", kind: Kind::Str { allowed: &[] }, default: Value::Str("odom".into()),
             description: "parent frame of the /tf transform (as imu_filter_madgwick's fixed_frame)", runtime: false },
-        Spec { name: "filter", kind: Kind::Str { allowed: &["kalman", "complementary"] }, default: Value::Str("kalman".into()),
+        Spec { name: "filter", kind: Kind::Str { allowed: &FilterKind::NAMES }, default: Value::Str("kalman".into()),
             description: "orientation filter: kalman (MEKF with gyro bias and scale; BROAD 9D 1.68 / 6D 1.75 deg, the best on every robustness variant, docs/fusion.md) or complementary (the seed's, Fig. 9, on quaternions; BROAD 2.31 / 2.58 deg)", runtime: false },
         Spec { name: "timestamp_source", kind: Kind::Str { allowed: &["device", "receive"] }, default: Value::Str("device".into()),
             description: "stamps from the board's sample clock mapped to host time (device) or the host receive time (receive)", runtime: false },
@@ -152,7 +152,7 @@ pub fn specs() -> Vec<Spec> {
             description: "take time from /clock (rosgraph_msgs/Clock) instead of the system clock", runtime: false },
         Spec { name: "calibration_file", kind: Kind::Str { allowed: &[] }, default: Value::Str(String::new()),
             description: "calibration file written by `trifuse calibrate` (its values replace the parameters); empty: none", runtime: false },
-        Spec { name: "bag_compression", kind: Kind::Str { allowed: &["zstd", "lz4", "none"] }, default: Value::Str("zstd".into()),
+        Spec { name: "bag_compression", kind: Kind::Str { allowed: &crate::bag::writer::Compression::NAMES }, default: Value::Str("zstd".into()),
             description: "chunk compression of recorded bags: zstd (smallest), lz4 or none (fastest; docs/benchmarks.md)", runtime: false },
         Spec { name: "port", kind: Kind::Str { allowed: &[] }, default: Value::Str("/dev/trifuse".into()),
             description: "serial device of the board (`trifuse run`, `trifuse_node`); /dev/trifuse is the link config/99-trifuse.rules makes; `run --port` overrides it", runtime: false },
@@ -403,11 +403,72 @@ fn from_yaml(y: &serde_yaml::Value) -> Result<Value, String> {
     })
 }
 
+/// Why a `qos_overrides.` parameter was refused.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum QosOverrideError {
+    #[error("expected qos_overrides.<topic>.publisher.<policy>")]
+    Shape,
+    #[error("'{0}': this node only publishes these topics (expected '.publisher.')")]
+    NotPublisher(String),
+    #[error("topic '{0}' must be the fully resolved name (starting with '/')")]
+    Relative(String),
+    #[error("policy '{0}' cannot be overridden here (reliability, durability, history or depth)")]
+    Policy(String),
+    #[error("depth {0} is outside [1, 100000]")]
+    DepthRange(i64),
+    #[error("depth must be an integer, got {0}")]
+    DepthType(String),
+    #[error("{value} is not one of {allowed:?}")]
+    Keyword {
+        value: String,
+        allowed: &'static [&'static str],
+    },
+}
+
+/// Parses and checks `qos_overrides.<topic>.publisher.<policy>` with its value (a
+/// string, or an integer for `depth`); what it means is `iface::qos`.
+pub fn parse_qos_override(
+    name: &str,
+    value: &Value,
+) -> Result<crate::iface::qos::Override, QosOverrideError> {
+    use crate::iface::qos::{Override, Policy, PREFIX};
+    let rest = name.strip_prefix(PREFIX).ok_or(QosOverrideError::Shape)?;
+    let (head, policy_name) = rest.rsplit_once('.').ok_or(QosOverrideError::Shape)?;
+    let (topic, entity) = head.rsplit_once('.').ok_or(QosOverrideError::Shape)?;
+    if entity != "publisher" {
+        return Err(QosOverrideError::NotPublisher(entity.into()));
+    }
+    if !topic.starts_with('/') {
+        return Err(QosOverrideError::Relative(topic.into()));
+    }
+    let (_, policy, allowed) = Policy::ALL
+        .iter()
+        .find(|(n, _, _)| *n == policy_name)
+        .ok_or_else(|| QosOverrideError::Policy(policy_name.into()))?;
+    let value = match (policy, value) {
+        (Policy::Depth, Value::Int(d)) if (1..=100_000).contains(d) => d.to_string(),
+        (Policy::Depth, Value::Int(d)) => return Err(QosOverrideError::DepthRange(*d)),
+        (Policy::Depth, v) => return Err(QosOverrideError::DepthType(v.to_string())),
+        (_, Value::Str(s)) if allowed.contains(&s.as_str()) => s.clone(),
+        (_, v) => {
+            return Err(QosOverrideError::Keyword {
+                value: v.to_string(),
+                allowed,
+            })
+        }
+    };
+    Ok(Override {
+        topic: topic.to_string(),
+        policy: *policy,
+        value,
+    })
+}
+
 impl Params {
     /// Sets one parameter by name (from a file, `-p name:=value` or a remote set).
     pub fn set(&mut self, name: &str, v: &Value) -> Result<(), String> {
-        if name.starts_with(crate::ros::qos::PREFIX) {
-            crate::ros::qos::parse_override(name, v)?;
+        if name.starts_with(crate::iface::qos::PREFIX) {
+            parse_qos_override(name, v).map_err(|e| e.to_string())?;
             self.qos.insert(name.to_string(), v.clone());
             return Ok(());
         }
@@ -431,10 +492,10 @@ impl Params {
     }
 
     /// The QoS override parameters, parsed (each was checked when it was set).
-    pub fn qos_overrides(&self) -> Vec<crate::ros::qos::Override> {
+    pub fn qos_overrides(&self) -> Vec<crate::iface::qos::Override> {
         self.qos
             .iter()
-            .filter_map(|(k, v)| crate::ros::qos::parse_override(k, v).ok())
+            .filter_map(|(k, v)| parse_qos_override(k, v).ok())
             .collect()
     }
     /// Sets one parameter from a YAML value (`-p name:=value`).
@@ -635,7 +696,10 @@ impl Params {
             },
             record: RecordSettings {
                 path: path("record"),
-                compression: self.str("bag_compression").to_string(),
+                compression: crate::bag::writer::Compression::from_name(
+                    self.str("bag_compression"),
+                )
+                .expect("bag_compression is checked against Compression::NAMES when set"),
                 no_publish: self.bool("no_publish"),
             },
             ros: RosSettings {
@@ -653,11 +717,8 @@ impl Params {
     /// The filter concern: which filter, and both filters' parameters.
     pub fn filter_config(&self) -> FilterConfig {
         FilterConfig {
-            kind: if self.str("filter") == "kalman" {
-                FilterKind::Kalman
-            } else {
-                FilterKind::Complementary
-            },
+            kind: FilterKind::from_name(self.str("filter"))
+                .expect("filter is checked against FilterKind::NAMES when set"),
             complementary: ComplementaryParams {
                 tilt_tau_s: self.f("complementary_tilt_tau_s"),
                 heading_tau_s: self.f("complementary_heading_tau_s"),
@@ -787,11 +848,31 @@ pub struct OutputSettings {
     pub world_ned: bool,
 }
 
+impl OutputSettings {
+    /// What the conversion to messages needs (`hardware_id` is the source's: empty here).
+    pub fn message_config(&self) -> crate::iface::convert::MessageConfig {
+        let rad = |i: usize| self.mounting_rpy_deg[i].to_radians();
+        crate::iface::convert::MessageConfig {
+            frame_id: self.frame_id.clone(),
+            angular_velocity_stddev: self.angular_velocity_stddev,
+            linear_acceleration_stddev: self.linear_acceleration_stddev,
+            magnetic_field_stddev: self.magnetic_field_stddev,
+            orientation_stddev: self.orientation_stddev,
+            hardware_id: String::new(),
+            tf_parent: self.tf_parent.clone(),
+            frames: crate::iface::convert::OutputFrames::new(
+                [rad(0), rad(1), rad(2)],
+                self.world_ned,
+            ),
+        }
+    }
+}
+
 /// Recording: `record` (`None` when empty), `bag_compression`, `no_publish`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordSettings {
     pub path: Option<std::path::PathBuf>,
-    pub compression: String,
+    pub compression: crate::bag::writer::Compression,
     pub no_publish: bool,
 }
 
@@ -803,7 +884,7 @@ pub struct RosSettings {
     pub lifecycle: bool,
     pub publish_tf: bool,
     pub service_mapping_cyclone: bool,
-    pub qos_overrides: Vec<crate::ros::qos::Override>,
+    pub qos_overrides: Vec<crate::iface::qos::Override>,
 }
 
 #[cfg(test)]
@@ -818,7 +899,7 @@ mod tests {
         assert_eq!(d.output.frame_id, "imu_link");
         assert!(!d.output.world_ned && d.output.tf_parent.is_none());
         assert_eq!(d.record.path, None);
-        assert_eq!(d.record.compression, "zstd");
+        assert_eq!(d.record.compression, crate::bag::writer::Compression::Zstd);
         assert!(!d.ros.lifecycle && !d.ros.use_sim_time && !d.ros.service_mapping_cyclone);
         assert_eq!(d.calibration_file, None);
         assert_eq!(d.pipeline, Params::default().pipeline_config());
@@ -979,5 +1060,53 @@ mod tests {
     fn int_accepted_for_double() {
         let p = load("/**:\n  ros__parameters:\n    complementary_tilt_tau_s: 3\n").unwrap();
         assert_eq!(p.f("complementary_tilt_tau_s"), 3.0);
+    }
+
+    fn qos(name: &str, v: Value) -> Result<crate::iface::qos::Override, QosOverrideError> {
+        parse_qos_override(name, &v)
+    }
+
+    #[test]
+    fn qos_overrides_parse_and_bad_ones_say_why() {
+        let o = qos("qos_overrides./imu/data.publisher.depth", Value::Int(3)).unwrap();
+        assert_eq!(o.topic, "/imu/data");
+        assert_eq!(o.policy, crate::iface::qos::Policy::Depth);
+        assert_eq!(o.value, "3");
+        for (name, v, why) in [
+            (
+                "qos_overrides./imu/data.publisher.reliability",
+                Value::Str("sometimes".into()),
+                "not one of",
+            ),
+            (
+                "qos_overrides./imu/data.publisher.depth",
+                Value::Int(0),
+                "outside",
+            ),
+            (
+                "qos_overrides./imu/data.publisher.depth",
+                Value::Str("5".into()),
+                "integer",
+            ),
+            (
+                "qos_overrides./imu/data.subscription.depth",
+                Value::Int(5),
+                "only publishes",
+            ),
+            (
+                "qos_overrides.imu/data.publisher.depth",
+                Value::Int(5),
+                "fully resolved",
+            ),
+            (
+                "qos_overrides./imu/data.publisher.deadline",
+                Value::Int(5),
+                "cannot be overridden",
+            ),
+            ("qos_overrides.depth", Value::Int(5), "expected"),
+        ] {
+            let e = qos(name, v).unwrap_err().to_string();
+            assert!(e.contains(why), "{name}: {e}");
+        }
     }
 }

@@ -18,7 +18,8 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use trifuse::bag::reader::BagReader;
 use trifuse::core::board::BoardModel;
-use trifuse::ros::msgs::{from_cdr, DiagnosticArray, Imu};
+use trifuse::iface::cdr::from_cdr;
+use trifuse::iface::msgs::{DiagnosticArray, Imu};
 use trifuse::sim::{scenario, SensorModel, VirtualBoard};
 
 fn trifuse() -> Command {
@@ -450,7 +451,7 @@ fn load(rate_hz: f64, seconds: f64) -> (u64, trifuse::core::pipeline::PipelineSt
             params: None,
             rate: None,
             publish: None,
-            record: None,
+            outputs: Default::default(),
         },
     )
     .unwrap();

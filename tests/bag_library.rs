@@ -26,7 +26,7 @@ fn run(name: &str, params: Option<Params>) -> ReplayReport {
             params,
             rate: None,
             publish: None,
-            record: None,
+            outputs: Default::default(),
         },
     )
     .unwrap_or_else(|e| panic!("replay of {name}: {e}"))
@@ -171,7 +171,7 @@ fn other_parameters_re_fuse_the_data() {
     assert!(fast > base, "tau 0.2 s: {fast} vs default {base}");
 }
 
-fn diagnostics(name: &str) -> Vec<trifuse::ros::msgs::DiagnosticArray> {
+fn diagnostics(name: &str) -> Vec<trifuse::iface::msgs::DiagnosticArray> {
     let reader = BagReader::open(&bag(name)).unwrap();
     reader
         .messages(false)
@@ -179,13 +179,13 @@ fn diagnostics(name: &str) -> Vec<trifuse::ros::msgs::DiagnosticArray> {
         .iter()
         .filter(|m| m.topic == "/diagnostics")
         .map(|m| {
-            trifuse::ros::msgs::from_cdr::<trifuse::ros::msgs::DiagnosticArray>(&m.data).unwrap()
+            trifuse::iface::cdr::from_cdr::<trifuse::iface::msgs::DiagnosticArray>(&m.data).unwrap()
         })
         .filter(|d| d.status[0].name == "trifuse: board")
         .collect()
 }
 
-fn value<'a>(d: &'a trifuse::ros::msgs::DiagnosticArray, key: &str) -> &'a str {
+fn value<'a>(d: &'a trifuse::iface::msgs::DiagnosticArray, key: &str) -> &'a str {
     &d.status[0]
         .values
         .iter()
@@ -319,7 +319,7 @@ fn calibrate_commands_write_a_file_the_node_uses() {
             params: None,
             rate: None,
             publish: None,
-            record: None,
+            outputs: Default::default(),
         },
     )
     .unwrap();
@@ -530,7 +530,8 @@ fn params_naming_calibration(dir: &std::path::Path, cal: &std::path::Path) -> Pa
 
 /// RMSE (deg) of a bag's imu/data against its ground truth, matched by stamp.
 fn imu_data_rmse_deg(bag: &std::path::Path) -> (f64, usize) {
-    use trifuse::ros::msgs::{from_cdr, Imu, QuaternionStamped};
+    use trifuse::iface::cdr::from_cdr;
+    use trifuse::iface::msgs::{Imu, QuaternionStamped};
     let r = trifuse::bag::reader::BagReader::open(bag).unwrap();
     let msgs = r.messages(false).unwrap();
     let mut truth = std::collections::HashMap::new();

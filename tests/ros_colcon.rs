@@ -131,7 +131,7 @@ fn colcon_build_installs_the_package_and_the_installed_node_runs() {
     // 4 s at 819.2 Hz = 3277 frames; imu/data after the 2 s offset window.
     assert!(raw > 3000, "{raw} imu/data_raw messages");
     assert!(data > 1000, "{data} imu/data messages");
-    let imu: trifuse::ros::msgs::Imu = trifuse::ros::msgs::from_cdr(
+    let imu: trifuse::iface::msgs::Imu = trifuse::iface::cdr::from_cdr(
         &msgs
             .iter()
             .find(|m| m.topic == "/imu/data_raw")

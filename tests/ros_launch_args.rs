@@ -78,7 +78,7 @@ fn launch_ros_argv_runs_the_node_with_every_rcl_argument() {
         .into_iter()
         .find(|m| m.topic.ends_with("imu/data_raw"))
         .expect("imu/data_raw recorded");
-    let imu: trifuse::ros::msgs::Imu = trifuse::ros::msgs::from_cdr(&raw.data).unwrap();
+    let imu: trifuse::iface::msgs::Imu = trifuse::iface::cdr::from_cdr(&raw.data).unwrap();
     assert_eq!(imu.header.frame_id, "imu_front_link");
     let params = r.metadata().unwrap()["trifuse"]["params_yaml"].clone();
     assert!(params.contains("orientation_stddev: 0.02"), "{params}");

@@ -116,7 +116,7 @@ fn sim_time_follows_clock_through_jumps() {
         .iter()
         .filter(|m| m.topic == "/imu/data_raw")
         .map(|m| {
-            trifuse::ros::msgs::from_cdr::<trifuse::ros::msgs::Imu>(&m.data)
+            trifuse::iface::cdr::from_cdr::<trifuse::iface::msgs::Imu>(&m.data)
                 .unwrap()
                 .header
                 .stamp
@@ -145,7 +145,7 @@ fn sim_time_follows_clock_through_jumps() {
         .iter()
         .filter(|m| m.topic == "/diagnostics")
         .map(|m| {
-            trifuse::ros::msgs::from_cdr::<trifuse::ros::msgs::DiagnosticArray>(&m.data).unwrap()
+            trifuse::iface::cdr::from_cdr::<trifuse::iface::msgs::DiagnosticArray>(&m.data).unwrap()
         })
         .filter(|d| d.status[0].name == "trifuse: board")
         .filter_map(|d| {

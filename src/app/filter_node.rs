@@ -1,13 +1,15 @@
 //! `trifuse filter`: the fusion as a ROS 2 filter node for another driver's data, a
-//! drop-in for imu_filter_madgwick. Subscribes `imu/data_raw` and `imu/mag`
-//! (sensor-data QoS, names relative to the namespace, remappable) and publishes
-//! `imu/data`; the work is `ros::filter_stage` (pure). Runs until SIGINT/SIGTERM.
+//! drop-in for imu_filter_madgwick. Subscribes the catalogue's raw-IMU and field topics
+//! (sensor-data QoS, names relative to the namespace, remappable) and publishes its
+//! orientation topic, as the node names them; the work is `iface::filter_stage` (pure).
+//! Runs until SIGINT/SIGTERM.
 
 use crate::edge::signals;
+use crate::iface::catalogue::{topic, TopicId};
+use crate::iface::filter_stage::FilterStage;
+use crate::iface::msgs::{Imu, MagneticField};
 use crate::params::Params;
-use crate::ros::filter_stage::FilterStage;
-use crate::ros::msgs::{Imu, MagneticField, RosType};
-use crate::ros::node::{open_node, sensor_topic, RosConfig, RosError};
+use crate::ros::node::{dds_topic, open_node, RosConfig, RosError};
 use std::time::Duration;
 use thiserror::Error;
 
@@ -37,27 +39,33 @@ fn create<T>(what: &str, r: Result<T, impl std::fmt::Debug>) -> Result<T, Filter
 
 pub fn run(params: &Params, ros: &RosConfig) -> Result<FilterSummary, FilterModeError> {
     let (_context, mut node) = open_node(ros)?;
-    use crate::ros::qos::{sensor_publisher_qos, sensor_subscription_qos};
-    let sub = sensor_subscription_qos;
-    let t_raw = sensor_topic(&mut node, ros, "imu/data_raw", Imu::NAME, sub())?;
-    let t_mag = sensor_topic(&mut node, ros, "imu/mag", MagneticField::NAME, sub())?;
-    let t_out = sensor_topic(
+    use crate::ros::qos::{publisher_qos, sensor_subscription_qos};
+    // The node's own topics, read from another driver and written as the node would.
+    let (raw_in, mag_in, out) = (
+        topic(TopicId::ImuRaw),
+        topic(TopicId::Mag),
+        topic(TopicId::Imu),
+    );
+    let sub = sensor_subscription_qos();
+    let t_raw = dds_topic(&mut node, ros, raw_in, &sub)?;
+    let t_mag = dds_topic(&mut node, ros, mag_in, &sub)?;
+    let out_name = out.resolve(&ros.namespace, &ros.remaps);
+    let t_out = dds_topic(
         &mut node,
         ros,
-        "imu/data",
-        Imu::NAME,
-        sensor_publisher_qos(),
+        out,
+        &publisher_qos(out.qos, &out_name, &ros.qos_overrides),
     )?;
     let raw = create(
-        "imu/data_raw subscription",
+        &format!("{} subscription", raw_in.name),
         node.create_subscription::<Imu>(&t_raw, None),
     )?;
     let mag = create(
-        "imu/mag subscription",
+        &format!("{} subscription", mag_in.name),
         node.create_subscription::<MagneticField>(&t_mag, None),
     )?;
     let out = create(
-        "imu/data publisher",
+        &format!("{out_name} publisher"),
         node.create_publisher::<Imu>(&t_out, None),
     )?;
     let mut stage = FilterStage::new(

@@ -6,15 +6,14 @@
 use super::endpoint::Endpoint;
 use super::endpoints::ros::RosEndpoint;
 use super::run_loop::{OnSinkFailure, Options, RunError, RunLoop, RunReport};
-use super::setup::{self, LoadedCalibration, RecordingOf};
-use super::sink::Sink;
+use super::setup::{self, LoadedCalibration, Outputs, RecordingOf};
+use super::sink::{Sink, SinkError};
 use super::sinks::ros::{RosClock, RosSink};
 use super::sinks::truth::TruthScorer;
 use super::source::{Source, SourceError};
 use super::stamp_clock::{HostClock, StampClock};
-use crate::bag::recorder::Topics;
-use crate::bag::writer::BagError;
 use crate::core::calib::{Calibration, CalibrationError};
+use crate::iface::catalogue::TopicNames;
 use crate::params::{LinkSettings, Params};
 use crate::ros::node::{RosConfig, RosError, RosNode};
 use std::path::PathBuf;
@@ -27,8 +26,8 @@ pub enum LiveError {
     Source(#[from] SourceError),
     #[error(transparent)]
     Ros(#[from] RosError),
-    #[error("recording: {0}")]
-    Bag(#[from] BagError),
+    #[error(transparent)]
+    Sink(#[from] SinkError),
     #[error(transparent)]
     Calibration(#[from] CalibrationError),
     #[error("use_sim_time needs /clock from DDS: it cannot be used with --no-publish")]
@@ -41,7 +40,7 @@ impl From<RunError> for LiveError {
     fn from(e: RunError) -> Self {
         match e {
             RunError::Source(s) => LiveError::Source(s),
-            RunError::Sink(super::sink::SinkError::Bag(b)) => LiveError::Bag(b),
+            RunError::Sink(s) => LiveError::Sink(s),
         }
     }
 }
@@ -52,7 +51,8 @@ pub struct LiveConfig {
     pub ros: RosConfig,
     /// Open a DDS participant and publish (false: record only).
     pub publish: bool,
-    pub record: Option<PathBuf>,
+    /// The files the run writes (bag, CSV).
+    pub outputs: Outputs,
     /// A loaded calibration file (path, contents), applied over the parameters.
     pub calibration: Option<(PathBuf, Calibration)>,
 }
@@ -100,20 +100,18 @@ pub fn run<S: Source>(
             clock = Box::new(RosClock::new(n.clone()));
         }
     }
-    if let Some(path) = &cfg.record {
-        let port = source.name().to_string();
-        sinks.push(Box::new(setup::recorder(
-            path,
-            RecordingOf {
-                params: &cfg.params,
-                topics: Topics::remapped(&cfg.ros.namespace, &cfg.ros.remaps),
-                source: &port,
-                baud: source.baud(),
-                with_truth: source.has_truth(),
-                calibration: cfg.calibration.as_ref().map(|(_, c)| c),
-            },
-        )?));
-    }
+    let port = source.name().to_string();
+    sinks.extend(setup::output_sinks(
+        &cfg.outputs,
+        RecordingOf {
+            params: &cfg.params,
+            names: TopicNames::resolve(&cfg.ros.namespace, &cfg.ros.remaps),
+            source: &port,
+            baud: source.baud(),
+            with_truth: source.has_truth(),
+            calibration: cfg.calibration.as_ref().map(|(_, c)| c),
+        },
+    )?);
     if source.has_truth() {
         sinks.push(Box::new(TruthScorer::default()));
     }

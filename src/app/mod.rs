@@ -9,6 +9,7 @@ pub mod endpoints;
 pub mod filter_node;
 pub mod live;
 pub mod replay;
+pub mod report;
 pub mod run_loop;
 pub mod setup;
 pub mod sink;

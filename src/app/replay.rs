@@ -4,23 +4,22 @@
 //! golden comparator sink); with other parameters the data is re-fused.
 
 use super::run_loop::{OnSinkFailure, Options, RunError, RunLoop};
-use super::setup::{self, LoadedCalibration, RecordingOf};
+use super::setup::{self, LoadedCalibration, Outputs, RecordingOf};
 use super::sink::{Sink, SinkError};
 use super::sinks::golden::{Golden, GoldenComparator};
 use super::sinks::ros::RosSink;
-use super::sinks::truth::TruthScorer;
+use super::sinks::truth::{TruthScore, TruthScorer};
 use super::sources::bag::BagSource;
 use super::stamp_clock::HostClock;
 use crate::bag::chunks::{bad, serial_chunks};
 use crate::bag::reader::{BagReadError, BagReader, StoredMessage};
-use crate::bag::recorder::{Recorder, Topics};
-use crate::bag::writer::BagError;
+use crate::bag::recorder::{recorded_names, Recorder};
 use crate::core::calib::Calibration;
 use crate::core::output::PipelineStats;
+use crate::iface::catalogue::{Origin, TopicId, TopicNames};
+use crate::iface::cdr::from_cdr;
+use crate::iface::msgs::{DiagnosticArray, QuaternionStamped};
 use crate::params::{ParamError, Params};
-use crate::ros::msgs::{
-    from_cdr, DiagnosticArray, Imu, MagneticField, QuaternionStamped, RosType, Temperature,
-};
 use crate::ros::node::{RosConfig, RosError, RosNode};
 use nalgebra::{Quaternion, UnitQuaternion};
 use std::collections::BTreeMap;
@@ -37,7 +36,7 @@ pub enum ReplayError {
     #[error(transparent)]
     Ros(#[from] RosError),
     #[error("recording the replay: {0}")]
-    Record(#[from] BagError),
+    Record(#[from] SinkError),
     #[error(transparent)]
     Calibration(crate::core::calib::CalibrationError),
     #[error(transparent)]
@@ -58,7 +57,8 @@ pub struct ReplayOptions {
     /// Playback rate (1 = original timing); `None` = as fast as possible.
     pub rate: Option<f64>,
     pub publish: Option<RosConfig>,
-    pub record: Option<PathBuf>,
+    /// The files the replay writes (bag, CSV).
+    pub outputs: Outputs,
 }
 
 #[derive(Debug, Clone)]
@@ -79,16 +79,16 @@ pub struct ReplayReport {
     pub process_s: f64,
 }
 
-fn is_output(t: &StoredMessage) -> bool {
-    Imu::is(&t.type_name)
-        || MagneticField::is(&t.type_name)
-        || Temperature::is(&t.type_name)
-        || DiagnosticArray::is(&t.type_name)
+/// A recorded output of the pipeline (a per-sample topic of the catalogue).
+fn is_output(names: &TopicNames, m: &StoredMessage) -> bool {
+    names
+        .find(&m.topic)
+        .is_some_and(|t| t.recorded && t.origin == Origin::Sample)
 }
 
 /// The link reports describe the live port, not the data: replay does not make them.
-fn is_link_report(m: &StoredMessage) -> bool {
-    DiagnosticArray::is(&m.type_name)
+fn is_link_report(names: &TopicNames, m: &StoredMessage) -> bool {
+    m.topic == names.of(TopicId::Diagnostics)
         && from_cdr::<DiagnosticArray>(&m.data).is_ok_and(|d| {
             d.status
                 .first()
@@ -156,10 +156,11 @@ fn replay_calibration(
 /// The bag's ground truth, by sample.
 fn recorded_truth(
     reader: &BagReader,
+    names: &TopicNames,
     msgs: &[StoredMessage],
 ) -> Result<Vec<UnitQuaternion<f64>>, BagReadError> {
     msgs.iter()
-        .filter(|m| QuaternionStamped::is(&m.type_name))
+        .filter(|m| m.topic == names.of(TopicId::Truth))
         .map(|m| {
             let q: QuaternionStamped =
                 from_cdr(&m.data).map_err(|e| bad(reader.path(), &m.topic, e))?;
@@ -177,11 +178,8 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
     let meta = reader.metadata()?;
     let (params, params_source) = replay_params(&reader, &meta, opts.params)?;
     let chunks = serial_chunks(&reader, &msgs)?;
-    let namespace = match chunks[0].topic.trim_end_matches("/trifuse/serial") {
-        "" => "/".to_string(),
-        ns => ns.to_string(),
-    };
-    let truth = recorded_truth(&reader, &msgs)?;
+    let names = recorded_names(&meta, &chunks[0].topic);
+    let truth = recorded_truth(&reader, &names, &msgs)?;
     // The live session corrected receive times by the line time at its baud rate.
     let baud = meta
         .get(Recorder::SESSION_RECORD)
@@ -197,21 +195,18 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
         })
         .transpose()?;
     let calibration = replay_calibration(&reader, &meta, &params, params_source)?;
-    let recorder = match &opts.record {
-        Some(p) => Some(setup::recorder(
-            p,
-            RecordingOf {
-                params: &params,
-                topics: Topics::new(&namespace),
-                source: &format!("replay of {}", bag.display()),
-                baud,
-                with_truth: !truth.is_empty(),
-                // A replay's bag stores its parameters, not the calibration file.
-                calibration: None,
-            },
-        )?),
-        None => None,
-    };
+    let outputs = setup::output_sinks(
+        &opts.outputs,
+        RecordingOf {
+            params: &params,
+            names: names.clone(),
+            source: &format!("replay of {}", bag.display()),
+            baud,
+            with_truth: !truth.is_empty(),
+            // A replay's bag stores its parameters, not the calibration file.
+            calibration: None,
+        },
+    )?;
     let pipeline = setup::pipeline(
         &params,
         baud,
@@ -222,7 +217,7 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
     .map_err(ReplayError::Calibration)?;
     let recorded: Vec<&[u8]> = msgs
         .iter()
-        .filter(|m| is_output(m) && !is_link_report(m))
+        .filter(|m| is_output(&names, m) && !is_link_report(&names, m))
         .map(|m| m.data.as_slice())
         .collect();
     let recorded_stats = meta.get(Recorder::STATS_RECORD).cloned();
@@ -233,9 +228,7 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
     if let Some(n) = node {
         sinks.push(Box::new(RosSink::new(Rc::new(n))));
     }
-    if let Some(r) = recorder {
-        sinks.push(Box::new(r));
-    }
+    sinks.extend(outputs);
     let mut source = BagSource::new(chunks, truth, baud, opts.rate);
     let r = RunLoop {
         pipeline,
@@ -252,16 +245,17 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
     }
     .run()
     .map_err(|e| match e {
-        RunError::Sink(SinkError::Bag(b)) => ReplayError::Record(b),
+        RunError::Sink(s) => ReplayError::Record(s),
         RunError::Source(s) => ReplayError::Source(s),
     })?;
+    let score = r.part::<TruthScore>().copied().unwrap_or_default();
     Ok(ReplayReport {
         params_source,
+        golden: r.part::<Golden>().cloned().unwrap_or_default(),
+        rmse_deg: score.rmse_deg,
+        scored: score.scored,
         stats: r.stats,
         samples: r.samples,
-        golden: r.golden.unwrap_or_default(),
-        rmse_deg: r.rmse_deg,
-        scored: r.scored,
         recorded_stats,
         gyro_offset_rad_s: r.gyro_offset_rad_s,
         process_s: r.process_s,

@@ -8,24 +8,25 @@
 //! to the sinks raw, then through the pipeline, and each output, converted to messages
 //! once, to every sink. While inactive (a managed node) the bytes are read and dropped.
 //!
-//! A failing sink: under [`OnSinkFailure::Drop`] (live runs: the robot needs the topics,
-//! not the bag) it is closed, the failure logged and reported on `/diagnostics` each
-//! second, and the run goes on; under [`OnSinkFailure::Stop`] (replay) the run ends with
-//! the error.
+//! A failing sink, wherever it fails (a sample, the raw bytes, a status, a stream
+//! break, the end): it is removed from the run, closed (`Sink::fail`), and the failure
+//! logged. Under [`OnSinkFailure::Drop`] (live runs: the robot needs the topics, not the
+//! bag) it is reported on `/diagnostics` each second and in the report, and the run goes
+//! on; under [`OnSinkFailure::Stop`] (replay) the run ends with the first error (every
+//! other one is logged). No sink error is dropped.
 
 use super::endpoint::{Control, Endpoint, Switches};
+pub use super::report::RunReport;
 use super::sink::{Sample, Sink, SinkError};
 use super::source::{Event, Source, SourceError};
 use super::stamp_clock::{host_now_s, StampClock};
 use crate::core::link::LinkState;
-use crate::core::output::PipelineStats;
 use crate::core::pipeline::Pipeline;
 use crate::edge::logging::{console, Level};
 use crate::edge::signals;
+use crate::iface::convert::{diagnostic_array, messages, MessageConfig};
+use crate::iface::msgs::{DiagnosticArray, Time};
 use crate::params::Params;
-use crate::ros::convert::{diagnostic_array, messages, MessageConfig};
-use crate::ros::msgs::DiagnosticArray;
-use nalgebra::Vector3;
 use std::time::{Duration, Instant};
 use thiserror::Error;
 
@@ -59,27 +60,6 @@ pub struct Options {
     pub standstill_hint: bool,
     /// Start inactive (a managed node, until its endpoint activates it).
     pub start_inactive: bool,
-}
-
-/// What a run did; each sink adds its own part ([`Sink::report`]).
-#[derive(Debug, Clone, Default)]
-pub struct RunReport {
-    pub stats: PipelineStats,
-    pub samples: u64,
-    pub publish_failures: u64,
-    /// (total, heading, inclination) RMSE in degrees against ground truth.
-    pub rmse_deg: Option<(f64, f64, f64)>,
-    pub scored: u64,
-    pub reconnects: u64,
-    /// A sink the run went on without (a recording that failed: a full disk).
-    pub sink_failure: Option<String>,
-    /// The comparison with the recorded outputs (replay).
-    pub golden: Option<super::sinks::golden::Golden>,
-    /// Gyro offset the pipeline ended with, rad/s.
-    pub gyro_offset_rad_s: Option<Vector3<f64>>,
-    /// Wall time of the loop, s (the set-up before it and the sinks' finishing after it
-    /// are not included).
-    pub process_s: f64,
 }
 
 pub struct RunLoop<'a> {
@@ -121,19 +101,23 @@ impl Sinks<'_> {
         self.failures(errors)
     }
 
+    /// Removes every failed sink, closes it and logs why; under `Stop` the first error
+    /// (by sink order) ends the run, the others are logged.
     fn failures(&mut self, errors: Vec<(usize, SinkError)>) -> Result<(), RunError> {
+        let mut first = None;
         // Highest index first, so the indices of the others stay valid while removing.
         for (i, e) in errors.into_iter().rev() {
-            if self.on_failure == OnSinkFailure::Stop {
-                return Err(e.into());
-            }
             let mut sink = self.list.remove(i);
             let (line, status_name) = sink.fail(&e);
             console(Level::Error, &line);
             self.log(true, &line);
             self.failed.push(Failed { line, status_name });
+            first = Some(e);
         }
-        Ok(())
+        match first {
+            Some(e) if self.on_failure == OnSinkFailure::Stop => Err(e.into()),
+            _ => Ok(()),
+        }
     }
 
     fn log(&mut self, warn: bool, line: &str) {
@@ -179,13 +163,19 @@ impl<'a> RunLoop<'a> {
         let mut notices = Vec::new();
         let mut result = Ok(());
         while !signals::stop_requested() {
-            self.serve(&mut t);
+            if let Err(e) = self.serve(&mut t) {
+                result = Err(e);
+                break;
+            }
             if t.switches.shutdown {
                 break;
             }
             if t.switches.active && Instant::now() >= t.next_report {
                 t.next_report += Duration::from_secs(1);
-                self.second(&mut t);
+                if let Err(e) = self.second(&mut t) {
+                    result = Err(e);
+                    break;
+                }
             }
             let event = self.source.next(&mut buf, &mut notices);
             for line in notices.drain(..) {
@@ -223,14 +213,14 @@ impl<'a> RunLoop<'a> {
     fn message_config(&self) -> MessageConfig {
         MessageConfig {
             hardware_id: self.source.name().to_string(),
-            ..MessageConfig::from_params(&self.params)
+            ..self.params.settings().output.message_config()
         }
     }
 
     /// The endpoints' requests, and what they switched.
-    fn serve(&mut self, t: &mut Turn<'a>) {
+    fn serve(&mut self, t: &mut Turn<'a>) -> Result<(), RunError> {
         if self.endpoints.is_empty() {
-            return;
+            return Ok(());
         }
         let mut ctl = Control {
             pipeline: &mut self.pipeline,
@@ -251,15 +241,15 @@ impl<'a> RunLoop<'a> {
         }
         if std::mem::take(&mut t.switches.stream_break) {
             // The activation's mark in the bag (host time, as a reconnect's).
-            let stamp = crate::ros::msgs::Time::from_secs_f64(host_now_s());
+            let stamp = Time::from_secs_f64(host_now_s());
             let port = self.source.name();
-            // A live run drops a sink that fails here, as on any write.
-            let _ = t.sinks.each(|s| s.stream_break(port, stamp));
+            t.sinks.each(|s| s.stream_break(port, stamp))?;
         }
+        Ok(())
     }
 
     /// Once a second: the endpoints' warnings, the link's report, failed sinks' status.
-    fn second(&mut self, t: &mut Turn<'a>) {
+    fn second(&mut self, t: &mut Turn<'a>) -> Result<(), RunError> {
         let lines: Vec<String> = self.endpoints.iter_mut().flat_map(|e| e.tick()).collect();
         for line in lines {
             notice(t, &line);
@@ -269,7 +259,7 @@ impl<'a> RunLoop<'a> {
             .source
             .link_report(host_s, &self.pipeline.stats().decoder)
         else {
-            return;
+            return Ok(());
         };
         if r.state != t.last_link_state && r.state != LinkState::Ok {
             notice(t, &r.message);
@@ -289,13 +279,13 @@ impl<'a> RunLoop<'a> {
             .iter()
             .map(|f| diagnostic_array(stamp, 2, f.status_name, &f.line, port, &[]))
             .collect();
-        let _ = t.sinks.each(|s| {
+        t.sinks.each(|s| {
             s.status(&link, host_s, true)?;
             for d in &failed {
                 s.status(d, host_s, false)?;
             }
             Ok(())
-        });
+        })
     }
 
     /// New bytes: stamped, to the sinks raw, through the pipeline, each output to every
@@ -304,7 +294,7 @@ impl<'a> RunLoop<'a> {
         &mut self,
         t: &mut Turn<'a>,
         data: &[u8],
-        stamp: Option<crate::ros::msgs::Time>,
+        stamp: Option<Time>,
     ) -> Result<(), RunError> {
         let stamp = match stamp.or_else(|| self.clock.now()) {
             Some(s) => s,
@@ -372,18 +362,25 @@ impl<'a> RunLoop<'a> {
         self.source.close();
         let stats = self.pipeline.stats();
         let complete = !matches!(result, Err(RunError::Source(_)));
-        for s in &mut t.sinks.list {
-            let fin = s.finish(&stats, complete);
-            if result.is_ok() {
-                result = fin.map_err(RunError::from);
-            }
-        }
+        let errors: Vec<(usize, SinkError)> = t
+            .sinks
+            .list
+            .iter_mut()
+            .enumerate()
+            .filter_map(|(i, s)| s.finish(&stats, complete).err().map(|e| (i, e)))
+            .collect();
+        // A sink that cannot finish (its bag cannot be closed) fails the run, whatever
+        // the policy: the user must know; every such failure is logged.
+        let on_failure = std::mem::replace(&mut t.sinks.on_failure, OnSinkFailure::Stop);
+        let finished = t.sinks.failures(errors);
+        t.sinks.on_failure = on_failure;
+        result = result.and(finished);
         result?;
         let mut report = RunReport {
             stats,
             samples: t.samples,
             reconnects: self.source.reconnects(),
-            sink_failure: t.sinks.failed.first().map(|f| f.line.clone()),
+            sink_failures: t.sinks.failed.iter().map(|f| f.line.clone()).collect(),
             gyro_offset_rad_s: self.pipeline.gyro_offset(),
             process_s,
             ..RunReport::default()

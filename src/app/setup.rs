@@ -1,15 +1,19 @@
 //! The set-up every configuration of the run loop shares, written once: the pipeline
-//! from the parameters (line time of the baud rate, calibration applied), and the
-//! recorder (topics in the node's names, the calibration in the bag so replay applies it
-//! again, ground truth when the source knows it).
+//! from the parameters (line time of the baud rate, calibration applied), and the output
+//! sinks a user asks for (the bag, the CSV file), with the recorder's topics in the
+//! node's names, the calibration in the bag so replay applies it again, and ground truth
+//! when the source knows it.
 
+use super::sink::{Sink, SinkError};
+use super::sinks::csv::CsvSink;
 use super::sinks::recorder::RecorderSink;
-use crate::bag::recorder::{Recorder, Topics};
+use crate::bag::recorder::{Recorder, RecorderConfig};
 use crate::bag::writer::BagError;
 use crate::core::calib::{Calibration, CalibrationError};
 use crate::core::pipeline::{Pipeline, PipelineConfig};
+use crate::iface::catalogue::TopicNames;
 use crate::params::Params;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// A calibration file's contents and where they came from (for its errors).
 pub struct LoadedCalibration<'a> {
@@ -33,11 +37,21 @@ pub fn pipeline(
     Ok(Pipeline::new(cfg))
 }
 
+/// The files a run writes besides what it publishes (`--record`, `--csv`), the same for
+/// `run`, `demo` and `replay`.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Outputs {
+    /// A bag: a `.mcap` file, or a rosbag2 directory.
+    pub record: Option<PathBuf>,
+    /// A CSV file of every sample (`sinks/csv.rs`).
+    pub csv: Option<PathBuf>,
+}
+
 /// What a recording is of.
 pub struct RecordingOf<'a> {
     pub params: &'a Params,
-    /// The bag's topic names (the node's, remaps applied).
-    pub topics: Topics,
+    /// The topics' names (the node's, remaps applied).
+    pub names: TopicNames,
     /// The source, in words (a port, "replay of <bag>").
     pub source: &'a str,
     pub baud: u32,
@@ -47,16 +61,40 @@ pub struct RecordingOf<'a> {
 
 /// The recorder sink writing a new bag at `path`.
 pub fn recorder(path: &Path, of: RecordingOf<'_>) -> Result<RecorderSink, BagError> {
+    let settings = of.params.settings();
     let mut rec = Recorder::create(
         path,
-        of.topics,
-        of.with_truth,
-        of.params,
-        of.source,
-        of.baud,
+        RecorderConfig {
+            names: of.names,
+            with_truth: of.with_truth,
+            compression: settings.record.compression,
+            params_yaml: of.params.to_yaml(),
+            qos_overrides: &settings.ros.qos_overrides,
+            source: of.source,
+            baud: of.baud,
+        },
     )?;
     if let Some(cal) = of.calibration {
         rec.calibration(cal)?;
     }
     Ok(RecorderSink::new(rec))
+}
+
+/// The sinks of the outputs asked for, in order: a new sink of this kind is one line here.
+pub fn output_sinks<'a>(
+    outputs: &Outputs,
+    of: RecordingOf<'_>,
+) -> Result<Vec<Box<dyn Sink + 'a>>, SinkError> {
+    let mut sinks: Vec<Box<dyn Sink + 'a>> = Vec::new();
+    if let Some(path) = &outputs.record {
+        sinks.push(Box::new(
+            recorder(path, of).map_err(|e| SinkError::new("recorder", e))?,
+        ));
+    }
+    if let Some(path) = &outputs.csv {
+        sinks.push(Box::new(
+            CsvSink::create(path).map_err(|e| SinkError::new("csv", e))?,
+        ));
+    }
+    Ok(sinks)
 }

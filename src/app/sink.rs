@@ -1,22 +1,36 @@
 //! A sink of the run loop: where the pipeline's outputs go.
 //!
-//! A new sink is a new file implementing [`Sink`]; the loop (`run_loop.rs`) does not
-//! change for it. The sinks today: `sinks/ros.rs` (the DDS publisher), `sinks/recorder.rs`
-//! (the bag), `sinks/truth.rs` (the ground-truth scorer), `sinks/golden.rs` (the
-//! comparison with a recording's outputs).
+//! A new sink is a new file implementing [`Sink`] plus the line that chooses it
+//! (`setup::output_sinks` for the outputs a user asks for); the loop (`run_loop.rs`)
+//! and the report do not change for it. The sinks today: `sinks/ros.rs` (the DDS
+//! publisher), `sinks/recorder.rs` (the bag), `sinks/csv.rs` (a CSV file for plotting),
+//! `sinks/truth.rs` (the ground-truth scorer), `sinks/golden.rs` (the comparison with a
+//! recording's outputs).
 
-use super::run_loop::RunReport;
-use crate::bag::writer::BagError;
+use super::report::RunReport;
 use crate::core::output::{Output, PipelineStats};
-use crate::ros::convert::Messages;
-use crate::ros::msgs::{DiagnosticArray, Time};
+use crate::iface::convert::Messages;
+use crate::iface::msgs::{DiagnosticArray, Time};
 use nalgebra::UnitQuaternion;
 use thiserror::Error;
 
+/// A sink's failure: which sink, and why (its own error, boxed: the loop does not know
+/// the sinks' error types).
 #[derive(Debug, Error)]
-pub enum SinkError {
-    #[error(transparent)]
-    Bag(#[from] BagError),
+#[error("{sink}: {source}")]
+pub struct SinkError {
+    pub sink: &'static str,
+    #[source]
+    pub source: Box<dyn std::error::Error + Send + Sync + 'static>,
+}
+
+impl SinkError {
+    pub fn new(sink: &'static str, e: impl std::error::Error + Send + Sync + 'static) -> Self {
+        SinkError {
+            sink,
+            source: Box::new(e),
+        }
+    }
 }
 
 /// One sample as every sink sees it.
@@ -30,6 +44,9 @@ pub struct Sample<'a> {
 }
 
 pub trait Sink {
+    /// The sink's name in errors and reports ("recorder", "ros", ...).
+    fn name(&self) -> &'static str;
+
     /// The raw bytes, exactly as the pipeline is given them (`port`: their hardware id).
     fn bytes(&mut self, _port: &str, _data: &[u8], _stamp: Time) -> Result<(), SinkError> {
         Ok(())
@@ -63,12 +80,13 @@ pub trait Sink {
         Ok(())
     }
 
-    /// A failure the run goes on without this sink: it closes what it can and says what
-    /// happened (one line, and the `/diagnostics` status name it is reported under).
+    /// A failure the run goes on without this sink (or stops on): it closes what it can
+    /// and says what happened (one line, and the `/diagnostics` status name it is
+    /// reported under).
     fn fail(&mut self, e: &SinkError) -> (String, &'static str) {
         (e.to_string(), "trifuse")
     }
 
-    /// Adds what this sink measured to the run's report.
+    /// Adds what this sink measured to the run's report (`RunReport::put`).
     fn report(&self, _r: &mut RunReport) {}
 }

@@ -8,7 +8,7 @@
 use crate::core::link::LinkReport;
 use crate::core::wire::DecoderStats;
 use crate::edge::serial::SerialError;
-use crate::ros::msgs::Time;
+use crate::iface::msgs::Time;
 use nalgebra::UnitQuaternion;
 use thiserror::Error;
 

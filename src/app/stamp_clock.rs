@@ -2,7 +2,7 @@
 //! `/clock` under `use_sim_time` (`sinks/ros.rs` has that one). A bag's bytes carry their
 //! recorded stamps and need none.
 
-use crate::ros::msgs::Time;
+use crate::iface::msgs::Time;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 pub trait StampClock {

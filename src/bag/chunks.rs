@@ -2,7 +2,9 @@
 //! stamps its pipeline was given (replay, `calibrate`, `info`).
 
 use super::reader::{BagReadError, BagReader, StoredMessage};
-use crate::ros::msgs::{from_cdr, RosType, SerialChunk, Time};
+use crate::iface::cdr::from_cdr;
+use crate::iface::msgs::{SerialChunk, Time};
+use crate::iface::schema::RosType;
 
 /// One recorded serial read.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,53 +1,54 @@
-//! What a session records: the node's topics, the raw serial bytes and, for simulated
-//! sources, the ground truth. One writer, topics fixed at creation.
+//! What a session records: every recorded topic of the catalogue (`iface::catalogue`),
+//! in the node's names, with the QoS the node offers it with, and the session's
+//! metadata. One writer, channels fixed at creation.
 
-use crate::bag::writer::{BagError, BagWriter};
-use crate::core::pipeline::PipelineStats;
-use crate::params::Params;
-use crate::ros::convert::Messages;
-use crate::ros::msgs::{
-    DiagnosticArray, Header, Imu, MagneticField, QuaternionStamped, SerialChunk, Temperature, Time,
-};
+use crate::bag::writer::{qos_yaml, BagError, BagWriter, Channel, Compression};
+use crate::core::output::PipelineStats;
+use crate::iface::catalogue::{Origin, TopicId, TopicNames, CATALOGUE, TOPICS};
+use crate::iface::convert::Messages;
+use crate::iface::msgs::{DiagnosticArray, Header, QuaternionStamped, SerialChunk, Time};
+use crate::iface::qos::{apply, Override};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Bag topic names (absolute, in the node's namespace for the published ones).
-#[derive(Debug, Clone)]
-pub struct Topics {
-    pub imu_raw: String,
-    pub imu: String,
-    pub mag: String,
-    pub temperature: String,
-    pub serial: String,
-    pub truth: String,
-    pub diagnostics: String,
-}
-
-impl Topics {
-    pub fn new(namespace: &str) -> Self {
-        Self::remapped(namespace, &[])
-    }
-
-    /// With topic remaps (`-r from:=to`), so the bag has the names the node publishes.
-    pub fn remapped(namespace: &str, remaps: &[(String, String)]) -> Self {
-        let ns = namespace.trim_end_matches('/');
-        let r = |base: &str| crate::ros::args::remap(remaps, base, namespace);
-        Topics {
-            imu_raw: r("imu/data_raw"),
-            imu: r("imu/data"),
-            mag: r("imu/mag"),
-            temperature: r("imu/temperature"),
-            serial: format!("{ns}/trifuse/serial"),
-            truth: format!("{ns}/trifuse/ground_truth"),
-            // /diagnostics is global by ROS convention (the aggregator listens there).
-            diagnostics: "/diagnostics".to_string(),
-        }
-    }
+/// What a recording is made with (the configuration layer fills it in).
+pub struct RecorderConfig<'a> {
+    /// The topics' resolved names (the node's, remaps applied).
+    pub names: TopicNames,
+    /// Record the ground truth (the source knows it).
+    pub with_truth: bool,
+    pub compression: Compression,
+    /// The parameters the session runs with, as a ROS 2 parameter file (replay's).
+    pub params_yaml: String,
+    /// The QoS override parameters, so each topic's offered QoS is what the node offers.
+    pub qos_overrides: &'a [Override],
+    /// The source, in words (a port, "replay of <bag>").
+    pub source: &'a str,
+    pub baud: u32,
 }
 
 pub struct Recorder {
     bag: BagWriter,
-    topics: Topics,
+    /// Each topic's channel; `None`: not recorded in this session.
+    channels: [Option<Channel>; TOPICS],
+}
+
+/// The topic names a bag was recorded with: the `TOPICS_RECORD` metadata where present,
+/// else the catalogue's names in the namespace of its serial topic (bags before it).
+pub fn recorded_names(
+    meta: &BTreeMap<String, BTreeMap<String, String>>,
+    serial_topic: &str,
+) -> TopicNames {
+    let namespace = TopicNames::namespace_of_serial(serial_topic).unwrap_or_else(|| "/".into());
+    let mut names = TopicNames::resolve(&namespace, &[]);
+    if let Some(m) = meta.get(Recorder::TOPICS_RECORD) {
+        for t in &CATALOGUE {
+            if let Some(n) = m.get(&format!("{:?}", t.id)) {
+                names.set(t.id, n.clone());
+            }
+        }
+    }
+    names
 }
 
 impl Recorder {
@@ -55,50 +56,48 @@ impl Recorder {
     pub const SESSION_RECORD: &'static str = "trifuse";
     /// Metadata record holding the decoder and pipeline counters at the end.
     pub const STATS_RECORD: &'static str = "trifuse_stats";
+    /// Metadata record naming each catalogue topic's channel (`<TopicId>`: name).
+    pub const TOPICS_RECORD: &'static str = "trifuse_topics";
 
-    pub fn create(
-        path: &Path,
-        topics: Topics,
-        with_truth: bool,
-        params: &Params,
-        source: &str,
-        baud: u32,
-    ) -> Result<Self, BagError> {
-        let compression =
-            crate::bag::writer::Compression::from_param(&params.settings().record.compression);
-        let mut bag = BagWriter::create_with(path, compression)?;
+    pub fn create(path: &Path, c: RecorderConfig<'_>) -> Result<Self, BagError> {
+        let mut bag = BagWriter::create_with(path, c.compression)?;
         bag.write_metadata(
             Self::SESSION_RECORD,
             BTreeMap::from([
-                ("params_yaml".to_string(), params.to_yaml()),
-                ("source".to_string(), source.to_string()),
-                ("baud".to_string(), baud.to_string()),
+                ("params_yaml".to_string(), c.params_yaml),
+                ("source".to_string(), c.source.to_string()),
+                ("baud".to_string(), c.baud.to_string()),
                 (
                     "trifuse_version".to_string(),
                     env!("CARGO_PKG_VERSION").to_string(),
                 ),
             ]),
         )?;
-        // Each topic with the QoS the node offers it with (overrides applied); the
-        // serial bytes and the truth are not published and get the sensor default.
-        use crate::ros::qos::{apply, bag_yaml, diagnostics_qos, sensor_publisher_qos};
-        let ov = params.qos_overrides();
-        let sensor = |t: &str| bag_yaml(&apply(sensor_publisher_qos(), t, &ov));
-        bag.add_topic::<Imu>(&topics.imu_raw, &sensor(&topics.imu_raw))?;
-        bag.add_topic::<Imu>(&topics.imu, &sensor(&topics.imu))?;
-        bag.add_topic::<MagneticField>(&topics.mag, &sensor(&topics.mag))?;
-        bag.add_topic::<Temperature>(&topics.temperature, &sensor(&topics.temperature))?;
-        let internal = bag_yaml(&sensor_publisher_qos());
-        bag.add_topic::<SerialChunk>(&topics.serial, &internal)?;
-        bag.add_topic::<DiagnosticArray>(&topics.diagnostics, &bag_yaml(&diagnostics_qos()))?;
-        if with_truth {
-            bag.add_topic::<QuaternionStamped>(&topics.truth, &internal)?;
+        let mut channels = [None; TOPICS];
+        let mut names = BTreeMap::new();
+        for t in CATALOGUE.iter().filter(|t| t.recorded) {
+            if t.origin == Origin::Truth && !c.with_truth {
+                continue;
+            }
+            let name = c.names.of(t.id);
+            // Each topic with the QoS the node offers it with (overrides applied).
+            let qos = apply(t.qos.qos(), name, c.qos_overrides);
+            channels[t.id as usize] = Some(bag.add_msg_type(name, &t.msg, &qos_yaml(&qos))?);
+            names.insert(format!("{:?}", t.id), name.to_string());
         }
-        Ok(Recorder { bag, topics })
+        bag.write_metadata(Self::TOPICS_RECORD, names)?;
+        Ok(Recorder { bag, channels })
+    }
+
+    fn channel(&self, id: TopicId) -> Option<Channel> {
+        self.channels[id as usize]
     }
 
     /// `stamp` is the receive time exactly as the pipeline was given it (`as_secs_f64`).
     pub fn serial_chunk(&mut self, port: &str, data: &[u8], stamp: Time) -> Result<(), BagError> {
+        let Some(ch) = self.channel(TopicId::Serial) else {
+            return Ok(());
+        };
         let msg = SerialChunk {
             header: Header {
                 stamp,
@@ -107,36 +106,16 @@ impl Recorder {
             data: data.to_vec(),
         };
         let t = stamp.as_nanos();
-        self.bag.write(&self.topics.serial, &msg, t, t)
+        self.bag.write_to(ch, &msg, t, t)
     }
 
+    /// One sample's recorded messages, in catalogue order.
     pub fn messages(&mut self, m: &Messages, receive_s: f64) -> Result<(), BagError> {
         let log = Time::from_secs_f64(receive_s).as_nanos();
-        self.bag.write(
-            &self.topics.imu_raw,
-            &m.imu_raw,
-            log,
-            m.imu_raw.header.stamp.as_nanos(),
-        )?;
-        if let Some(i) = &m.imu {
-            self.bag
-                .write(&self.topics.imu, i, log, i.header.stamp.as_nanos())?;
-        }
-        if let Some(mg) = &m.mag {
-            self.bag
-                .write(&self.topics.mag, mg, log, mg.header.stamp.as_nanos())?;
-        }
-        if let Some(t) = &m.temperature {
-            self.bag
-                .write(&self.topics.temperature, t, log, t.header.stamp.as_nanos())?;
-        }
-        if let Some(dg) = &m.diagnostics {
-            self.bag.write(
-                &self.topics.diagnostics,
-                dg,
-                log,
-                dg.header.stamp.as_nanos(),
-            )?;
+        for (t, msg) in m.iter() {
+            if let Some(ch) = self.channels[t.id as usize] {
+                self.bag.write_to(ch, &msg, log, msg.stamp_ns())?;
+            }
         }
         Ok(())
     }
@@ -153,19 +132,19 @@ impl Recorder {
 
     /// A diagnostics message not tied to a sample (the link report).
     pub fn diagnostics(&mut self, msg: &DiagnosticArray, receive_s: f64) -> Result<(), BagError> {
+        let Some(ch) = self.channel(TopicId::Diagnostics) else {
+            return Ok(());
+        };
         let log = Time::from_secs_f64(receive_s).as_nanos();
-        self.bag.write(
-            &self.topics.diagnostics,
-            msg,
-            log,
-            msg.header.stamp.as_nanos(),
-        )
+        self.bag.write_to(ch, msg, log, msg.header.stamp.as_nanos())
     }
 
     pub fn truth(&mut self, msg: &QuaternionStamped, receive_s: f64) -> Result<(), BagError> {
+        let Some(ch) = self.channel(TopicId::Truth) else {
+            return Ok(());
+        };
         let log = Time::from_secs_f64(receive_s).as_nanos();
-        self.bag
-            .write(&self.topics.truth, msg, log, msg.header.stamp.as_nanos())
+        self.bag.write_to(ch, msg, log, msg.header.stamp.as_nanos())
     }
 
     /// Writes the final counters and closes the bag.

@@ -7,8 +7,8 @@
 //! The file is written without a user-space buffer, so every completed chunk is on disk
 //! at once and survives a SIGKILL (`trifuse bag recover` salvages it).
 
-use crate::ros::cdr::CdrEncode;
-use crate::ros::msgs::RosType;
+use crate::iface::cdr::CdrEncode;
+use crate::iface::schema::RosType;
 use mcap::{records::MessageHeader, WriteOptions, Writer};
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -22,9 +22,12 @@ pub enum BagError {
         file: PathBuf,
         source: std::io::Error,
     },
-    #[error("{file}: {source}")]
+    /// A write failed. `os` is the first error the file itself returned (a full disk:
+    /// "No space left on device"): the mcap crate reports only its own state after it.
+    #[error("{file}: {}", match os { Some(os) => format!("{os} (then: {source})"), None => source.to_string() })]
     Mcap {
         file: PathBuf,
+        os: Option<String>,
         source: mcap::McapError,
     },
     #[error("{file}: topic {topic} was not added")]
@@ -89,10 +92,13 @@ pub fn prepare_new(path: &Path, overwrite: bool) -> Result<(), BagError> {
 /// rosbag2's YAML for one offered QoS profile (`offered_qos_profiles`): the rmw enum
 /// values (history 1 keep last, 2 keep all; reliability 1 reliable, 2 best effort;
 /// durability 1 transient local, 2 volatile), automatic liveliness, infinite durations.
-pub fn qos_yaml(reliable: bool, transient_local: bool, keep_last_depth: Option<usize>) -> String {
-    let (history, depth) = keep_last_depth.map_or((2, 0), |d| (1, d));
-    let reliability = if reliable { 1 } else { 2 };
-    let durability = if transient_local { 1 } else { 2 };
+pub fn qos_yaml(q: &crate::iface::qos::Qos) -> String {
+    let (history, depth) = match q.history {
+        crate::iface::qos::History::KeepLast(d) => (1, d),
+        crate::iface::qos::History::KeepAll => (2, 0),
+    };
+    let reliability = if q.reliable { 1 } else { 2 };
+    let durability = if q.transient_local { 1 } else { 2 };
     let inf = "    sec: 2147483647\n    nsec: 4294967295\n";
     format!(
         "- history: {history}\n  depth: {depth}\n  reliability: {reliability}\n  durability: {durability}\n  deadline:\n{inf}  lifespan:\n{inf}  liveliness: 1\n  liveliness_lease_duration:\n{inf}  avoid_ros_namespace_conventions: false\n"
@@ -113,13 +119,19 @@ pub enum Compression {
 }
 
 impl Compression {
-    /// From the parameter's value (validated by `params`); unknown names mean zstd.
-    pub fn from_param(s: &str) -> Self {
-        match s {
-            "lz4" => Compression::Lz4,
-            "none" => Compression::None,
-            _ => Compression::Zstd,
-        }
+    /// The parameter's values, in the order of [`Self::ALL`].
+    pub const NAMES: [&'static str; 3] = ["zstd", "lz4", "none"];
+    const ALL: [Compression; 3] = [Compression::Zstd, Compression::Lz4, Compression::None];
+
+    /// From the parameter's value; an unknown name is `None` (never a silent default).
+    pub fn from_name(s: &str) -> Option<Self> {
+        Self::NAMES
+            .iter()
+            .position(|n| *n == s)
+            .map(|i| Self::ALL[i])
+    }
+    pub fn name(self) -> &'static str {
+        Self::NAMES[Self::ALL.iter().position(|c| *c == self).unwrap_or(0)]
     }
     fn mcap(self) -> Option<mcap::Compression> {
         match self {
@@ -129,6 +141,47 @@ impl Compression {
         }
     }
 }
+
+/// The bag file, remembering the first error the OS returned for it: the mcap crate
+/// turns a failed write into "attempted another write after a write method failed" on
+/// the next one, and the user must be told the real cause.
+struct OsErrorFile {
+    file: File,
+    first_error: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+}
+
+impl OsErrorFile {
+    fn keep<T>(&self, r: std::io::Result<T>) -> std::io::Result<T> {
+        if let Err(e) = &r {
+            if let Ok(mut first) = self.first_error.lock() {
+                first.get_or_insert_with(|| e.to_string());
+            }
+        }
+        r
+    }
+}
+
+impl std::io::Write for OsErrorFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let r = self.file.write(buf);
+        self.keep(r)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        let r = self.file.flush();
+        self.keep(r)
+    }
+}
+
+impl std::io::Seek for OsErrorFile {
+    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        let r = self.file.seek(pos);
+        self.keep(r)
+    }
+}
+
+/// A topic declared in a bag being written (its place in the writer's list).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Channel(usize);
 
 #[derive(Debug, Clone)]
 struct TopicInfo {
@@ -144,8 +197,10 @@ pub struct BagWriter {
     file: PathBuf,
     /// Bag directory (rosbag2 layout) when not a plain file.
     dir: Option<PathBuf>,
-    writer: Option<Writer<File>>,
-    topics: BTreeMap<String, TopicInfo>,
+    writer: Option<Writer<OsErrorFile>>,
+    topics: Vec<TopicInfo>,
+    by_name: BTreeMap<String, Channel>,
+    first_os_error: std::sync::Arc<std::sync::Mutex<Option<String>>>,
     sequence: u32,
     first_ns: Option<u64>,
     last_ns: u64,
@@ -181,6 +236,11 @@ impl BagWriter {
             file: file.clone(),
             source,
         })?;
+        let first_os_error = std::sync::Arc::default();
+        let f = OsErrorFile {
+            file: f,
+            first_error: std::sync::Arc::clone(&first_os_error),
+        };
         let writer = WriteOptions::new()
             .profile("ros2")
             .library(concat!("trifuse ", env!("CARGO_PKG_VERSION")))
@@ -192,13 +252,16 @@ impl BagWriter {
             .create(f)
             .map_err(|source| BagError::Mcap {
                 file: file.clone(),
+                os: first_os_error.lock().ok().and_then(|e| e.clone()),
                 source,
             })?;
         Ok(BagWriter {
             file,
             dir,
             writer: Some(writer),
-            topics: BTreeMap::new(),
+            topics: Vec::new(),
+            by_name: BTreeMap::new(),
+            first_os_error,
             sequence: 0,
             first_ns: None,
             last_ns: 0,
@@ -206,7 +269,7 @@ impl BagWriter {
         })
     }
 
-    fn w(&mut self) -> Result<&mut Writer<File>, BagError> {
+    fn w(&mut self) -> Result<&mut Writer<OsErrorFile>, BagError> {
         let file = self.file.clone();
         self.writer.as_mut().ok_or(BagError::Finished { file })
     }
@@ -214,6 +277,7 @@ impl BagWriter {
     fn mcap_err(&self, source: mcap::McapError) -> BagError {
         BagError::Mcap {
             file: self.file.clone(),
+            os: self.first_os_error.lock().ok().and_then(|e| e.clone()),
             source,
         }
     }
@@ -226,7 +290,7 @@ impl BagWriter {
         schema_encoding: &str,
         schema: &[u8],
         metadata: &BTreeMap<String, String>,
-    ) -> Result<u16, BagError> {
+    ) -> Result<Channel, BagError> {
         let w = self.w()?;
         let r = w
             .add_schema(type_name, schema_encoding, schema)
@@ -240,48 +304,87 @@ impl BagWriter {
         // writes for a type it has no description of.
         let type_hash = match (schema_encoding, std::str::from_utf8(schema)) {
             ("ros2msg", Ok(text)) => {
-                crate::ros::type_hash::rihs01(type_name, text).unwrap_or_default()
+                crate::iface::type_hash::rihs01(type_name, text).unwrap_or_default()
             }
             _ => String::new(),
         };
-        self.topics.insert(
-            topic.into(),
-            TopicInfo {
-                channel,
-                type_name: type_name.into(),
-                qos,
-                type_hash,
-                count: 0,
-            },
-        );
-        Ok(channel)
+        let handle = Channel(self.topics.len());
+        self.topics.push(TopicInfo {
+            channel,
+            type_name: type_name.into(),
+            qos,
+            type_hash,
+            count: 0,
+        });
+        self.by_name.insert(topic.into(), handle);
+        Ok(handle)
     }
 
     /// Declares `topic` carrying `T`, offered with the QoS `qos_yaml` describes
     /// ([`qos_yaml`]).
-    pub fn add_topic<T: RosType>(&mut self, topic: &str, qos_yaml: &str) -> Result<(), BagError> {
+    pub fn add_topic<T: RosType>(
+        &mut self,
+        topic: &str,
+        qos_yaml: &str,
+    ) -> Result<Channel, BagError> {
+        self.add_msg_type(
+            topic,
+            &crate::iface::catalogue::MsgType::of::<T>(),
+            qos_yaml,
+        )
+    }
+
+    /// Declares `topic` carrying `msg` (a catalogue entry's type).
+    pub fn add_msg_type(
+        &mut self,
+        topic: &str,
+        msg: &crate::iface::catalogue::MsgType,
+        qos_yaml: &str,
+    ) -> Result<Channel, BagError> {
         let meta = BTreeMap::from([("offered_qos_profiles".to_string(), qos_yaml.to_string())]);
         self.add_topic_raw(
             topic,
-            &T::type_name(),
+            &msg.type_name(),
             "ros2msg",
-            T::schema().as_bytes(),
+            msg.schema().as_bytes(),
             &meta,
-        )?;
-        Ok(())
+        )
+    }
+
+    /// The channel of a declared topic.
+    pub fn channel(&self, topic: &str) -> Result<Channel, BagError> {
+        self.by_name
+            .get(topic)
+            .copied()
+            .ok_or_else(|| BagError::UnknownTopic {
+                file: self.file.clone(),
+                topic: topic.into(),
+            })
     }
 
     /// Writes one message; `log_time_ns` = receive time, `publish_time_ns` = header stamp.
-    pub fn write<T: CdrEncode>(
+    pub fn write<T: CdrEncode + ?Sized>(
         &mut self,
         topic: &str,
         msg: &T,
         log_time_ns: u64,
         publish_time_ns: u64,
     ) -> Result<(), BagError> {
+        let ch = self.channel(topic)?;
+        self.write_to(ch, msg, log_time_ns, publish_time_ns)
+    }
+
+    /// Writes one message to a declared channel (no look-up by name).
+    pub fn write_to<T: CdrEncode + ?Sized>(
+        &mut self,
+        ch: Channel,
+        msg: &T,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+    ) -> Result<(), BagError> {
         let mut data = std::mem::take(&mut self.scratch);
         msg.encode_into(&mut data);
-        let r = self.write_cdr(topic, &data, log_time_ns, publish_time_ns);
+        let r = self.write_cdr_to(ch, &data, log_time_ns, publish_time_ns);
         self.scratch = data;
         r
     }
@@ -294,12 +397,19 @@ impl BagWriter {
         log_time_ns: u64,
         publish_time_ns: u64,
     ) -> Result<(), BagError> {
-        let Some(info) = self.topics.get_mut(topic) else {
-            return Err(BagError::UnknownTopic {
-                file: self.file.clone(),
-                topic: topic.into(),
-            });
-        };
+        let ch = self.channel(topic)?;
+        self.write_cdr_to(ch, data, log_time_ns, publish_time_ns)
+    }
+
+    /// Writes already-encoded CDR bytes to a declared channel.
+    pub fn write_cdr_to(
+        &mut self,
+        ch: Channel,
+        data: &[u8],
+        log_time_ns: u64,
+        publish_time_ns: u64,
+    ) -> Result<(), BagError> {
+        let info = &mut self.topics[ch.0];
         info.count += 1;
         let channel_id = info.channel;
         self.sequence = self.sequence.wrapping_add(1);
@@ -335,7 +445,8 @@ impl BagWriter {
         };
         w.finish().map_err(|e| self.mcap_err(e))?;
         let f = w.into_inner();
-        f.sync_all()
+        f.file
+            .sync_all()
             .map_err(|e| self.mcap_err(mcap::McapError::Io(e)))?;
         if let Some(dir) = &self.dir {
             let yaml = self.metadata_yaml();
@@ -362,14 +473,16 @@ impl BagWriter {
         let n = |v: u64| Y::Number(v.into());
         let start = self.first_ns.unwrap_or(0);
         let dur = self.last_ns.saturating_sub(start);
-        let total: u64 = self.topics.values().map(|t| t.count).sum();
+        let total: u64 = self.topics.iter().map(|t| t.count).sum();
         let file = self
             .file
             .file_name()
             .map_or(String::new(), |n| n.to_string_lossy().into_owned());
+        // By name, as rosbag2 lists them.
         let topics = self
-            .topics
+            .by_name
             .iter()
+            .map(|(name, ch)| (name, &self.topics[ch.0]))
             .map(|(name, t)| {
                 map(vec![
                     (

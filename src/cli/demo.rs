@@ -5,6 +5,8 @@ use super::context::{find_scenario, load_calibration, Ctx};
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
 use trifuse::app::live::{self, LiveConfig, LiveError};
+use trifuse::app::setup::Outputs;
+use trifuse::app::sinks::truth::TruthScore;
 use trifuse::app::sources::pty::{BoardPlan, PtySource};
 use trifuse::core::board::BoardModel;
 use trifuse::sim::io::LinkFaults;
@@ -22,6 +24,10 @@ pub struct Args {
     /// Replace an existing bag at the --record path (never a folder that is not a bag).
     #[arg(long)]
     overwrite: bool,
+    /// Write every sample to this CSV file (stamp, orientation, rates, forces, field;
+    /// SI units in the header), for plotting.
+    #[arg(long)]
+    csv: Option<PathBuf>,
     /// Motion scenario.
     #[arg(long, default_value = "seed_tilt")]
     scenario: String,
@@ -72,7 +78,10 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             params,
             ros,
             publish: !a.no_publish,
-            record: Some(record.clone()),
+            outputs: Outputs {
+                record: Some(record.clone()),
+                csv: a.csv.clone(),
+            },
             calibration,
         },
         |link, open_now| {
@@ -96,11 +105,12 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         d.crc_errors,
         d.skipped_bytes
     );
-    match s.rmse_deg {
+    let score = s.part::<TruthScore>().copied().unwrap_or_default();
+    match score.rmse_deg {
         Some((total, heading, incl)) => {
             eprintln!(
                 "demo: heading RMSE {heading:.2} deg, inclination RMSE {incl:.2} deg over {} samples",
-                s.scored
+                score.scored
             );
             println!(
                 "demo: {} frames, {lost} lost, orientation RMSE {total:.2} deg vs ground truth",

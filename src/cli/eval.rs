@@ -59,16 +59,17 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             .set_filter(f)
             .map_err(|e| anyhow::anyhow!("--filter {f}: {e}"))?;
     }
-    if a.offline && a.filter.as_deref().is_some_and(|f| f != "kalman") {
+    let kind = params.settings().pipeline.filter.kind;
+    if a.offline && a.filter.is_some() && kind != trifuse::core::fusion::FilterKind::Kalman {
         bail!(
             "--offline smooths with the Kalman filter; --filter {} cannot be smoothed",
-            a.filter.unwrap_or_default()
+            kind.name()
         );
     }
     let filter = if a.offline {
         "offline_kalman".to_string()
     } else {
-        params.settings().pipeline.filter.kind.name().to_string()
+        kind.name().to_string()
     };
     let cfg = params.pipeline_config();
     for d in a.plots.iter().chain(a.export.iter()) {

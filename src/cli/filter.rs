@@ -16,18 +16,27 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     let mut ros = ctx.ros_config()?;
     ros.qos_overrides = params.qos_overrides();
     trifuse::edge::signals::install();
+    use trifuse::iface::catalogue::{topic, TopicId};
+    let name = |id| topic(id).resolve(&ros.namespace, &ros.remaps);
     eprintln!(
         "trifuse: filter node: {} + {} -> {} ({} filter), domain {}",
-        ros.topic_name("imu/data_raw"),
-        ros.topic_name("imu/mag"),
-        ros.topic_name("imu/data"),
+        name(TopicId::ImuRaw),
+        name(TopicId::Mag),
+        name(TopicId::Imu),
         params.settings().pipeline.filter.kind.name(),
         ros.domain_id
     );
     let s = trifuse::app::filter_node::run(&params, &ros).context("filter node")?;
     eprintln!(
-        "trifuse: filter: {} imu/data_raw and {} imu/mag in, {} imu/data out, {} restarts, {} dropped",
-        s.imu_in, s.mag_in, s.published, s.restarts, s.dropped
+        "trifuse: filter: {} {} and {} {} in, {} {} out, {} restarts, {} dropped",
+        s.imu_in,
+        topic(TopicId::ImuRaw).name,
+        s.mag_in,
+        topic(TopicId::Mag).name,
+        s.published,
+        topic(TopicId::Imu).name,
+        s.restarts,
+        s.dropped
     );
     Ok(())
 }

@@ -4,6 +4,7 @@ use super::context::Ctx;
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
 use trifuse::app::replay::{replay, ParamsSource, ReplayOptions};
+use trifuse::app::setup::Outputs;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -24,6 +25,10 @@ pub struct Args {
     /// Replace an existing bag at the --record path (never a folder that is not a bag).
     #[arg(long)]
     overwrite: bool,
+    /// Write every sample to this CSV file (stamp, orientation, rates, forces, field;
+    /// SI units in the header), for plotting.
+    #[arg(long)]
+    csv: Option<PathBuf>,
     /// Re-fuse with these parameters instead of the ones stored in the bag.
     #[arg(long)]
     params_file: Option<PathBuf>,
@@ -56,7 +61,10 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             params,
             rate: a.rate,
             publish,
-            record: a.record.clone(),
+            outputs: Outputs {
+                record: a.record.clone(),
+                csv: a.csv.clone(),
+            },
         },
     )
     .with_context(|| format!("replaying {}", a.bag.display()))?;

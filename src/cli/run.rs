@@ -4,6 +4,7 @@ use super::context::{load_calibration, Ctx};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 use trifuse::app::live::{self, LiveConfig};
+use trifuse::app::setup::Outputs;
 use trifuse::app::sources::serial::SerialSource;
 
 #[derive(clap::Args)]
@@ -24,6 +25,10 @@ pub struct Args {
     /// Replace an existing bag at the --record path (never a folder that is not a bag).
     #[arg(long)]
     overwrite: bool,
+    /// Write every sample to this CSV file (stamp, orientation, rates, forces, field;
+    /// SI units in the header), for plotting.
+    #[arg(long)]
+    csv: Option<PathBuf>,
     /// Record only: open no DDS participant; overrides `no_publish`.
     #[arg(long)]
     no_publish: bool,
@@ -52,7 +57,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             params,
             ros,
             publish: !no_publish,
-            record,
+            outputs: Outputs { record, csv: a.csv },
             calibration,
         },
         |link, open_now| Ok(SerialSource::new(&port, baud, link, open_now)?),

@@ -6,7 +6,7 @@ use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
 use std::time::Duration;
 use trifuse::core::board::BoardModel;
-use trifuse::sim::io::{stream, write_stimulus, LinkFaults, Unheard};
+use trifuse::sim::io::{stream_until, write_stimulus, LinkFaults, Unheard};
 use trifuse::sim::{scenario, SensorModel, VirtualBoard};
 
 #[derive(clap::Args)]
@@ -78,13 +78,14 @@ pub fn run(a: Args) -> Result<()> {
         return Ok(());
     }
     if let Some(path) = a.out {
-        let n = stream(
+        let n = stream_until(
             &mut vb,
             frames,
             a.speed.unwrap_or(0.0),
             &mut create(&path)?,
             None,
             faults,
+            &trifuse::edge::signals::stop_requested,
         )
         .with_context(|| format!("writing {}", path.display()))?;
         eprintln!("sim: {n} frames written to {}", path.display());
@@ -103,13 +104,14 @@ pub fn run(a: Args) -> Result<()> {
     serialport::SerialPort::set_timeout(&mut master, Duration::from_millis(1))
         .context("setting the pseudo-terminal's timeout")?;
     let mut out = Unheard::new(master);
-    let n = stream(
+    let n = stream_until(
         &mut vb,
         frames,
         a.speed.unwrap_or(1.0),
         &mut out,
         None,
         faults,
+        &trifuse::edge::signals::stop_requested,
     )
     .context("writing to the pseudo-terminal")?;
     eprintln!(

@@ -158,7 +158,7 @@ impl ClockMapper {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::Rng;
+    use crate::core::rng::Rng;
 
     #[test]
     fn jitter_is_filtered_and_stamps_monotonic() {

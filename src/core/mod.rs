@@ -12,6 +12,7 @@ pub mod link;
 pub mod metrics;
 pub mod output;
 pub mod pipeline;
+pub mod rng;
 pub mod wire;
 
 #[cfg(test)]
@@ -50,8 +51,13 @@ mod tests {
                 continue;
             }
             let text = std::fs::read_to_string(&p).unwrap();
-            // The unit tests may use the simulator and files; the code may not.
-            let code = text.split("#[cfg(test)]").next().unwrap_or("");
+            // The tests too (they need nothing outside the core), but for this check's
+            // own, which reads the sources and spells out what it forbids.
+            let code = if p.ends_with("core/mod.rs") {
+                text.split("#[cfg(test)]").next().unwrap_or("")
+            } else {
+                &text
+            };
             for (n, line) in code.lines().enumerate() {
                 let line = line.split("//").next().unwrap_or("");
                 for f in forbidden {

@@ -13,10 +13,13 @@
 //! memory, as every bag reader here does.
 
 use crate::bag::reader::{BagReadError, BagReader, StoredMessage};
+use crate::bag::recorder::recorded_names;
 use crate::bag::writer::{BagError, BagWriter};
 use crate::core::fusion::smoother::{SmoothInput, Smoother};
 use crate::core::fusion::KalmanParams;
-use crate::ros::msgs::{from_cdr, Imu, MagneticField, RosType};
+use crate::iface::catalogue::{topic, TopicId};
+use crate::iface::cdr::from_cdr;
+use crate::iface::msgs::{Imu, MagneticField};
 use nalgebra::Vector3;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
@@ -56,7 +59,7 @@ pub struct SmoothReport {
     pub copied: usize,
 }
 
-fn v3(v: &crate::ros::msgs::Vector3) -> Vector3<f64> {
+fn v3(v: &crate::iface::msgs::Vector3) -> Vector3<f64> {
     Vector3::new(v.x, v.y, v.z)
 }
 
@@ -100,19 +103,26 @@ pub fn smooth_bag(
     let (p, mag_age_s): (KalmanParams, f64) = (cfg.filter.kalman, cfg.mag_latency_s);
     let channels = reader.channels(false)?;
     let msgs = reader.messages(false)?;
-    let find = |suffix: &str, what: &'static str| {
+    // The bag's names of the catalogue's topics (its record of them, or its namespace).
+    let serial = topic(TopicId::Serial);
+    let serial_topic = channels
+        .iter()
+        .find(|(_, c)| serial.msg.is(&c.type_name))
+        .map_or("", |(t, _)| t.as_str());
+    let names = recorded_names(&meta, serial_topic);
+    let find = |id: TopicId| {
+        let name = names.of(id);
         channels
-            .keys()
-            .find(|t| t.ends_with(suffix))
-            .cloned()
+            .contains_key(name)
+            .then(|| name.to_string())
             .ok_or(SmoothError::MissingTopic {
                 file: input.into(),
-                what,
+                what: topic(id).name,
             })
     };
-    let raw_topic = find("imu/data_raw", "imu/data_raw")?;
-    let data_topic = find("imu/data", "imu/data")?;
-    let mag_topic = channels.keys().find(|t| t.ends_with("imu/mag")).cloned();
+    let raw_topic = find(TopicId::ImuRaw)?;
+    let data_topic = find(TopicId::Imu)?;
+    let mag_topic = find(TopicId::Mag).ok();
     let bad = |m: &StoredMessage, index: usize, e: cdr_encoding::Error| SmoothError::BadMessage {
         file: input.into(),
         topic: m.topic.clone(),
@@ -207,7 +217,7 @@ pub fn smooth_bag(
         copied: 0,
     };
     for (i, m) in msgs.iter().enumerate() {
-        if m.topic == data_topic && m.type_name == Imu::type_name() {
+        if m.topic == data_topic && topic(TopicId::Imu).msg.is(&m.type_name) {
             let mut imu: Imu = from_cdr(&m.data).map_err(|e| bad(m, i, e))?;
             if let Some(s) = by_stamp.get(&imu.header.stamp.as_nanos()) {
                 imu.orientation = s.orientation.into();

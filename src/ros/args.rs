@@ -262,30 +262,8 @@ impl RosArgs {
 
     /// The topic name after remaps (see [`remap`]).
     pub fn remap(&self, name: &str, namespace: &str) -> String {
-        remap(&self.remaps, name, namespace)
+        crate::iface::names::remap(&self.remaps, name, namespace)
     }
-}
-
-/// The absolute name of relative topic `name` in `namespace` after `remaps`; a remap may
-/// name a topic relative to the namespace or absolute.
-pub fn remap(remaps: &[(String, String)], name: &str, namespace: &str) -> String {
-    let ns = namespace.trim_end_matches('/');
-    let abs = format!("{ns}/{name}");
-    for (from, to) in remaps {
-        let from_abs = if from.starts_with('/') {
-            from.clone()
-        } else {
-            format!("{ns}/{from}")
-        };
-        if from_abs == abs {
-            return if to.starts_with('/') {
-                to.clone()
-            } else {
-                format!("{ns}/{to}")
-            };
-        }
-    }
-    abs
 }
 
 #[cfg(test)]

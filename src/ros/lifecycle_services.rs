@@ -4,16 +4,17 @@
 //! (reliable, keep last 10, as rclcpp's lifecycle node). The state machine is
 //! `crate::core::lifecycle`; the session does each transition's work.
 
-use super::msgs::{
-    ChangeStateRequest, ChangeStateResponse, EmptyRequest, GetAvailableStatesResponse,
-    GetAvailableTransitionsResponse, GetStateResponse, LifecycleState, LifecycleTransition,
-    RosType, TransitionDescription, TransitionEvent,
-};
 use super::node::{create, server, RosConfig, RosError};
 use crate::core::lifecycle::{
     Lifecycle, State, Transition, Work, TRANSITIONS, TRANSITION_CALLBACK_FAILURE,
     TRANSITION_CALLBACK_SUCCESS,
 };
+use crate::iface::msgs::{
+    ChangeStateRequest, ChangeStateResponse, EmptyRequest, GetAvailableStatesResponse,
+    GetAvailableTransitionsResponse, GetStateResponse, LifecycleState, LifecycleTransition,
+    TransitionDescription, TransitionEvent,
+};
+use crate::iface::schema::RosType;
 use ros2_client::{qos::History, MessageTypeName, Name, Node, Publisher, QosProfile, Server};
 
 pub struct LifecycleServers {

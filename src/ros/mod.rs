@@ -1,13 +1,11 @@
-//! The ROS 2 edge: messages, conversion from pipeline outputs, and the DDS node.
+//! The DDS transport (ros2-client / RustDDS): the participant and node, publishers,
+//! servers, `/rosout`, `/clock`, the QoS mapping, the rcl_interfaces parameter services
+//! and the lifecycle services. What the messages are and which topics exist is
+//! `iface`; this layer only carries them.
 
 pub mod args;
-pub mod cdr;
-pub mod convert;
-pub mod filter_stage;
 pub mod lifecycle_services;
-pub mod msgs;
+pub mod messages;
 pub mod node;
 pub mod param_services;
 pub mod qos;
-pub mod sha256;
-pub mod type_hash;

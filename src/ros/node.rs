@@ -1,11 +1,14 @@
-//! DDS node and publishers (ros2-client 0.12). Topic names are built absolute from the
-//! namespace (a relative name in a root-namespace node becomes `rt//imu/data`).
+//! DDS node and publishers (ros2-client 0.12): one publisher per published topic of
+//! the catalogue (`iface::catalogue`). Topic names are built absolute from the namespace
+//! (a relative name in a root-namespace node becomes `rt//imu/data`).
 
-use super::convert::Messages;
-use super::msgs::{
-    Clock, DiagnosticArray, Imu, MagneticField, RosType, Temperature, TfMessage, Time,
-    TriggerRequest, TriggerResponse,
+use crate::iface::catalogue::{MsgRef, MsgType, Topic, TopicId, CATALOGUE, TOPICS};
+use crate::iface::convert::Messages;
+use crate::iface::msgs::{
+    Clock, DiagnosticArray, Imu, MagneticField, Temperature, TfMessage, Time, TriggerRequest,
+    TriggerResponse,
 };
+use crate::iface::schema::RosType;
 use ros2_client::{
     qos::History, Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
     QosProfile, Server, ServiceMapping, ServiceTypeName,
@@ -48,7 +51,7 @@ pub struct RosConfig {
     /// Create the `/tf` publisher (`publish_tf`).
     pub publish_tf: bool,
     /// QoS override parameters (`qos_overrides./<topic>.publisher.<policy>`).
-    pub qos_overrides: Vec<super::qos::Override>,
+    pub qos_overrides: Vec<crate::iface::qos::Override>,
     /// Serve the lifecycle_msgs interface (`lifecycle`): the node starts unconfigured.
     pub lifecycle: bool,
 }
@@ -83,7 +86,7 @@ pub struct ServiceCall {
 impl RosConfig {
     /// Absolute name of one of the node's relative topics, remaps applied.
     pub fn topic_name(&self, base: &str) -> String {
-        crate::ros::args::remap(&self.remaps, base, &self.namespace)
+        crate::iface::names::remap(&self.remaps, base, &self.namespace)
     }
 }
 
@@ -213,14 +216,51 @@ impl NameWatch {
     }
 }
 
+/// A typed DDS writer for one catalogue topic.
+enum AnyPublisher {
+    Imu(Publisher<Imu>),
+    Mag(Publisher<MagneticField>),
+    Temperature(Publisher<Temperature>),
+    Diagnostics(Publisher<DiagnosticArray>),
+    Tf(Publisher<TfMessage>),
+}
+
+impl AnyPublisher {
+    /// The writer of `msg`'s type on `topic`.
+    fn new(node: &mut Node, topic: &rustdds::Topic, msg: &MsgType) -> Result<Self, String> {
+        let e = |e: ros2_client::CreateError| format!("{e:?}");
+        Ok(if msg.name == Imu::NAME {
+            AnyPublisher::Imu(node.create_publisher(topic, None).map_err(e)?)
+        } else if msg.name == MagneticField::NAME {
+            AnyPublisher::Mag(node.create_publisher(topic, None).map_err(e)?)
+        } else if msg.name == Temperature::NAME {
+            AnyPublisher::Temperature(node.create_publisher(topic, None).map_err(e)?)
+        } else if msg.name == DiagnosticArray::NAME {
+            AnyPublisher::Diagnostics(node.create_publisher(topic, None).map_err(e)?)
+        } else if msg.name == TfMessage::NAME {
+            AnyPublisher::Tf(node.create_publisher(topic, None).map_err(e)?)
+        } else {
+            return Err(format!("no DDS writer for {msg:?}"));
+        })
+    }
+
+    /// Writes `m`; false when the write failed (or `m` is not this writer's type).
+    fn publish(&self, m: MsgRef<'_>) -> bool {
+        match (self, m) {
+            (AnyPublisher::Imu(p), MsgRef::Imu(m)) => p.publish(m.clone()).is_ok(),
+            (AnyPublisher::Mag(p), MsgRef::Mag(m)) => p.publish(m.clone()).is_ok(),
+            (AnyPublisher::Temperature(p), MsgRef::Temperature(m)) => p.publish(m.clone()).is_ok(),
+            (AnyPublisher::Diagnostics(p), MsgRef::Diagnostics(m)) => p.publish(m.clone()).is_ok(),
+            (AnyPublisher::Tf(p), MsgRef::Tf(m)) => p.publish(m.clone()).is_ok(),
+            _ => false,
+        }
+    }
+}
+
 pub struct RosNode {
     // Field order = drop order: publishers before the node and context.
-    imu_raw: Publisher<Imu>,
-    imu: Publisher<Imu>,
-    mag: Publisher<MagneticField>,
-    temperature: Publisher<Temperature>,
-    diagnostics: Publisher<DiagnosticArray>,
-    tf: Option<Publisher<TfMessage>>,
+    /// Each published topic's writer, by `TopicId`.
+    publishers: [Option<AnyPublisher>; TOPICS],
     calibrate_gyro: Server<TriggerRequest, TriggerResponse>,
     reset: Server<TriggerRequest, TriggerResponse>,
     params: ParamServers,
@@ -297,16 +337,15 @@ where
         ),
     )
 }
-/// A topic of the node's (relative `base`, remaps applied) with QoS `qos`, the QoS
-/// override parameters for its resolved name applied.
-pub fn sensor_topic(
+/// The DDS topic of catalogue entry `t` in the node's names (remaps applied), with QoS
+/// `qos`.
+pub fn dds_topic(
     node: &mut Node,
     cfg: &RosConfig,
-    base: &str,
-    (pkg, ty): (&str, &str),
-    qos: QosProfile,
+    t: &Topic,
+    qos: &QosProfile,
 ) -> Result<rustdds::Topic, RosError> {
-    let full = cfg.topic_name(base);
+    let full = t.resolve(&cfg.namespace, &cfg.remaps);
     let (parent, leaf) = full.rsplit_once('/').unwrap_or(("", &full));
     let name = Name::new(if parent.is_empty() { "/" } else { parent }, leaf).map_err(|e| {
         RosError::Name {
@@ -314,30 +353,24 @@ pub fn sensor_topic(
             reason: format!("{e:?}"),
         }
     })?;
+    let (pkg, ty) = t.msg.name;
     create(
         &full,
-        node.create_topic(
-            &name,
-            MessageTypeName::new(pkg, ty),
-            &super::qos::apply(qos, &full, &cfg.qos_overrides),
-        ),
+        node.create_topic(&name, MessageTypeName::new(pkg, ty), qos),
     )
 }
 
-/// The four sensor topics' publishers.
-struct SensorPublishers {
-    imu_raw: Publisher<Imu>,
-    imu: Publisher<Imu>,
-    mag: Publisher<MagneticField>,
-    temperature: Publisher<Temperature>,
-}
-
-/// The sensor topics, with their QoS (overrides applied): an override naming a topic the
-/// node does not publish is a typo, and refused.
-fn sensor_publishers(node: &mut Node, cfg: &RosConfig) -> Result<SensorPublishers, RosError> {
-    let ours: Vec<String> = ["imu/data_raw", "imu/data", "imu/mag", "imu/temperature"]
-        .iter()
-        .map(|b| cfg.topic_name(b))
+/// A writer for every published topic of the catalogue, with its QoS (overrides
+/// applied): an override naming a topic the node does not publish is a typo, and
+/// refused.
+fn publishers(
+    node: &mut Node,
+    cfg: &RosConfig,
+) -> Result<[Option<AnyPublisher>; TOPICS], RosError> {
+    let published = || CATALOGUE.iter().filter(|t| t.is_published(cfg.publish_tf));
+    let ours: Vec<String> = published()
+        .filter(|t| t.qos.overridable())
+        .map(|t| t.resolve(&cfg.namespace, &cfg.remaps))
         .collect();
     if let Some(o) = cfg.qos_overrides.iter().find(|o| !ours.contains(&o.topic)) {
         return Err(RosError::Name {
@@ -348,23 +381,21 @@ fn sensor_publishers(node: &mut Node, cfg: &RosConfig) -> Result<SensorPublisher
             ),
         });
     }
-    let mut publisher = |base: &str, t: (&str, &str)| {
-        let topic = sensor_topic(node, cfg, base, t, super::qos::sensor_publisher_qos())?;
-        Ok::<_, RosError>((topic, format!("{base} publisher")))
-    };
-    let (t_raw, w_raw) = publisher("imu/data_raw", Imu::NAME)?;
-    let (t_imu, w_imu) = publisher("imu/data", Imu::NAME)?;
-    let (t_mag, w_mag) = publisher("imu/mag", MagneticField::NAME)?;
-    let (t_temp, w_temp) = publisher("imu/temperature", Temperature::NAME)?;
-    Ok(SensorPublishers {
-        imu_raw: create(&w_raw, node.create_publisher(&t_raw, None))?,
-        imu: create(&w_imu, node.create_publisher(&t_imu, None))?,
-        mag: create(&w_mag, node.create_publisher(&t_mag, None))?,
-        temperature: create(&w_temp, node.create_publisher(&t_temp, None))?,
-    })
+    let mut writers: [Option<AnyPublisher>; TOPICS] = Default::default();
+    for t in published() {
+        let full = t.resolve(&cfg.namespace, &cfg.remaps);
+        let qos = super::qos::publisher_qos(t.qos, &full, &cfg.qos_overrides);
+        let topic = dds_topic(node, cfg, t, &qos)?;
+        let w = AnyPublisher::new(node, &topic, &t.msg).map_err(|reason| RosError::Create {
+            what: format!("{full} publisher"),
+            reason,
+        })?;
+        writers[t.id as usize] = Some(w);
+    }
+    Ok(writers)
 }
 
-/// A global topic (`/diagnostics`, `/tf`, `/clock`) of type `pkg/msg/ty`.
+/// A global topic the node subscribes (`/clock`) of type `pkg/msg/ty`.
 fn global_topic(
     node: &mut Node,
     leaf: &str,
@@ -442,13 +473,6 @@ fn param_servers(
     })
 }
 
-/// `/tf`: global, reliable, keep last 100 (tf2_ros's TransformBroadcaster).
-fn tf_publisher(node: &mut Node) -> Result<Publisher<TfMessage>, RosError> {
-    let qos = QosProfile::publisher_default().history(History::KeepLast { depth: 100 });
-    let t = global_topic(node, "tf", TfMessage::NAME, &qos)?;
-    create("/tf publisher", node.create_publisher(&t, None))
-}
-
 /// `/clock` (use_sim_time): best effort keeps last 1 and matches reliable and
 /// best-effort publishers.
 fn clock_subscription(node: &mut Node) -> Result<ros2_client::Subscription<Clock>, RosError> {
@@ -460,18 +484,7 @@ fn clock_subscription(node: &mut Node) -> Result<ros2_client::Subscription<Clock
 impl RosNode {
     pub fn new(cfg: &RosConfig) -> Result<Self, RosError> {
         let (context, mut node) = open_node(cfg)?;
-        let sensors = sensor_publishers(&mut node, cfg)?;
-        // /diagnostics: global, reliable, keep last 10 (as diagnostic_updater publishes it).
-        let t_diag = global_topic(
-            &mut node,
-            "diagnostics",
-            DiagnosticArray::NAME,
-            &super::qos::diagnostics_qos(),
-        )?;
-        let diagnostics = create(
-            "/diagnostics publisher",
-            node.create_publisher(&t_diag, None),
-        )?;
+        let publishers = publishers(&mut node, cfg)?;
         // Services are private names: /<ns>/<node>/calibrate_gyro.
         let node_path = format!("{}/{}", cfg.namespace.trim_end_matches('/'), cfg.node_name);
         // rmw_qos_profile_services_default: reliable, volatile, keep last 10.
@@ -480,10 +493,6 @@ impl RosNode {
         let calibrate_gyro = server(&mut node, cfg, &node_path, "calibrate_gyro", trigger, q)?;
         let reset = server(&mut node, cfg, &node_path, "reset", trigger, q)?;
         let params = param_servers(&mut node, cfg, &node_path, q)?;
-        let tf = cfg
-            .publish_tf
-            .then(|| tf_publisher(&mut node))
-            .transpose()?;
         let lifecycle = cfg
             .lifecycle
             .then(|| super::lifecycle_services::LifecycleServers::new(&mut node, cfg, &node_path))
@@ -494,12 +503,7 @@ impl RosNode {
             .then(|| clock_subscription(&mut node))
             .transpose()?;
         Ok(RosNode {
-            imu_raw: sensors.imu_raw,
-            imu: sensors.imu,
-            mag: sensors.mag,
-            temperature: sensors.temperature,
-            diagnostics,
-            tf,
+            publishers,
             calibrate_gyro,
             reset,
             params,
@@ -638,30 +642,20 @@ impl RosNode {
 
     /// Publishes one diagnostics message (a status not tied to a sample).
     pub fn publish_diagnostics(&self, d: &DiagnosticArray) -> usize {
-        usize::from(self.diagnostics.publish(d.clone()).is_err())
+        let w = &self.publishers[TopicId::Diagnostics as usize];
+        usize::from(
+            w.as_ref()
+                .is_some_and(|w| !w.publish(MsgRef::Diagnostics(d))),
+        )
     }
 
-    /// Publishes one sample's messages. A failed write (a best-effort drop, or a reliable
-    /// window full of a stalled reader's unacknowledged samples: `ros::qos`) is counted,
-    /// never waited for.
+    /// Publishes one sample's messages, each on its topic's writer. A failed write (a
+    /// best-effort drop, or a reliable window full of a stalled reader's unacknowledged
+    /// samples: `ros::qos`) is counted, never waited for.
     pub fn publish(&self, m: &Messages) -> usize {
-        let mut failures = 0;
-        failures += usize::from(self.imu_raw.publish(m.imu_raw.clone()).is_err());
-        if let Some(i) = &m.imu {
-            failures += usize::from(self.imu.publish(i.clone()).is_err());
-        }
-        if let Some(mg) = &m.mag {
-            failures += usize::from(self.mag.publish(mg.clone()).is_err());
-        }
-        if let Some(t) = &m.temperature {
-            failures += usize::from(self.temperature.publish(t.clone()).is_err());
-        }
-        if let (Some(p), Some(t)) = (&self.tf, &m.tf) {
-            failures += usize::from(p.publish(t.clone()).is_err());
-        }
-        if let Some(d) = &m.diagnostics {
-            failures += usize::from(self.diagnostics.publish(d.clone()).is_err());
-        }
-        failures
+        m.iter()
+            .filter_map(|(t, msg)| Some((self.publishers[t.id as usize].as_ref()?, msg)))
+            .filter(|(w, msg)| !w.publish(*msg))
+            .count()
     }
 }

@@ -2,7 +2,6 @@
 //! the sensor's rate (or faster), and hands the ground truth to whoever scores it.
 
 use crate::core::wire::{encode_frame, NOMINAL_FRAME_RATE_HZ};
-use crate::edge::signals;
 use crate::sim::Rng;
 use crate::sim::VirtualBoard;
 use std::io::Write;
@@ -81,13 +80,27 @@ pub fn stream(
     truth: Option<&Sender<TruthSample>>,
     faults: Option<LinkFaults>,
 ) -> std::io::Result<u64> {
+    stream_until(board, frames, speed, out, truth, faults, &|| false)
+}
+
+/// [`stream`] that ends early once `stop` says so (the caller's signal handling: the
+/// simulator knows none).
+pub fn stream_until(
+    board: &mut VirtualBoard,
+    frames: u64,
+    speed: f64,
+    out: &mut impl Write,
+    truth: Option<&Sender<TruthSample>>,
+    faults: Option<LinkFaults>,
+    stop: &dyn Fn() -> bool,
+) -> std::io::Result<u64> {
     let mut rng = Rng::new(faults.map_or(0, |f| f.seed));
     let start = Instant::now();
     // Write in batches of about 5 ms so the sleep granularity does not matter.
     let batch = 4u64;
     let mut buf = Vec::with_capacity(batch as usize * crate::core::wire::WIRE_FRAME_LEN);
     let mut sent = 0;
-    while sent < frames && !signals::stop_requested() {
+    while sent < frames && !stop() {
         buf.clear();
         let n = batch.min(frames - sent);
         for _ in 0..n {

@@ -3,12 +3,12 @@
 //! Pure: the edges decide where the bytes go (pseudo-terminal, file, pipeline).
 
 pub mod io;
-mod rng;
+
 pub mod scenario;
 mod sensor_model;
 pub mod testkit;
 
-pub use rng::Rng;
+pub use crate::core::rng::Rng;
 pub use scenario::{Scenario, Trajectory, TrueState};
 pub use sensor_model::{default_acc_temp_coeff, default_gyr_temp_coeff, SensorModel};
 

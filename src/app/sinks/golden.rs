@@ -1,10 +1,10 @@
 //! The golden comparator as a run-loop sink: each replayed output message, encoded to
 //! CDR, against the recorded one at the same place (replay with the bag's parameters
-//! reproduces them byte for byte).
+//! reproduces them byte for byte). The order is the catalogue's, as the recorder writes.
 
-use crate::app::run_loop::RunReport;
+use crate::app::report::RunReport;
 use crate::app::sink::{Sample, Sink, SinkError};
-use crate::ros::cdr::CdrEncode;
+use crate::iface::cdr::CdrEncode;
 
 /// Comparison of the replayed outputs with the recorded ones.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -43,43 +43,31 @@ impl<'a> GoldenComparator<'a> {
             cdr_buf: Vec::with_capacity(1024),
         }
     }
-
-    fn check(&mut self, topic: &str, msg: &dyn CdrEncode) {
-        msg.encode_into(&mut self.cdr_buf);
-        let g = &mut self.golden;
-        let i = g.replayed as usize;
-        g.replayed += 1;
-        match self.recorded.get(i) {
-            Some(r) if *r == self.cdr_buf.as_slice() => g.identical += 1,
-            _ => {
-                g.first_difference
-                    .get_or_insert((i as u64, topic.to_string()));
-            }
-        }
-    }
 }
 
 impl Sink for GoldenComparator<'_> {
+    fn name(&self) -> &'static str {
+        "golden comparator"
+    }
+
     fn sample(&mut self, s: &Sample<'_>) -> Result<(), SinkError> {
-        let m = s.messages;
-        // The recorder's order: data_raw, data, mag, temperature, diagnostics.
-        self.check("imu/data_raw", &m.imu_raw);
-        if let Some(i) = &m.imu {
-            self.check("imu/data", i);
-        }
-        if let Some(mg) = &m.mag {
-            self.check("imu/mag", mg);
-        }
-        if let Some(t) = &m.temperature {
-            self.check("imu/temperature", t);
-        }
-        if let Some(d) = &m.diagnostics {
-            self.check("diagnostics", d);
+        for (topic, msg) in s.messages.iter().filter(|(t, _)| t.recorded) {
+            msg.encode_into(&mut self.cdr_buf);
+            let g = &mut self.golden;
+            let i = g.replayed as usize;
+            g.replayed += 1;
+            match self.recorded.get(i) {
+                Some(r) if *r == self.cdr_buf.as_slice() => g.identical += 1,
+                _ => {
+                    g.first_difference
+                        .get_or_insert((i as u64, topic.name.to_string()));
+                }
+            }
         }
         Ok(())
     }
 
     fn report(&self, r: &mut RunReport) {
-        r.golden = Some(self.golden.clone());
+        r.put(self.golden.clone());
     }
 }

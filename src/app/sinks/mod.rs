@@ -1,5 +1,6 @@
 //! The run loop's sinks, one file each (`sink::Sink`).
 
+pub mod csv;
 pub mod golden;
 pub mod recorder;
 pub mod ros;

@@ -5,13 +5,19 @@
 use crate::app::sink::{Sample, Sink, SinkError};
 use crate::bag::recorder::Recorder;
 use crate::core::output::PipelineStats;
-use crate::ros::msgs::{DiagnosticArray, Header, QuaternionStamped, Time};
+use crate::iface::msgs::{DiagnosticArray, Header, QuaternionStamped, Time};
 
 /// Name of the recording's status in `/diagnostics` (sent only once it failed).
 pub const RECORD_STATUS_NAME: &str = "trifuse: recording";
 
 pub struct RecorderSink {
     rec: Recorder,
+}
+
+const NAME: &str = "recorder";
+
+fn bag_error(e: crate::bag::writer::BagError) -> SinkError {
+    SinkError::new(NAME, e)
 }
 
 impl RecorderSink {
@@ -21,12 +27,18 @@ impl RecorderSink {
 }
 
 impl Sink for RecorderSink {
+    fn name(&self) -> &'static str {
+        NAME
+    }
+
     fn bytes(&mut self, port: &str, data: &[u8], stamp: Time) -> Result<(), SinkError> {
-        Ok(self.rec.serial_chunk(port, data, stamp)?)
+        self.rec.serial_chunk(port, data, stamp).map_err(bag_error)
     }
 
     fn sample(&mut self, s: &Sample<'_>) -> Result<(), SinkError> {
-        self.rec.messages(s.messages, s.receive_s)?;
+        self.rec
+            .messages(s.messages, s.receive_s)
+            .map_err(bag_error)?;
         if let Some(t) = s.truth {
             let msg = QuaternionStamped {
                 header: Header {
@@ -35,7 +47,7 @@ impl Sink for RecorderSink {
                 },
                 quaternion: (*t).into(),
             };
-            self.rec.truth(&msg, s.receive_s)?;
+            self.rec.truth(&msg, s.receive_s).map_err(bag_error)?;
         }
         Ok(())
     }
@@ -47,18 +59,18 @@ impl Sink for RecorderSink {
         recorded: bool,
     ) -> Result<(), SinkError> {
         if recorded {
-            self.rec.diagnostics(d, host_s)?;
+            self.rec.diagnostics(d, host_s).map_err(bag_error)?;
         }
         Ok(())
     }
 
     fn finish(&mut self, stats: &PipelineStats, complete: bool) -> Result<(), SinkError> {
         if complete {
-            self.rec.finish(stats)?;
+            self.rec.finish(stats)
         } else {
-            self.rec.abandon()?;
+            self.rec.abandon()
         }
-        Ok(())
+        .map_err(bag_error)
     }
 
     /// A write error (a full disk, a file-size limit): the bag is closed as far as it
@@ -71,8 +83,11 @@ impl Sink for RecorderSink {
                 format!("not closed cleanly ({c}); `trifuse bag recover` saves its complete chunks")
             }
         };
-        let line =
-            format!("recording to {path} failed: {e}; the bag is {closed}; publishing goes on");
+        // The bag's own error, not the sink's name again.
+        let line = format!(
+            "recording to {path} failed: {}; the bag is {closed}; publishing goes on",
+            e.source
+        );
         (line, RECORD_STATUS_NAME)
     }
 }

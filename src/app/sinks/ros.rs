@@ -1,10 +1,10 @@
 //! The ROS 2 publisher as a run-loop sink (every sample's topics, `/diagnostics`,
 //! `/rosout`), and the `/clock` stamp clock of `use_sim_time`.
 
-use crate::app::run_loop::RunReport;
+use crate::app::report::RunReport;
 use crate::app::sink::{Sample, Sink, SinkError};
 use crate::app::stamp_clock::StampClock;
-use crate::ros::msgs::{DiagnosticArray, Time};
+use crate::iface::msgs::{DiagnosticArray, Time};
 use crate::ros::node::RosNode;
 use std::rc::Rc;
 
@@ -23,7 +23,15 @@ impl RosSink {
     }
 }
 
+/// The DDS sink's part of the report: writes that failed (never waited for).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct PublishFailures(pub u64);
+
 impl Sink for RosSink {
+    fn name(&self) -> &'static str {
+        "ros"
+    }
+
     fn sample(&mut self, s: &Sample<'_>) -> Result<(), SinkError> {
         self.publish_failures += self.node.publish(s.messages) as u64;
         Ok(())
@@ -39,7 +47,7 @@ impl Sink for RosSink {
     }
 
     fn report(&self, r: &mut RunReport) {
-        r.publish_failures += self.publish_failures;
+        r.put(PublishFailures(self.publish_failures));
     }
 }
 

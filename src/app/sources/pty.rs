@@ -71,13 +71,14 @@ impl PtySource {
         let board_done = done.clone();
         let board = std::thread::spawn(move || {
             let mut vb = make_board();
-            let r = crate::sim::io::stream(
+            let r = crate::sim::io::stream_until(
                 &mut vb,
                 plan.frames,
                 plan.speed,
                 &mut master,
                 Some(&tx),
                 plan.faults,
+                &crate::edge::signals::stop_requested,
             );
             board_done.store(true, Ordering::SeqCst);
             (r, master, slave)

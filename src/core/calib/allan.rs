@@ -167,7 +167,7 @@ pub fn svg_loglog(title: &str, unit: &str, curves: &[(&str, &AllanCurve)]) -> St
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::Rng;
+    use crate::core::rng::Rng;
 
     /// White rate noise of density q: AVAR = q^2 / tau, so the deviation falls with
     /// slope -1/2 and the random walk read-off is q (IEEE 952).

@@ -65,7 +65,7 @@ impl GyroOffsetEstimator {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::Rng;
+    use crate::core::rng::Rng;
 
     #[test]
     fn finds_offset_in_noise_and_rejects_motion() {

@@ -122,7 +122,7 @@ pub fn fit_ellipsoid(samples_t: &[Vector3<f64>]) -> Result<MagFit, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::Rng;
+    use crate::core::rng::Rng;
     use nalgebra::UnitQuaternion;
 
     /// A field of 50 uT seen through known iron from random orientations, with 0.1 uT

@@ -123,7 +123,7 @@ pub struct TempFit {
 #[cfg(test)]
 mod fit_tests {
     use super::*;
-    use crate::sim::Rng;
+    use crate::core::rng::Rng;
 
     #[test]
     fn recovers_coefficients_from_a_noisy_ramp() {

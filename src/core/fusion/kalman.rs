@@ -660,7 +660,7 @@ impl Kalman {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::Rng;
+    use crate::core::rng::Rng;
 
     fn run(bias: Vector3<f64>, drift: Vector3<f64>, seconds: f64) -> (Kalman, UnitQuaternion<f64>) {
         let q = UnitQuaternion::from_euler_angles(0.3, -0.2, 1.0);

@@ -24,12 +24,21 @@ pub enum FilterKind {
 }
 
 impl FilterKind {
+    /// The `filter` parameter's values, in the order of [`Self::ALL`].
+    pub const NAMES: [&'static str; 2] = ["kalman", "complementary"];
+    pub const ALL: [FilterKind; 2] = [FilterKind::Kalman, FilterKind::Complementary];
+
     /// The `filter` parameter's value for it.
     pub fn name(self) -> &'static str {
         match self {
             FilterKind::Complementary => "complementary",
             FilterKind::Kalman => "kalman",
         }
+    }
+
+    /// From the parameter's value; an unknown name is `None`.
+    pub fn from_name(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == s)
     }
 }
 

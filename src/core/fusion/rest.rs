@@ -57,7 +57,7 @@ mod tests {
     /// rate about a horizontal axis is not (the force turns); a shaken one is not.
     #[test]
     fn variation_not_size() {
-        let mut rng = crate::sim::Rng::new(3);
+        let mut rng = crate::core::rng::Rng::new(3);
         let mut n = |s: f64| Vector3::new(rng.normal(), rng.normal(), rng.normal()) * s;
         let bias = Vector3::new(5f64, -3.0, 4.0) * std::f64::consts::PI / 180.0;
         let g = Vector3::new(0.0, 0.0, 9.81);

@@ -217,7 +217,7 @@ mod tests {
         let bias = Vector3::new(0.01, -0.008, 0.012);
         let g = Vector3::new(0.0, 0.0, 9.81);
         let b = Vector3::new(0.0, 20e-6, -40e-6);
-        let mut rng = crate::sim::Rng::new(5);
+        let mut rng = crate::core::rng::Rng::new(5);
         let mut noise = |s: f64| Vector3::new(rng.normal(), rng.normal(), rng.normal()) * s;
         let mut sm = Smoother::new(KalmanParams::default());
         let mut fw = FilterDriver::new(Fusion::Kalman(Box::new(Kalman::new(

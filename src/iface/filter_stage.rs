@@ -89,7 +89,7 @@ impl FilterStage {
 mod tests {
     use super::*;
     use crate::core::fusion::{Complementary, ComplementaryParams};
-    use crate::ros::msgs::{Header, Time};
+    use crate::iface::msgs::{Header, Time};
     use nalgebra::UnitQuaternion;
 
     fn msg(t: f64, q: &UnitQuaternion<f64>, w_world: Vector3<f64>) -> (Imu, MagneticField) {

@@ -1,4 +1,4 @@
-//! Small seeded PRNG for the virtual board: xoshiro256++ (Blackman & Vigna 2018) seeded
+//! Small seeded PRNG for the virtual board and the core's tests: xoshiro256++ (Blackman & Vigna 2018) seeded
 //! by SplitMix64, normal deviates by Box-Muller. Deterministic across platforms.
 
 #[derive(Debug, Clone)]

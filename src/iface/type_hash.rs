@@ -245,7 +245,8 @@ pub fn rihs01(type_name: &str, schema: &str) -> Result<String, TypeHashError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ros::msgs::*;
+    use crate::iface::msgs::*;
+    use crate::iface::schema::RosType;
 
     fn hash<T: RosType>() -> String {
         T::type_hash().expect("schema parses")

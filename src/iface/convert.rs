@@ -20,7 +20,6 @@ use super::msgs::{
 };
 use crate::core::board::adis16350::TEMP_C_PER_LSB;
 use crate::core::pipeline::Output;
-use crate::params::Params;
 use nalgebra::{UnitQuaternion, Vector3 as V3};
 
 /// The rotations between the pipeline's frames and the published ones.
@@ -97,26 +96,6 @@ pub struct MessageConfig {
 /// `/tf` is sent with every 8th orientation (102.4 Hz): tf2 interpolates, and 819 Hz
 /// would flood every listener's buffer.
 pub const TF_DECIMATION: u64 = 8;
-
-impl MessageConfig {
-    pub fn from_params(p: &Params) -> Self {
-        Self::from_settings(&p.settings().output)
-    }
-
-    pub fn from_settings(o: &crate::params::OutputSettings) -> Self {
-        let rad = |i: usize| o.mounting_rpy_deg[i].to_radians();
-        MessageConfig {
-            frame_id: o.frame_id.clone(),
-            angular_velocity_stddev: o.angular_velocity_stddev,
-            linear_acceleration_stddev: o.linear_acceleration_stddev,
-            magnetic_field_stddev: o.magnetic_field_stddev,
-            orientation_stddev: o.orientation_stddev,
-            hardware_id: String::new(),
-            tf_parent: o.tf_parent.clone(),
-            frames: OutputFrames::new([rad(0), rad(1), rad(2)], o.world_ned),
-        }
-    }
-}
 
 fn diag(stddev: f64) -> [f64; 9] {
     let v = stddev * stddev;

@@ -13,7 +13,8 @@
 
 use super::msgs::{
     Clock, DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, MagneticField, Quaternion,
-    QuaternionStamped, SerialChunk, Temperature, Time, Vector3,
+    QuaternionStamped, SerialChunk, Temperature, TfMessage, Time, Transform, TransformStamped,
+    Vector3,
 };
 
 /// Writes CDR into a caller-owned buffer.
@@ -174,15 +175,70 @@ impl CdrEncode for DiagnosticArray {
         }
     }
 }
+impl CdrEncode for Transform {
+    fn encode(&self, w: &mut CdrWriter) {
+        self.translation.encode(w);
+        self.rotation.encode(w);
+    }
+}
+impl CdrEncode for TransformStamped {
+    fn encode(&self, w: &mut CdrWriter) {
+        self.header.encode(w);
+        w.string(&self.child_frame_id);
+        self.transform.encode(w);
+    }
+}
+impl CdrEncode for TfMessage {
+    fn encode(&self, w: &mut CdrWriter) {
+        w.len(self.transforms.len());
+        for t in &self.transforms {
+            t.encode(w);
+        }
+    }
+}
 impl CdrEncode for Clock {
     fn encode(&self, w: &mut CdrWriter) {
         self.clock.encode(w);
     }
 }
 
+/// CDR (little endian) with the 4-byte encapsulation header, byte-equal to what RustDDS
+/// puts on the wire (this module).
+pub fn to_cdr<T: CdrEncode>(msg: &T) -> Vec<u8> {
+    msg.to_cdr_vec()
+}
+
+/// Inverse of [`to_cdr`] (replay, tests).
+pub fn from_cdr<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, cdr_encoding::Error> {
+    if bytes.len() < 4 || bytes[..2] != [0x00, 0x01] {
+        return Err(cdr_encoding::Error::Message(
+            "not little-endian CDR (encapsulation header)".into(),
+        ));
+    }
+    cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(&bytes[4..]).map(|(v, _)| v)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn imu_cdr_layout() {
+        let m = Imu {
+            header: Header {
+                stamp: Time { sec: 1, nanosec: 2 },
+                frame_id: "imu_link".into(),
+            },
+            ..Imu::default()
+        };
+        let b = to_cdr(&m);
+        // Alignment counts from the body, after the 4-byte encapsulation: stamp 8, string
+        // length 4, "imu_link\0" 9 = 21, padded to 24; then 4 + 9 + 3 + 9 + 3 + 9 = 37 doubles.
+        assert_eq!(b.len(), 4 + 24 + 37 * 8);
+        assert_eq!(&b[4..12], &[1, 0, 0, 0, 2, 0, 0, 0]);
+        assert_eq!(from_cdr::<Imu>(&b).unwrap(), m);
+    }
+
     use serde::Serialize;
 
     fn serde_cdr<T: Serialize>(m: &T) -> Vec<u8> {
@@ -280,6 +336,24 @@ mod tests {
                 ],
             };
             assert_eq!(d.to_cdr_vec(), serde_cdr(&d), "DiagnosticArray");
+            let tf = TfMessage {
+                transforms: vec![
+                    TransformStamped {
+                        header: header(frame),
+                        child_frame_id: format!("{frame}x"),
+                        transform: Transform {
+                            translation: Vector3 {
+                                x: 1.0,
+                                y: 2.0,
+                                z: 3.0,
+                            },
+                            rotation: Quaternion::default(),
+                        },
+                    },
+                    TransformStamped::default(),
+                ],
+            };
+            assert_eq!(tf.to_cdr_vec(), serde_cdr(&tf), "TFMessage");
         }
         let c = Clock {
             clock: Time { sec: 5, nanosec: 6 },
