@@ -30,7 +30,8 @@ use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 
 /// Error-state covariance: attitude, gyro bias, gyro scale factor (3 each).
 type Cov = SMatrix<f64, 9, 9>;
-type State = SVector<f64, 9>;
+/// An error-state vector (attitude, bias, scale).
+type ErrorState = SVector<f64, 9>;
 
 /// Parameters (independent of the sample rate: every noise is a density or a time
 /// constant). Defaults: one set for every BROAD trial (docs/fusion.md has the scores and
@@ -182,9 +183,11 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
+/// The filter's mutable estimation state, apart from its parameters (as VQF keeps its
+/// `State` apart from `Params` and `Coefficients`): what [`Kalman::reset`] clears and
+/// [`Kalman::reversed`] turns round.
 #[derive(Debug, Clone)]
-pub struct Kalman {
-    p: KalmanParams,
+struct State {
     q: UnitQuaternion<f64>,
     bias: Vector3<f64>,
     /// Gyro scale-factor error per axis: the rate is `(1 + scale) (gyr - bias)`.
@@ -194,6 +197,7 @@ pub struct Kalman {
     have_heading: bool,
     /// Magnetic disturbance detection (reference field, candidate, time-out).
     mag_gate: MagGate,
+    /// Time the rest conditions have held in a row, s.
     rest_s: f64,
     /// The rest detector's state (variation, not size).
     rest: RestDetector,
@@ -215,14 +219,14 @@ pub struct Kalman {
     /// magnetometer's latency).
     w_rad_s: Vector3<f64>,
     /// Counters: accelerometer and magnetometer samples rejected.
-    pub acc_rejected: u64,
-    pub mag_rejected: u64,
+    acc_rejected: u64,
+    mag_rejected: u64,
 }
 
-impl Kalman {
-    pub fn new(p: KalmanParams) -> Self {
-        Kalman {
-            p,
+impl State {
+    /// Before the first sample: identity attitude, no bias, no scale error.
+    fn new(p: &KalmanParams) -> Self {
+        State {
             q: UnitQuaternion::identity(),
             bias: Vector3::zeros(),
             scale: Vector3::zeros(),
@@ -245,12 +249,28 @@ impl Kalman {
             mag_rejected: 0,
         }
     }
+}
 
+#[derive(Debug, Clone)]
+pub struct Kalman {
+    p: KalmanParams,
+    state: State,
+}
+
+impl Kalman {
+    pub fn new(p: KalmanParams) -> Self {
+        Kalman {
+            p,
+            state: State::new(&p),
+        }
+    }
+
+    /// Starts again, keeping the gyro's bias and scale estimates (they outlive a restart).
     pub fn reset(&mut self) {
-        let (bias, scale) = (self.bias, self.scale);
-        *self = Self::new(self.p);
-        self.bias = bias;
-        self.scale = scale;
+        let (bias, scale) = (self.state.bias, self.state.scale);
+        self.state = State::new(&self.p);
+        self.state.bias = bias;
+        self.state.scale = scale;
     }
 
     fn init_cov(&mut self) {
@@ -260,166 +280,230 @@ impl Kalman {
         // arbitrary then, and a large variance in an unobservable direction makes the
         // linearised filter "learn" it from tilt as the body turns (false observability).
         let s = self.p.gyr_scale_max.powi(2);
-        self.cov = Cov::from_diagonal(&State::from_column_slice(&[a, a, a, b, b, b, s, s, s]));
+        self.state.cov =
+            Cov::from_diagonal(&ErrorState::from_column_slice(&[a, a, a, b, b, b, s, s, s]));
     }
 
     /// Starts from the gravity and (9D) field vectors.
     pub fn initialise(&mut self, acc: &Vector3<f64>, mag: Option<&Vector3<f64>>) {
         let (r, p) = tilt_rad(acc);
         let y = mag.map_or(0.0, |m| heading_rad(m, r, p, self.p.declination_rad));
-        self.q = UnitQuaternion::from_euler_angles(r, p, y);
-        self.have_heading = mag.is_some();
-        self.initialised = true;
-        self.acc_lp_world = None;
-        self.acc_lp_n = 0;
+        let s = &mut self.state;
+        s.q = UnitQuaternion::from_euler_angles(r, p, y);
+        s.have_heading = mag.is_some();
+        s.initialised = true;
+        s.acc_lp_world = None;
+        s.acc_lp_n = 0;
         self.init_cov();
         if let Some(m) = mag {
             let (n, sd) = self.norm_sin_dip(m);
-            self.mag_gate.set_reference(n, sd);
+            self.state.mag_gate.set_reference(n, sd);
         }
     }
 
-    fn correct(&mut self, dx: &State) {
+    fn correct(&mut self, dx: &ErrorState) {
+        let s = &mut self.state;
         // Corrections are small (gated): q Exp(dtheta) to second order, renormalised
         // (Markley 2003, the Gibbs-vector reset), without sin/cos.
         let h = 0.5 * Vector3::new(dx[0], dx[1], dx[2]);
         let dq = UnitQuaternion::new_normalize(nalgebra::Quaternion::new(1.0, h.x, h.y, h.z));
-        self.q *= dq;
-        self.bias += Vector3::new(dx[3], dx[4], dx[5]);
+        s.q *= dq;
+        s.bias += Vector3::new(dx[3], dx[4], dx[5]);
         // The scale factor is held within its bound by projecting the estimate back
         // (the "estimate projection" of constrained Kalman filtering, D. Simon, IET
         // Control Theory Appl. 4(8), 2010): the correlated errors of the low-passed
         // force make an unconstrained estimate wander far past any real gyro's error.
         let m = self.p.gyr_scale_max;
-        self.scale = (self.scale + Vector3::new(dx[6], dx[7], dx[8])).map(|v| v.clamp(-m, m));
+        s.scale = (s.scale + Vector3::new(dx[6], dx[7], dx[8])).map(|v| v.clamp(-m, m));
     }
 
-    /// Gyro + accelerometer step.
+    /// Gyro + accelerometer step: the gyro predicts every sample; the rest and
+    /// accelerometer updates run once per [`MEAS_PERIOD_S`].
     pub fn update_imu(&mut self, gyr: &Vector3<f64>, acc: &Vector3<f64>, dt: f64) {
-        if !self.initialised {
+        if !self.state.initialised {
             self.initialise(acc, None);
             return;
         }
-        let wm = gyr - self.bias;
-        let w = wm + wm.component_mul(&self.scale);
-        // Predict.
-        self.q = UnitQuaternion::new_normalize(self.q.into_inner() * exp_half(&(w * dt)));
-        self.predict_cov(&w, &wm, dt);
-
-        // Rest: the rate is the bias.
-        self.w_rad_s = w;
-        let force_dev = acc.norm() - G;
-        let (gyr_ms, acc_ms) = self.rest.push(gyr, acc, dt);
-        let still = gyr_ms < self.p.rest_gyr_rad_s.powi(2)
-            && acc_ms < self.p.rest_acc_m_s2.powi(2)
-            && (0..3).all(|i| {
-                let clip = REST_RATE_CLIP_RAD_S + 4.0 * self.cov[(3 + i, 3 + i)].max(0.0).sqrt();
-                (self.rest.gyr_mean[i] - self.bias[i]).abs() < clip
-            });
-        self.rest_s = if still { self.rest_s + dt } else { 0.0 };
-        if self.rest_s >= self.p.rest_time_s && dt > 0.0 {
-            // The mean rate over the update period is the measurement.
-            self.rest_gyr_sum += gyr;
-            self.rest_gyr_n += 1;
-        } else {
-            self.rest_gyr_sum = Vector3::zeros();
-            self.rest_gyr_n = 0;
+        self.predict(gyr, dt);
+        self.track_rest(gyr, acc, dt);
+        self.state.acc_due_s += dt;
+        let due = self.state.acc_due_s >= MEAS_PERIOD_S;
+        if due {
+            self.rest_update(dt);
         }
-        self.acc_due_s += dt;
-        let due = self.acc_due_s >= MEAS_PERIOD_S;
-        if due && self.rest_gyr_n > 0 {
-            let n = f64::from(self.rest_gyr_n);
-            let mean = self.rest_gyr_sum / n;
-            let period = dt * n;
-            self.rest_gyr_sum = Vector3::zeros();
-            self.rest_gyr_n = 0;
-            // H = [0, I, 0]: P H^T is the bias columns of P.
-            let pht: SMatrix<f64, 9, 3> = self.cov.fixed_columns::<3>(3).into();
-            let r = (self.p.gyr_noise_rad_s_sqrt_hz.powi(2) / period) * Matrix3::identity();
-            let s_mat = pht.fixed_rows::<3>(3) + r;
-            self.update3(&(mean - self.bias), &pht, &s_mat, f64::INFINITY, None, true);
-        }
-
-        // Accelerometer: gravity direction, from the specific force low-passed in the
-        // world frame (turned by the current estimate): the accelerations of a
-        // translation average out, gravity stays. tau = 0 uses the raw sample.
-        //
-        // Which world frame was measured (docs/fusion.md, step 6): the corrected estimate
-        // beats the gyro's own strapdown frame (VQF's choice) on BROAD (9D 1.91 against
-        // 2.04 deg, 6D 2.29 against 2.37), since the strapdown frame drifts with every
-        // error of the bias estimate and the low-pass turns that drift into a tilt
-        // error of tau times the drift. The first samples are averaged with equal
-        // weights (gain 1/n until it falls below dt/tau), so the start does not keep
-        // one noisy sample for several time constants.
-        self.force_dev_ms +=
-            (force_dev * force_dev - self.force_dev_ms) * (dt / (FORCE_RMS_TAU_S + dt));
-        let acc = if self.p.acc_lowpass_tau_s > 0.0 && dt > 0.0 {
-            let aw = self.q * acc;
-            self.acc_lp_n += 1;
-            let k = (dt / (self.p.acc_lowpass_tau_s + dt)).max(1.0 / self.acc_lp_n as f64);
-            let lp = match self.acc_lp_world {
-                Some(lp) => lp + (aw - lp) * k,
-                None => aw,
-            };
-            self.acc_lp_world = Some(lp);
-            self.q.inverse_transform_vector(&lp)
-        } else {
-            *acc
-        };
+        self.track_force_rms(acc, dt);
+        // The low-pass runs every sample (the update only samples it).
+        let acc = self.lowpass_acc(acc, dt);
         if !due {
             return;
         }
-        let dt = std::mem::take(&mut self.acc_due_s);
-        let acc = &acc;
-        let n = acc.norm();
-        if n < 1e-6 || (n - G).abs() > self.p.acc_reject_m_s2 || dt <= 0.0 {
-            self.acc_rejected += 1;
+        let dt = std::mem::take(&mut self.state.acc_due_s);
+        self.acc_update(&acc, dt);
+    }
+
+    /// Predict with the corrected rate `(1 + s) (gyr - b)`: the attitude by strapdown,
+    /// then the covariance; the rate is kept for the magnetometer.
+    fn predict(&mut self, gyr: &Vector3<f64>, dt: f64) {
+        let s = &mut self.state;
+        let wm = gyr - s.bias;
+        let w = wm + wm.component_mul(&s.scale);
+        s.q = UnitQuaternion::new_normalize(s.q.into_inner() * exp_half(&(w * dt)));
+        self.predict_cov(&w, &wm, dt);
+        self.state.w_rad_s = w;
+    }
+
+    /// Rest detection: while the rate and the force have stayed still for
+    /// `rest_time_s`, the gyro samples are summed for [`Self::rest_update`].
+    fn track_rest(&mut self, gyr: &Vector3<f64>, acc: &Vector3<f64>, dt: f64) {
+        let (gyr_ms, acc_ms) = self.state.rest.push(gyr, acc, dt);
+        let still = gyr_ms < self.p.rest_gyr_rad_s.powi(2)
+            && acc_ms < self.p.rest_acc_m_s2.powi(2)
+            && self.rest_rate_near_bias();
+        let s = &mut self.state;
+        s.rest_s = if still { s.rest_s + dt } else { 0.0 };
+        if s.rest_s >= self.p.rest_time_s && dt > 0.0 {
+            // The mean rate over the update period is the measurement.
+            s.rest_gyr_sum += gyr;
+            s.rest_gyr_n += 1;
+        } else {
+            s.rest_gyr_sum = Vector3::zeros();
+            s.rest_gyr_n = 0;
+        }
+    }
+
+    /// The detector's mean rate is within the clip plus four standard deviations of the
+    /// bias estimate on every axis: a slow steady turn is not rest, an uncertain bias is.
+    fn rest_rate_near_bias(&self) -> bool {
+        let s = &self.state;
+        (0..3).all(|i| {
+            let clip = REST_RATE_CLIP_RAD_S + 4.0 * s.cov[(3 + i, 3 + i)].max(0.0).sqrt();
+            (s.rest.gyr_mean[i] - s.bias[i]).abs() < clip
+        })
+    }
+
+    /// Rest update (when samples were summed): at rest the rate is the bias, so the
+    /// mean rate over the period measures the bias directly.
+    fn rest_update(&mut self, dt: f64) {
+        let s = &mut self.state;
+        if s.rest_gyr_n == 0 {
             return;
         }
-        let hv = self.q.inverse_transform_vector(&Vector3::z());
+        let n = f64::from(s.rest_gyr_n);
+        let mean = s.rest_gyr_sum / n;
+        let period = dt * n;
+        s.rest_gyr_sum = Vector3::zeros();
+        s.rest_gyr_n = 0;
+        // H = [0, I, 0]: P H^T is the bias columns of P.
+        let pht: SMatrix<f64, 9, 3> = s.cov.fixed_columns::<3>(3).into();
+        let r = (self.p.gyr_noise_rad_s_sqrt_hz.powi(2) / period) * Matrix3::identity();
+        let s_mat = pht.fixed_rows::<3>(3) + r;
+        let resid = mean - s.bias;
+        self.update3(&resid, &pht, &s_mat, f64::INFINITY, None, true);
+    }
+
+    /// The mean square of |specific force| minus g, which tells shaking (no bias
+    /// learning from the accelerometer, `bias_acc_max_m_s2`).
+    fn track_force_rms(&mut self, acc: &Vector3<f64>, dt: f64) {
+        let force_dev = acc.norm() - G;
+        let s = &mut self.state;
+        s.force_dev_ms += (force_dev * force_dev - s.force_dev_ms) * (dt / (FORCE_RMS_TAU_S + dt));
+    }
+
+    /// The specific force low-passed in the world frame, back in the body frame: the
+    /// gravity direction the accelerometer update measures (tau = 0: the raw sample).
+    ///
+    /// The world frame is the one of the current estimate (turned by it): the
+    /// accelerations of a translation average out, gravity stays. Which world frame was
+    /// measured (docs/fusion.md, step 6): the corrected estimate beats the gyro's own
+    /// strapdown frame (VQF's choice) on BROAD (9D 1.91 against 2.04 deg, 6D 2.29
+    /// against 2.37), since the strapdown frame drifts with every error of the bias
+    /// estimate and the low-pass turns that drift into a tilt error of tau times the
+    /// drift. The first samples are averaged with equal weights (gain 1/n until it falls
+    /// below dt/tau), so the start does not keep one noisy sample for several time
+    /// constants.
+    fn lowpass_acc(&mut self, acc: &Vector3<f64>, dt: f64) -> Vector3<f64> {
+        if self.p.acc_lowpass_tau_s > 0.0 && dt > 0.0 {
+            let s = &mut self.state;
+            let aw = s.q * acc;
+            s.acc_lp_n += 1;
+            let k = (dt / (self.p.acc_lowpass_tau_s + dt)).max(1.0 / s.acc_lp_n as f64);
+            let lp = match s.acc_lp_world {
+                Some(lp) => lp + (aw - lp) * k,
+                None => aw,
+            };
+            s.acc_lp_world = Some(lp);
+            s.q.inverse_transform_vector(&lp)
+        } else {
+            *acc
+        }
+    }
+
+    /// Accelerometer update over `dt`: the direction of the (low-passed) force against
+    /// the estimated gravity direction, gated by the force's norm and the innovation.
+    fn acc_update(&mut self, acc: &Vector3<f64>, dt: f64) {
+        let n = acc.norm();
+        if n < 1e-6 || (n - G).abs() > self.p.acc_reject_m_s2 || dt <= 0.0 {
+            self.state.acc_rejected += 1;
+            return;
+        }
+        let hv = self.state.q.inverse_transform_vector(&Vector3::z());
         let resid = acc / n - hv;
         // H = [[h x], 0]: only the attitude columns of P enter.
         let s_hv = skew(&hv);
-        // Row i of P_att [h x]^T is h x (row i of P_att): nine cross products.
+        let pht = self.acc_pht(&hv);
+        let s_mat = s_hv * pht.fixed_rows::<3>(0);
+        let r = (self.p.acc_noise_rad_sqrt_s.powi(2) / dt) * Matrix3::identity();
+        let vertical = self.p.decouple_heading.then_some(&hv);
+        let shaken = self.p.bias_acc_max_m_s2 > 0.0
+            && self.state.force_dev_ms > self.p.bias_acc_max_m_s2 * self.p.bias_acc_max_m_s2;
+        if self.update3(&resid, &pht, &(s_mat + r), 25.0, vertical, !shaken) {
+            self.state.acc_gated_s = 0.0;
+        } else {
+            self.acc_gated_out(&resid, acc, dt);
+        }
+    }
+
+    /// `P H^T` of the accelerometer's `H = [[h x], 0, 0]`, without the product: row i
+    /// of P_att [h x]^T is h x (row i of P_att), nine cross products.
+    fn acc_pht(&self, hv: &Vector3<f64>) -> SMatrix<f64, 9, 3> {
+        let cov = &self.state.cov;
         let mut pht = SMatrix::<f64, 9, 3>::zeros();
         for i in 0..9 {
-            let r = Vector3::new(self.cov[(i, 0)], self.cov[(i, 1)], self.cov[(i, 2)]);
+            let r = Vector3::new(cov[(i, 0)], cov[(i, 1)], cov[(i, 2)]);
             let c = hv.cross(&r);
             pht[(i, 0)] = c.x;
             pht[(i, 1)] = c.y;
             pht[(i, 2)] = c.z;
         }
-        let s_mat = s_hv * pht.fixed_rows::<3>(0);
-        let r = (self.p.acc_noise_rad_sqrt_s.powi(2) / dt) * Matrix3::identity();
-        let vertical = self.p.decouple_heading.then_some(&hv);
-        let shaken = self.p.bias_acc_max_m_s2 > 0.0
-            && self.force_dev_ms > self.p.bias_acc_max_m_s2 * self.p.bias_acc_max_m_s2;
-        if self.update3(&resid, &pht, &(s_mat + r), 25.0, vertical, !shaken) {
-            self.acc_gated_s = 0.0;
-        } else {
-            self.acc_rejected += 1;
-            self.acc_gated_s += dt;
-            // A plausible force the state cannot explain for a whole second. Far off (more
-            // than 60 deg: a start upside down) the linearised update cannot turn the
-            // state, so the tilt is taken from the force (the heading kept); otherwise the
-            // tilt covariance is opened by the innovation, so the data is trusted again.
-            if self.acc_gated_s > ACC_RECOVER_S {
-                if resid.norm() > 1.0 {
-                    let (_, _, yaw) = self.q.euler_angles();
-                    let (roll, pitch) = tilt_rad(acc);
-                    self.q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
-                    // The field's reference dip was measured with the wrong tilt:
-                    // take it again from the next sample.
-                    self.mag_gate.clear_reference();
-                    // The low-passed force is in the old estimate's frame: restart it.
-                    self.acc_lp_world = None;
-                    self.acc_lp_n = 0;
-                }
-                let a = resid.norm_squared().max(5f64.to_radians().powi(2));
-                self.cov[(0, 0)] += a;
-                self.cov[(1, 1)] += a;
-                self.acc_gated_s = 0.0;
+        pht
+    }
+
+    /// An accelerometer update gated out: after [`ACC_RECOVER_S`] of them in a row the
+    /// filter stops waiting for its own state to explain the force.
+    fn acc_gated_out(&mut self, resid: &Vector3<f64>, acc: &Vector3<f64>, dt: f64) {
+        self.state.acc_rejected += 1;
+        self.state.acc_gated_s += dt;
+        // A plausible force the state cannot explain for a whole second. Far off (more
+        // than 60 deg: a start upside down) the linearised update cannot turn the
+        // state, so the tilt is taken from the force (the heading kept); otherwise the
+        // tilt covariance is opened by the innovation, so the data is trusted again.
+        if self.state.acc_gated_s > ACC_RECOVER_S {
+            let s = &mut self.state;
+            if resid.norm() > 1.0 {
+                let (_, _, yaw) = s.q.euler_angles();
+                let (roll, pitch) = tilt_rad(acc);
+                s.q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+                // The field's reference dip was measured with the wrong tilt:
+                // take it again from the next sample.
+                s.mag_gate.clear_reference();
+                // The low-passed force is in the old estimate's frame: restart it.
+                s.acc_lp_world = None;
+                s.acc_lp_n = 0;
             }
+            let a = resid.norm_squared().max(5f64.to_radians().powi(2));
+            s.cov[(0, 0)] += a;
+            s.cov[(1, 1)] += a;
+            s.acc_gated_s = 0.0;
         }
     }
 
@@ -432,12 +516,12 @@ impl Kalman {
     /// `Phi X = X - dt (w x X) + dt^2/2 (w x (w x X))`: cross products per column
     /// (benches/trifuse.rs).
     fn predict_cov(&mut self, w: &Vector3<f64>, wm: &Vector3<f64>, dt: f64) {
-        let a: Matrix3<f64> = self.cov.fixed_view::<3, 3>(0, 0).into();
-        let b: Matrix3<f64> = self.cov.fixed_view::<3, 3>(0, 3).into();
-        let c: Matrix3<f64> = self.cov.fixed_view::<3, 3>(0, 6).into();
-        let d: Matrix3<f64> = self.cov.fixed_view::<3, 3>(3, 3).into();
-        let e: Matrix3<f64> = self.cov.fixed_view::<3, 3>(3, 6).into();
-        let g: Matrix3<f64> = self.cov.fixed_view::<3, 3>(6, 6).into();
+        let a: Matrix3<f64> = self.state.cov.fixed_view::<3, 3>(0, 0).into();
+        let b: Matrix3<f64> = self.state.cov.fixed_view::<3, 3>(0, 3).into();
+        let c: Matrix3<f64> = self.state.cov.fixed_view::<3, 3>(0, 6).into();
+        let d: Matrix3<f64> = self.state.cov.fixed_view::<3, 3>(3, 3).into();
+        let e: Matrix3<f64> = self.state.cov.fixed_view::<3, 3>(3, 6).into();
+        let g: Matrix3<f64> = self.state.cov.fixed_view::<3, 3>(6, 6).into();
         let wx = |m: &Matrix3<f64>| -> Matrix3<f64> {
             let col = |i: usize| -> Vector3<f64> { w.cross(&m.column(i).clone_owned()) };
             Matrix3::from_columns(&[col(0), col(1), col(2)])
@@ -470,17 +554,19 @@ impl Kalman {
         for i in 0..3 {
             a2[(i, i)] += ng;
         }
-        self.cov.fixed_view_mut::<3, 3>(0, 0).copy_from(&a2);
-        self.cov.fixed_view_mut::<3, 3>(0, 3).copy_from(&b2);
-        self.cov
+        self.state.cov.fixed_view_mut::<3, 3>(0, 0).copy_from(&a2);
+        self.state.cov.fixed_view_mut::<3, 3>(0, 3).copy_from(&b2);
+        self.state
+            .cov
             .fixed_view_mut::<3, 3>(3, 0)
             .copy_from(&b2.transpose());
-        self.cov.fixed_view_mut::<3, 3>(0, 6).copy_from(&c2);
-        self.cov
+        self.state.cov.fixed_view_mut::<3, 3>(0, 6).copy_from(&c2);
+        self.state
+            .cov
             .fixed_view_mut::<3, 3>(6, 0)
             .copy_from(&c2.transpose());
         for i in 3..6 {
-            self.cov[(i, i)] += nb;
+            self.state.cov[(i, i)] += nb;
         }
     }
 
@@ -526,9 +612,9 @@ impl Kalman {
         for i in 0..9 {
             for j in i..9 {
                 let d = k[(i, 0)] * pht[(j, 0)] + k[(i, 1)] * pht[(j, 1)] + k[(i, 2)] * pht[(j, 2)];
-                let v = self.cov[(i, j)] - d;
-                self.cov[(i, j)] = v;
-                self.cov[(j, i)] = v;
+                let v = self.state.cov[(i, j)] - d;
+                self.state.cov[(i, j)] = v;
+                self.state.cov[(j, i)] = v;
             }
         }
         self.correct(&dx);
@@ -537,7 +623,7 @@ impl Kalman {
 
     /// Norm and sine of the dip of `mag` (the dip below the horizontal, positive down).
     fn norm_sin_dip(&self, mag: &Vector3<f64>) -> (f64, f64) {
-        let mw = self.q * mag;
+        let mw = self.state.q * mag;
         let n = mag.norm();
         (n, -mw.z / n)
     }
@@ -545,61 +631,64 @@ impl Kalman {
     /// Magnetometer step (heading only); `dt` since the previous magnetometer sample,
     /// `age_s` the sample's age against the last gyro sample (its acquisition latency).
     pub fn update_mag(&mut self, mag: &Vector3<f64>, dt: f64, age_s: f64) {
-        if !self.initialised || mag.norm() < 1e-12 {
+        if !self.state.initialised || mag.norm() < 1e-12 {
             return;
         }
-        self.mag_due_s += dt;
-        if self.mag_due_s < MEAS_PERIOD_S {
+        self.state.mag_due_s += dt;
+        if self.state.mag_due_s < MEAS_PERIOD_S {
             return;
         }
-        let dt = std::mem::take(&mut self.mag_due_s);
+        let dt = std::mem::take(&mut self.state.mag_due_s);
         // The field is fixed in the world, so in the body it turns by -w over the age:
         // first order is enough for the few ms of the board's SET/RESET cycle.
-        let mag = &(mag - self.w_rad_s.cross(mag) * age_s);
-        let mw = self.q * mag;
+        let mag = &(mag - self.state.w_rad_s.cross(mag) * age_s);
+        let mw = self.state.q * mag;
         let norm = mag.norm();
         let p = self.p;
-        let scale = match self
-            .mag_gate
-            .step(norm, -mw.z / norm, self.w_rad_s.norm(), dt)
-        {
-            MagUse::Reject => {
-                self.mag_rejected += 1;
-                return;
-            }
-            MagUse::Use(f) => f,
-        };
+        let scale =
+            match self
+                .state
+                .mag_gate
+                .step(norm, -mw.z / norm, self.state.w_rad_s.norm(), dt)
+            {
+                MagUse::Reject => {
+                    self.state.mag_rejected += 1;
+                    return;
+                }
+                MagUse::Use(f) => f,
+            };
         // Yaw error (true - estimate) of the world frame: north should lie at 90 deg - D.
         let resid = wrap_pi(std::f64::consts::FRAC_PI_2 - p.declination_rad - mw.y.atan2(mw.x));
-        if !self.have_heading {
-            self.q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), resid) * self.q;
-            self.have_heading = true;
+        if !self.state.have_heading {
+            self.state.q =
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), resid) * self.state.q;
+            self.state.have_heading = true;
             return;
         }
         // H = [(R^T e_z)^T, 0].
-        let hz = self.q.inverse_transform_vector(&Vector3::z());
-        let pht: SVector<f64, 9> = self.cov.fixed_columns::<3>(0) * hz;
+        let hz = self.state.q.inverse_transform_vector(&Vector3::z());
+        let pht: SVector<f64, 9> = self.state.cov.fixed_columns::<3>(0) * hz;
         let r = (scale * p.mag_noise_rad_sqrt_s).powi(2) / dt.max(1e-6);
         let s = hz.dot(&pht.fixed_rows::<3>(0)) + r;
         let k = pht / s;
         let mut dx = k * resid;
         // P - K H P = P - (P H^T)(P H^T)^T / s: an outer product, symmetric as computed.
-        let p_new = self.cov - pht * pht.transpose() / s;
+        let p_new = self.state.cov - pht * pht.transpose() / s;
         // Heading only: the attitude correction is kept about the vertical alone.
         if self.p.decouple_heading {
             let a: Vector3<f64> = dx.fixed_rows::<3>(0).into();
             dx.fixed_rows_mut::<3>(0).copy_from(&(hz * a.dot(&hz)));
         }
-        self.cov = p_new;
+        self.state.cov = p_new;
         self.correct(&dx);
     }
 
     pub fn orientation(&self) -> Option<UnitQuaternion<f64>> {
-        self.initialised.then_some(self.q)
+        self.state.initialised.then_some(self.state.q)
     }
 
     pub fn bias(&self) -> Vector3<f64> {
-        self.bias
+        self.state.bias
     }
 
     /// The gyro clipped on this sample: the true rate is beyond `gyr` by an unknown
@@ -608,7 +697,7 @@ impl Kalman {
     /// quickly when the clipping ends.
     pub fn gyro_clipped(&mut self, gyr: &Vector3<f64>, dt: f64) {
         for i in 0..3 {
-            self.cov[(i, i)] += (CLIP_RATE_SIGMA * gyr[i] * dt).powi(2);
+            self.state.cov[(i, i)] += (CLIP_RATE_SIGMA * gyr[i] * dt).powi(2);
         }
     }
 
@@ -618,42 +707,52 @@ impl Kalman {
     /// else (orientation, scale, the field reference) carries over.
     pub fn reversed(&self) -> Kalman {
         let mut k = self.clone();
-        k.bias = -k.bias;
+        k.state.bias = -k.state.bias;
         for i in 0..9 {
             for j in 3..6 {
                 if !(3..6).contains(&i) {
-                    k.cov[(i, j)] = -k.cov[(i, j)];
-                    k.cov[(j, i)] = -k.cov[(j, i)];
+                    k.state.cov[(i, j)] = -k.state.cov[(i, j)];
+                    k.state.cov[(j, i)] = -k.state.cov[(j, i)];
                 }
             }
         }
-        k.w_rad_s = -k.w_rad_s;
-        k.rest = RestDetector::default();
-        k.rest_s = 0.0;
-        k.rest_gyr_sum = Vector3::zeros();
-        k.rest_gyr_n = 0;
+        k.state.w_rad_s = -k.state.w_rad_s;
+        k.state.rest = RestDetector::default();
+        k.state.rest_s = 0.0;
+        k.state.rest_gyr_sum = Vector3::zeros();
+        k.state.rest_gyr_n = 0;
         k
     }
 
     /// Estimated gyro scale-factor error per axis (fraction).
     pub fn gyr_scale(&self) -> Vector3<f64> {
-        self.scale
+        self.state.scale
     }
 
     /// Orientation error covariance (body frame, rad^2).
     /// Covariance of the attitude error in the body frame, rad^2.
     pub fn orientation_covariance(&self) -> Matrix3<f64> {
-        self.cov.fixed_view::<3, 3>(0, 0).into_owned()
+        self.state.cov.fixed_view::<3, 3>(0, 0).into_owned()
     }
 
     /// The same about the world (ENU) axes, `R P R^T`: what `imu/data` reports.
     pub fn orientation_covariance_world(&self) -> Matrix3<f64> {
-        let r = self.q.to_rotation_matrix();
+        let r = self.state.q.to_rotation_matrix();
         r.matrix() * self.orientation_covariance() * r.matrix().transpose()
     }
 
     pub fn mag_disturbed(&self) -> bool {
-        self.mag_gate.disturbed()
+        self.state.mag_gate.disturbed()
+    }
+
+    /// Accelerometer updates rejected (by the force's norm or the innovation gate).
+    pub fn acc_rejected(&self) -> u64 {
+        self.state.acc_rejected
+    }
+
+    /// Magnetometer samples rejected by the disturbance gate.
+    pub fn mag_rejected(&self) -> u64 {
+        self.state.mag_rejected
     }
 }
 
@@ -755,7 +854,7 @@ mod tests {
             !k.mag_disturbed(),
             "the field after the magnet is not used again"
         );
-        assert!(k.mag_rejected > 200);
+        assert!(k.mag_rejected() > 200);
         let (ungated, _) = magnet_run(KalmanParams {
             mag_norm_tolerance: 0.0,
             mag_dip_tolerance_rad: 0.0,
