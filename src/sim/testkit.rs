@@ -9,8 +9,10 @@
 //! was not sent, every intact frame recovered, counters consistent, nothing non-finite
 //! published.
 
-use crate::core::pipeline::{Pipeline, PipelineConfig};
-use crate::core::wire::{encode_frame, Decoder, Frame, MagPhases, StatusFlags, WIRE_FRAME_LEN};
+use crate::core::pipeline::{Output, Pipeline, PipelineConfig};
+use crate::core::wire::{
+    encode_frame, Decoder, DecoderStats, Frame, MagPhases, StatusFlags, WIRE_FRAME_LEN,
+};
 use crate::sim::Rng;
 
 fn random_frame(r: &mut Rng, counter: u16) -> Frame {
@@ -65,21 +67,64 @@ pub struct CaseStats {
 /// Runs case `seed` with `n_frames` frames. `Err` describes a violated invariant.
 pub fn stream_case(seed: u64, n_frames: usize) -> Result<CaseStats, String> {
     let mut r = Rng::new(seed);
+    let frames = random_frames(&mut r, n_frames);
+    let damaged = damage(&mut r, &frames);
+    let fed = feed(&mut r, &damaged.stream);
+    let fail = |e: String| format!("case {seed}: {e}");
+    // The order of the checks is the order of the reports: the first one fails the case.
+    check_outputs_finite(&fed).map_err(fail)?;
+    check_intact_recovered(&damaged.intact, &fed.got).map_err(fail)?;
+    check_nothing_invented(&frames, &fed.got).map_err(fail)?;
+    check_counters(&fed, damaged.stream.len()).map_err(fail)?;
+    Ok(CaseStats {
+        bytes: damaged.stream.len() as u64,
+        frames_sent: frames.len() as u64,
+        frames_intact: damaged.intact.len() as u64,
+        frames_decoded: fed.got.len() as u64,
+    })
+}
+
+/// `n_frames` random frames with consecutive counters, half of the cases starting just
+/// before the wrap-around (its handling is where counters go wrong).
+fn random_frames(r: &mut Rng, n_frames: usize) -> Vec<Frame> {
     let start = if r.next_u64().is_multiple_of(2) {
         0xFFFF - (n_frames as u16) / 2
     } else {
         (r.next_u64() % 60_000) as u16
     };
-    let frames: Vec<Frame> = (0..n_frames)
-        .map(|k| random_frame(&mut r, start.wrapping_add(k as u16)))
-        .collect();
-    let mut stream = Vec::new();
-    let mut intact: Vec<Frame> = Vec::new();
+    (0..n_frames)
+        .map(|k| random_frame(r, start.wrapping_add(k as u16)))
+        .collect()
+}
+
+/// The frames as sent over a bad link: the bytes, and the frames among them that
+/// arrived intact (which the decoder must recover).
+struct Damaged {
+    stream: Vec<u8>,
+    intact: Vec<Frame>,
+}
+
+/// Sends every frame with one random kind of damage, or none.
+fn damage(r: &mut Rng, frames: &[Frame]) -> Damaged {
+    let mut d = Damaged {
+        stream: Vec::new(),
+        intact: Vec::new(),
+    };
     let mut i = 0;
     while i < frames.len() {
+        i += d.send(r, frames, i);
+    }
+    d
+}
+
+impl Damaged {
+    /// Sends frame `i`: a bit flip, a truncation, garbage before it, a duplicate, a swap
+    /// with the next frame, or clean. Returns the frames it used (a swap sends two).
+    fn send(&mut self, r: &mut Rng, frames: &[Frame], i: usize) -> usize {
         let f = frames[i];
         let mut w = encode_frame(&f).to_vec();
         let clean = w.clone();
+        let mut used = 1;
         match r.next_u64() % 10 {
             0 => {
                 let b = (r.next_u64() % WIRE_FRAME_LEN as u64) as usize;
@@ -88,34 +133,47 @@ pub fn stream_case(seed: u64, n_frames: usize) -> Result<CaseStats, String> {
             1 => w.truncate((r.next_u64() % (WIRE_FRAME_LEN as u64 - 1)) as usize),
             2 => {
                 let n = r.next_u64() % 120;
-                stream.extend((0..n).map(|_| r.next_u64() as u8));
+                self.stream.extend((0..n).map(|_| r.next_u64() as u8));
             }
             3 => {
                 // Duplicate.
-                stream.extend_from_slice(&clean);
-                intact.push(f);
+                self.stream.extend_from_slice(&clean);
+                self.intact.push(f);
             }
             4 if i + 1 < frames.len() => {
                 // Swap with the next frame (reordering).
                 let g = frames[i + 1];
-                stream.extend_from_slice(&encode_frame(&g));
-                intact.push(g);
-                i += 1;
+                self.stream.extend_from_slice(&encode_frame(&g));
+                self.intact.push(g);
+                used = 2;
             }
             _ => {}
         }
         if w == clean {
-            intact.push(f);
+            self.intact.push(f);
         }
-        stream.extend_from_slice(&w);
-        i += 1;
+        self.stream.extend_from_slice(&w);
+        used
     }
-    // Decoder, random splits.
+}
+
+/// What came out of the stream: the decoder's frames and counters, the pipeline's
+/// counters, and the first output with a non-finite value.
+struct Fed {
+    got: Vec<Frame>,
+    decoder: DecoderStats,
+    pipeline: DecoderStats,
+    bad_output: Option<u64>,
+}
+
+/// Feeds the stream in random splits (as a port's reads cut it) through a [`Decoder`]
+/// and, the same reads, through a [`Pipeline`].
+fn feed(r: &mut Rng, stream: &[u8]) -> Fed {
     let mut d = Decoder::new();
     let mut got: Vec<Frame> = Vec::new();
     let mut p = Pipeline::new(PipelineConfig::default());
     let mut bad_output = None;
-    let mut rest = &stream[..];
+    let mut rest = stream;
     let mut t = 10.0;
     while !rest.is_empty() {
         let k = 1 + (r.next_u64() % 200) as usize;
@@ -123,62 +181,79 @@ pub fn stream_case(seed: u64, n_frames: usize) -> Result<CaseStats, String> {
         got.extend(d.push(a).map(|x| x.frame));
         t += 0.002;
         p.push_bytes(a, t, &mut |o| {
-            let finite = o
-                .imu
-                .gyr_rad_s
-                .iter()
-                .chain(o.imu.acc_m_s2.iter())
-                .all(|v| v.is_finite())
-                && o.time.stamp_s.is_finite()
-                && o.orientation
-                    .is_none_or(|q| q.coords.iter().all(|v| v.is_finite()))
-                && o.mag.is_none_or(|m| m.mag_t.iter().all(|v| v.is_finite()));
-            if !finite && bad_output.is_none() {
+            if !output_finite(o) && bad_output.is_none() {
                 bad_output = Some(o.seq);
             }
         });
         rest = b;
     }
-    if let Some(seq) = bad_output {
-        return Err(format!("case {seed}: non-finite output at seq {seq}"));
+    Fed {
+        got,
+        decoder: d.stats(),
+        pipeline: p.stats().decoder,
+        bad_output,
     }
-    for f in &intact {
-        if !got.contains(f) {
-            return Err(format!(
-                "case {seed}: intact frame {} not recovered",
-                f.counter
-            ));
-        }
+}
+
+/// Every value a subscriber would see is finite, whatever the frame's content.
+fn output_finite(o: &Output) -> bool {
+    o.imu
+        .gyr_rad_s
+        .iter()
+        .chain(o.imu.acc_m_s2.iter())
+        .all(|v| v.is_finite())
+        && o.time.stamp_s.is_finite()
+        && o.orientation
+            .is_none_or(|q| q.coords.iter().all(|v| v.is_finite()))
+        && o.mag.is_none_or(|m| m.mag_t.iter().all(|v| v.is_finite()))
+}
+
+/// Nothing non-finite was published.
+fn check_outputs_finite(fed: &Fed) -> Result<(), String> {
+    match fed.bad_output {
+        Some(seq) => Err(format!("non-finite output at seq {seq}")),
+        None => Ok(()),
     }
-    if let Some(g) = got.iter().find(|g| !frames.contains(g)) {
-        return Err(format!(
-            "case {seed}: decoder produced a frame never sent (counter {})",
+}
+
+/// Damage to one frame loses no other: every intact frame is decoded.
+fn check_intact_recovered(intact: &[Frame], got: &[Frame]) -> Result<(), String> {
+    match intact.iter().find(|f| !got.contains(f)) {
+        Some(f) => Err(format!("intact frame {} not recovered", f.counter)),
+        None => Ok(()),
+    }
+}
+
+/// The CRC lets no damaged frame through: every decoded frame was sent.
+fn check_nothing_invented(frames: &[Frame], got: &[Frame]) -> Result<(), String> {
+    match got.iter().find(|g| !frames.contains(g)) {
+        Some(g) => Err(format!(
+            "decoder produced a frame never sent (counter {})",
             g.counter
-        ));
+        )),
+        None => Ok(()),
     }
-    let s = d.stats();
-    if s.frames_ok != got.len() as u64 || s.bytes_in != stream.len() as u64 {
+}
+
+/// The counters account for the stream (diagnostics report them), and the pipeline's
+/// decoder counts what a bare decoder counts.
+fn check_counters(fed: &Fed, stream_len: usize) -> Result<(), String> {
+    let s = fed.decoder;
+    if s.frames_ok != fed.got.len() as u64 || s.bytes_in != stream_len as u64 {
         return Err(format!(
-            "case {seed}: counters {s:?} disagree with {} frames, {} bytes",
-            got.len(),
-            stream.len()
+            "counters {s:?} disagree with {} frames, {} bytes",
+            fed.got.len(),
+            stream_len
         ));
     }
     if s.skipped_bytes + s.frames_ok * WIRE_FRAME_LEN as u64 > s.bytes_in {
+        return Err(format!("more bytes accounted than received: {s:?}"));
+    }
+    if fed.pipeline != s {
         return Err(format!(
-            "case {seed}: more bytes accounted than received: {s:?}"
+            "pipeline decoder {:?} != decoder {s:?}",
+            fed.pipeline
         ));
     }
-    if p.stats().decoder != s {
-        return Err(format!(
-            "case {seed}: pipeline decoder {:?} != decoder {s:?}",
-            p.stats().decoder
-        ));
-    }
-    Ok(CaseStats {
-        bytes: stream.len() as u64,
-        frames_sent: frames.len() as u64,
-        frames_intact: intact.len() as u64,
-        frames_decoded: got.len() as u64,
-    })
+    Ok(())
 }
