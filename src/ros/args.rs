@@ -117,12 +117,53 @@ pub fn parse(args: &[String]) -> Result<RosArgs, RosArgsError> {
 /// [`parse`] for a node whose default name is `node`.
 pub fn parse_for(args: &[String], node: &str) -> Result<RosArgs, RosArgsError> {
     let mut out = RosArgs::default();
-    // Targeted rules wait until the node's final name is known: (target, rule, is_param).
-    let mut rules: Vec<(Option<String>, String, bool)> = Vec::new();
+    let rules = read_args(args, &mut out)?;
+    let node_names = apply_node_name(&rules, node, &mut out)?;
+    for rule in rules {
+        if rule
+            .target
+            .as_ref()
+            .is_some_and(|t| !node_names.contains(t))
+        {
+            continue;
+        }
+        if rule.is_param {
+            apply_param(&rule.text, &mut out)?;
+        } else {
+            apply_remap(&rule.text, &mut out)?;
+        }
+    }
+    Ok(out)
+}
+
+/// A `-p` or `-r` rule, held back until the node's final name is known: its `node:`
+/// prefix may name the node by the name `__node` gives it.
+struct Rule {
+    target: Option<String>,
+    text: String,
+    is_param: bool,
+}
+
+impl Rule {
+    fn new(kv: &str, is_param: bool) -> Self {
+        let (target, text) = split_target(kv);
+        Rule {
+            target: target.map(String::from),
+            text: text.to_string(),
+            is_param,
+        }
+    }
+}
+
+const NOT_A_ROS_ARGUMENT: &str = "not a ROS argument (expected --params-file, -p/--param, -r/--remap, -e/--enclave, --log-level, --log-config-file, --enable-/--disable-rosout-logs, --enable-/--disable-stdout-logs, --enable-/--disable-external-lib-logs or --)";
+
+/// Reads the arguments up to `--`: those no node prefix can target go straight into
+/// `out`; the `-p` and `-r` rules are returned, in order, for later.
+fn read_args(args: &[String], out: &mut RosArgs) -> Result<Vec<Rule>, RosArgsError> {
+    let mut rules = Vec::new();
     let mut it = args.iter();
-    let flag = |v: &mut Option<bool>, on: bool| *v = Some(on);
     while let Some(a) = it.next() {
-        let value = |it: &mut std::slice::Iter<String>, what: &str| {
+        let mut value = |what: &str| {
             it.next()
                 .cloned()
                 .ok_or_else(|| bad(a, &format!("needs {what}")))
@@ -130,101 +171,112 @@ pub fn parse_for(args: &[String], node: &str) -> Result<RosArgs, RosArgsError> {
         match a.as_str() {
             "--" => break,
             "--ros-args" => {}
-            "--params-file" => out.params_files.push(value(&mut it, "a file")?.into()),
-            "-p" | "--param" => {
-                let kv = value(&mut it, "name:=value")?;
-                let (target, rule) = split_target(&kv);
-                rules.push((target.map(String::from), rule.to_string(), true));
-            }
-            "-r" | "--remap" => {
-                let kv = value(&mut it, "from:=to")?;
-                let (target, rule) = split_target(&kv);
-                rules.push((target.map(String::from), rule.to_string(), false));
-            }
-            "-e" | "--enclave" => out.enclave = Some(value(&mut it, "an enclave name")?),
-            "--log-level" => {
-                let v = value(&mut it, "a level, or logger:=level")?;
-                match v.split_once(":=") {
-                    Some((logger, level)) => {
-                        let l = Level::parse(level)
-                            .ok_or_else(|| bad(&v, "not a level (debug, info, warn, error, fatal)"))?;
-                        out.logger_levels.push((logger.to_string(), l));
-                    }
-                    None => {
-                        out.log_level = Some(
-                            Level::parse(&v)
-                                .ok_or_else(|| bad(&v, "not a level (debug, info, warn, error, fatal)"))?,
-                        )
-                    }
-                }
-            }
-            "--log-config-file" => out.log_config_file = Some(value(&mut it, "a file")?.into()),
-            "--enable-rosout-logs" => flag(&mut out.rosout_logs, true),
-            "--disable-rosout-logs" => flag(&mut out.rosout_logs, false),
-            "--enable-stdout-logs" => flag(&mut out.stdout_logs, true),
-            "--disable-stdout-logs" => flag(&mut out.stdout_logs, false),
-            "--enable-external-lib-logs" => flag(&mut out.external_lib_logs, true),
-            "--disable-external-lib-logs" => flag(&mut out.external_lib_logs, false),
-            other => {
-                return Err(bad(
-                    other,
-                    "not a ROS argument (expected --params-file, -p/--param, -r/--remap, -e/--enclave, --log-level, --log-config-file, --enable-/--disable-rosout-logs, --enable-/--disable-stdout-logs, --enable-/--disable-external-lib-logs or --)",
-                ))
-            }
+            "--params-file" => out.params_files.push(value("a file")?.into()),
+            "-p" | "--param" => rules.push(Rule::new(&value("name:=value")?, true)),
+            "-r" | "--remap" => rules.push(Rule::new(&value("from:=to")?, false)),
+            "-e" | "--enclave" => out.enclave = Some(value("an enclave name")?),
+            "--log-level" => read_log_level(&value("a level, or logger:=level")?, out)?,
+            "--log-config-file" => out.log_config_file = Some(value("a file")?.into()),
+            other => match log_switch(other, out) {
+                Some((switch, on)) => *switch = Some(on),
+                None => return Err(bad(other, NOT_A_ROS_ARGUMENT)),
+            },
         }
     }
-    // __node first (targeted ones too), so other targeted rules can match the new name.
+    Ok(rules)
+}
+
+/// `--log-level level` sets the node's level; `logger:=level` that logger's.
+fn read_log_level(v: &str, out: &mut RosArgs) -> Result<(), RosArgsError> {
+    let level = |l: &str| {
+        Level::parse(l).ok_or_else(|| bad(v, "not a level (debug, info, warn, error, fatal)"))
+    };
+    match v.split_once(":=") {
+        Some((logger, l)) => {
+            let l = level(l)?;
+            out.logger_levels.push((logger.to_string(), l));
+        }
+        None => out.log_level = Some(level(v)?),
+    }
+    Ok(())
+}
+
+/// The setting an `--enable-/--disable-*-logs` switch sets, and to what; `None` when
+/// `a` is no such switch.
+fn log_switch<'a>(a: &str, out: &'a mut RosArgs) -> Option<(&'a mut Option<bool>, bool)> {
+    Some(match a {
+        "--enable-rosout-logs" => (&mut out.rosout_logs, true),
+        "--disable-rosout-logs" => (&mut out.rosout_logs, false),
+        "--enable-stdout-logs" => (&mut out.stdout_logs, true),
+        "--disable-stdout-logs" => (&mut out.stdout_logs, false),
+        "--enable-external-lib-logs" => (&mut out.external_lib_logs, true),
+        "--disable-external-lib-logs" => (&mut out.external_lib_logs, false),
+        _ => return None,
+    })
+}
+
+/// Applies the `__node` (`__name`) remaps first, targeted ones too, so that the other
+/// targeted rules can match the new name; returns every name the node answers to.
+fn apply_node_name(
+    rules: &[Rule],
+    node: &str,
+    out: &mut RosArgs,
+) -> Result<Vec<String>, RosArgsError> {
     let mut node_names = vec![node.to_string()];
-    for (target, rule, is_param) in &rules {
-        if *is_param || target.as_deref().is_some_and(|t| t != node) {
+    for rule in rules {
+        if rule.is_param || rule.target.as_deref().is_some_and(|t| t != node) {
             continue;
         }
         if let Some(n) = rule
+            .text
             .strip_prefix("__node:=")
-            .or(rule.strip_prefix("__name:="))
+            .or(rule.text.strip_prefix("__name:="))
         {
-            check_node_name(n).map_err(|e| bad(rule, &e))?;
+            check_node_name(n).map_err(|e| bad(&rule.text, &e))?;
             out.node_name = Some(n.to_string());
             node_names.push(n.to_string());
         }
     }
-    for (target, rule, is_param) in rules {
-        if target.as_ref().is_some_and(|t| !node_names.contains(t)) {
-            continue;
-        }
-        if is_param {
-            let (k, v) = rule
-                .split_once(":=")
-                .ok_or_else(|| bad(&rule, "expected name:=value"))?;
-            if k.is_empty() {
-                return Err(bad(&rule, "empty parameter name"));
-            }
-            let value: serde_yaml::Value = serde_yaml::from_str(v)
-                .map_err(|e| bad(&rule, &format!("value is not YAML: {e}")))?;
-            out.params.push((k.to_string(), value));
-            continue;
-        }
-        let (from, to) = rule
-            .split_once(":=")
-            .ok_or_else(|| bad(&rule, "expected from:=to"))?;
-        if from.is_empty() || to.is_empty() {
-            return Err(bad(&rule, "empty name"));
-        }
-        match from {
-            "__ns" => {
-                let ns = if to.len() > 1 {
-                    to.trim_end_matches('/')
-                } else {
-                    to
-                };
-                check_namespace(to).map_err(|e| bad(&rule, &e))?;
-                out.namespace = Some(ns.to_string());
-            }
-            "__node" | "__name" => {}
-            _ => out.remaps.push((from.to_string(), to.to_string())),
-        }
+    Ok(node_names)
+}
+
+/// A `-p name:=value` rule; the value is YAML, as ROS reads it (`1` int, `1.0` double).
+fn apply_param(rule: &str, out: &mut RosArgs) -> Result<(), RosArgsError> {
+    let (k, v) = rule
+        .split_once(":=")
+        .ok_or_else(|| bad(rule, "expected name:=value"))?;
+    if k.is_empty() {
+        return Err(bad(rule, "empty parameter name"));
     }
-    Ok(out)
+    let value: serde_yaml::Value =
+        serde_yaml::from_str(v).map_err(|e| bad(rule, &format!("value is not YAML: {e}")))?;
+    out.params.push((k.to_string(), value));
+    Ok(())
+}
+
+/// A `-r from:=to` rule: the namespace, the node name (applied already by
+/// [`apply_node_name`]) or a topic.
+fn apply_remap(rule: &str, out: &mut RosArgs) -> Result<(), RosArgsError> {
+    let (from, to) = rule
+        .split_once(":=")
+        .ok_or_else(|| bad(rule, "expected from:=to"))?;
+    if from.is_empty() || to.is_empty() {
+        return Err(bad(rule, "empty name"));
+    }
+    match from {
+        "__ns" => {
+            let ns = if to.len() > 1 {
+                to.trim_end_matches('/')
+            } else {
+                to
+            };
+            check_namespace(to).map_err(|e| bad(rule, &e))?;
+            out.namespace = Some(ns.to_string());
+        }
+        "__node" | "__name" => {}
+        _ => out.remaps.push((from.to_string(), to.to_string())),
+    }
+    Ok(())
 }
 
 impl RosArgs {
