@@ -28,14 +28,14 @@ fn main() {
                             bytes.fetch_add(c.bytes, Ordering::Relaxed);
                             decoded.fetch_add(c.frames_decoded, Ordering::Relaxed);
                         }
-                        Err(e) => return Some(e),
+                        Err(e) => return Some(e.to_string()),
                     }
                 })
             })
             .collect();
         handles
             .into_iter()
-            .find_map(|h| h.join().unwrap_or(Some("a case panicked".into())))
+            .find_map(|h| h.join().unwrap_or_else(|_| Some("a case panicked".into())))
     });
     let secs = start.elapsed().as_secs_f64();
     match failed {

@@ -267,7 +267,7 @@ pub enum ParamError {
     Value {
         file: PathBuf,
         key: String,
-        reason: String,
+        reason: Box<ValueError>,
     },
 }
 
@@ -288,14 +288,66 @@ impl Default for Params {
     }
 }
 
-fn check(spec: &Spec, v: &Value) -> Result<Value, String> {
+/// Why a value is refused for a parameter (the message a file, `-p` or a remote set
+/// gets back).
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ValueError {
+    #[error("unknown parameter")]
+    Unknown,
+    #[error("{value} is not one of {allowed}")]
+    NotAllowed { value: String, allowed: String },
+    #[error("{value} is outside [{min}, {max}]")]
+    OutOfRange {
+        value: String,
+        min: String,
+        max: String,
+    },
+    #[error("has {got} elements, expected {expected}")]
+    Length { got: usize, expected: String },
+    #[error("element {value} is outside [{min}, {max}]")]
+    ElementOutOfRange { value: f64, min: f64, max: f64 },
+    #[error("wrong type: expected {expected}, got {got}")]
+    Type {
+        expected: &'static str,
+        got: &'static str,
+    },
+    #[error("{0} is out of range for a double (|x| < 1.8e308)")]
+    DoubleOverflow(String),
+    #[error("array element {0} is not a number")]
+    NotANumber(String),
+    #[error("no value")]
+    Missing,
+    #[error("unsupported value {0} (nested maps are not parameters)")]
+    Unsupported(String),
+    #[error(transparent)]
+    SoftIron(#[from] crate::core::calib::mag_iron::SoftIronError),
+    #[error(transparent)]
+    QosOverride(#[from] QosOverrideError),
+}
+
+fn out_of_range(
+    value: impl fmt::Display,
+    min: impl fmt::Display,
+    max: impl fmt::Display,
+) -> ValueError {
+    ValueError::OutOfRange {
+        value: value.to_string(),
+        min: min.to_string(),
+        max: max.to_string(),
+    }
+}
+
+fn check(spec: &Spec, v: &Value) -> Result<Value, ValueError> {
     match (&spec.kind, v) {
         (Kind::Bool, Value::Bool(_)) => Ok(v.clone()),
         (Kind::Int { min, max, allowed }, Value::Int(i)) => {
             if !allowed.is_empty() && !allowed.contains(i) {
-                Err(format!("{i} is not one of {allowed:?}"))
+                Err(ValueError::NotAllowed {
+                    value: i.to_string(),
+                    allowed: format!("{allowed:?}"),
+                })
             } else if i < min || i > max {
-                Err(format!("{i} is outside [{min}, {max}]"))
+                Err(out_of_range(i, min, max))
             } else {
                 Ok(v.clone())
             }
@@ -303,42 +355,48 @@ fn check(spec: &Spec, v: &Value) -> Result<Value, String> {
         (Kind::Double { min, max }, Value::Double(_) | Value::Int(_)) => {
             let x = as_f64(v);
             if !x.is_finite() || x < *min || x > *max {
-                Err(format!("{x} is outside [{min}, {max}]"))
+                Err(out_of_range(x, min, max))
             } else {
                 Ok(Value::Double(x))
             }
         }
         (Kind::Str { allowed }, Value::Str(s)) => {
             if !allowed.is_empty() && !allowed.contains(&s.as_str()) {
-                Err(format!("{s:?} is not one of {allowed:?}"))
+                Err(ValueError::NotAllowed {
+                    value: format!("{s:?}"),
+                    allowed: format!("{allowed:?}"),
+                })
             } else {
                 Ok(v.clone())
             }
         }
         (Kind::DoubleArray { lens, min, max }, Value::DoubleArray(xs)) => {
             if !lens.contains(&xs.len()) {
-                Err(format!(
-                    "has {} elements, expected {}",
-                    xs.len(),
-                    lens.iter()
+                Err(ValueError::Length {
+                    got: xs.len(),
+                    expected: lens
+                        .iter()
                         .map(|l| l.to_string())
                         .collect::<Vec<_>>()
-                        .join(" or ")
-                ))
+                        .join(" or "),
+                })
             } else if let Some(x) = xs
                 .iter()
                 .find(|x| !x.is_finite() || **x < *min || **x > *max)
             {
-                Err(format!("element {x} is outside [{min}, {max}]"))
+                Err(ValueError::ElementOutOfRange {
+                    value: *x,
+                    min: *min,
+                    max: *max,
+                })
             } else {
                 Ok(v.clone())
             }
         }
-        (kind, v) => Err(format!(
-            "wrong type: expected {}, got {}",
-            kind_name(kind),
-            value_type(v)
-        )),
+        (kind, v) => Err(ValueError::Type {
+            expected: kind_name(kind),
+            got: value_type(v),
+        }),
     }
 }
 
@@ -369,7 +427,7 @@ fn value_type(v: &Value) -> &'static str {
     }
 }
 
-fn from_yaml(y: &serde_yaml::Value) -> Result<Value, String> {
+fn from_yaml(y: &serde_yaml::Value) -> Result<Value, ValueError> {
     use serde_yaml::Value as Y;
     Ok(match y {
         Y::Bool(b) => Value::Bool(*b),
@@ -380,7 +438,7 @@ fn from_yaml(y: &serde_yaml::Value) -> Result<Value, String> {
             if s.trim().parse::<f64>().is_ok_and(|x| x.is_infinite())
                 && s.trim().bytes().any(|b| b.is_ascii_digit()) =>
         {
-            return Err(format!("{s} is out of range for a double (|x| < 1.8e308)"));
+            return Err(ValueError::DoubleOverflow(s.clone()));
         }
         Y::String(s) => Value::Str(s.clone()),
         Y::Sequence(items) => Value::DoubleArray(
@@ -389,17 +447,13 @@ fn from_yaml(y: &serde_yaml::Value) -> Result<Value, String> {
                 .map(|i| match i {
                     Y::Number(n) => n
                         .as_f64()
-                        .ok_or_else(|| "array element is not a number".to_string()),
-                    other => Err(format!("array element {other:?} is not a number")),
+                        .ok_or_else(|| ValueError::NotANumber(format!("{n:?}"))),
+                    other => Err(ValueError::NotANumber(format!("{other:?}"))),
                 })
                 .collect::<Result<_, _>>()?,
         ),
-        Y::Null => return Err("no value".into()),
-        other => {
-            return Err(format!(
-                "unsupported value {other:?} (nested maps are not parameters)"
-            ))
-        }
+        Y::Null => return Err(ValueError::Missing),
+        other => return Err(ValueError::Unsupported(format!("{other:?}"))),
     })
 }
 
@@ -466,16 +520,16 @@ pub fn parse_qos_override(
 
 impl Params {
     /// Sets one parameter by name (from a file, `-p name:=value` or a remote set).
-    pub fn set(&mut self, name: &str, v: &Value) -> Result<(), String> {
+    pub fn set(&mut self, name: &str, v: &Value) -> Result<(), ValueError> {
         if name.starts_with(crate::iface::qos::PREFIX) {
-            parse_qos_override(name, v).map_err(|e| e.to_string())?;
+            parse_qos_override(name, v)?;
             self.qos.insert(name.to_string(), v.clone());
             return Ok(());
         }
         let spec = specs()
             .into_iter()
             .find(|s| s.name == name)
-            .ok_or_else(|| "unknown parameter".to_string())?;
+            .ok_or(ValueError::Unknown)?;
         let checked = check(&spec, v)?;
         // The same check as the calibration file's key (a singular matrix drops every
         // field sample).
@@ -487,7 +541,7 @@ impl Params {
     }
 
     /// Chooses the filter (`trifuse eval --filter`), checked as the `filter` parameter.
-    pub fn set_filter(&mut self, name: &str) -> Result<(), String> {
+    pub fn set_filter(&mut self, name: &str) -> Result<(), ValueError> {
         self.set("filter", &Value::Str(name.to_string()))
     }
 
@@ -499,7 +553,7 @@ impl Params {
             .collect()
     }
     /// Sets one parameter from a YAML value (`-p name:=value`).
-    pub fn set_yaml(&mut self, name: &str, v: &serde_yaml::Value) -> Result<(), String> {
+    pub fn set_yaml(&mut self, name: &str, v: &serde_yaml::Value) -> Result<(), ValueError> {
         let v = from_yaml(v)?;
         self.set(name, &v)
     }
@@ -570,10 +624,10 @@ impl Params {
                 };
                 for (pk, pv) in params {
                     let key = pk.as_str().unwrap_or_default().to_string();
-                    let err = |reason: String| ParamError::Value {
+                    let err = |reason: ValueError| ParamError::Value {
                         file: file.into(),
                         key: key.clone(),
-                        reason,
+                        reason: Box::new(reason),
                     };
                     let v = from_yaml(pv).map_err(err)?;
                     self.set(&key, &v).map_err(err)?;

@@ -489,14 +489,19 @@ fn a_second_signal_forces_the_exit_and_completed_chunks_survive() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(3000));
-    // SAFETY: kill(2) on our own child, twice in a row.
+    // Two signals for certain: two of one kind would merge while pending, and a single
+    // one finishes the bag in a few ms. Stopped, the child gets SIGINT and SIGTERM as
+    // two pending signals; continued, it takes both: the second must force the exit.
+    let pid = child.id() as i32;
+    // SAFETY: kill(2) on our own child.
     unsafe {
-        libc::kill(child.id() as i32, libc::SIGINT);
-        libc::kill(child.id() as i32, libc::SIGINT);
+        libc::kill(pid, libc::SIGSTOP);
+        libc::kill(pid, libc::SIGINT);
+        libc::kill(pid, libc::SIGTERM);
+        libc::kill(pid, libc::SIGCONT);
     }
     let status = child.wait().unwrap();
-    // Either the first signal finished the bag in time (0) or the second forced 130.
-    assert!(matches!(status.code(), Some(0) | Some(130)), "{status:?}");
+    assert_eq!(status.code(), Some(130), "{status:?}");
     let r = BagReader::open(&bag).unwrap();
     let n = r.messages(true).unwrap().len();
     assert!(n > 1000, "{n} messages readable");
@@ -824,6 +829,9 @@ fn a_full_disk_stops_the_recording_not_the_node() {
         text.contains("failed") && text.contains("publishing goes on"),
         "{text}"
     );
+    // The user is told the OS's reason (EFBIG here, ENOSPC on a full disk), not only the
+    // mcap crate's "attempted another write after a write method failed".
+    assert!(text.contains("File too large"), "{text}");
     // Still running: it reads the board after the failure and stops cleanly on SIGINT.
     assert!(
         node.try_wait().unwrap().is_none(),

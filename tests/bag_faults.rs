@@ -150,10 +150,11 @@ fn bad_bags_are_refused_with_the_file_and_the_problem() {
     std::fs::write(&text, "this is not a bag\n").unwrap();
     refused(&text, &["not an MCAP file"]);
 
-    let good = trifuse::bag::reader::mcap_file(
+    let good = trifuse::bag::reader::mcap_files(
         &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("bags/seed_tilt"),
     )
-    .unwrap();
+    .unwrap()
+    .remove(0);
     let bytes = std::fs::read(&good).unwrap();
     let cut = dir.join("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();

@@ -206,7 +206,7 @@ fn gyro_offset_request_fails_when_the_board_moves() {
         }
     }
     let err = outcome.expect("no outcome within 16 s").unwrap_err();
-    assert!(err.contains("did not stand still"), "{err}");
+    assert!(err.to_string().contains("did not stand still"), "{err}");
     assert_eq!(
         p.gyro_offset(),
         Some(Vector3::zeros()),

@@ -73,7 +73,7 @@ fn replay_publishes_the_recorded_messages() {
         "replay at rate 2 took {took:.2} s"
     );
     assert!(sub.wait().unwrap().success());
-    let mcap = trifuse::bag::reader::mcap_file(&bag).unwrap();
+    let mcap = trifuse::bag::reader::mcap_files(&bag).unwrap().remove(0);
     let report = common::check_bag_against_peer(&mcap, &peer_out, None);
     eprintln!("{report}");
     let _ = std::fs::remove_dir_all(&dir);
@@ -415,4 +415,22 @@ fn diagnostics_reach_a_peer_and_reflect_link_faults() {
     };
     assert!(n("crc_errors") > 0 && n("lost_frames") > 0, "{line}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Every DDS test re-executes itself by name in a private namespace: a name that
+/// matches no test (a renamed test still passing its old name) would run nothing and
+/// pass. The re-execution checks that exactly one test ran.
+#[test]
+fn a_name_that_matches_no_test_fails_the_reexecution() {
+    let none = "running 0 tests\n\ntest result: ok. 0 passed; 0 failed; 0 ignored; 0 measured; 31 filtered out; finished in 0.00s\n";
+    let one = "running 1 test\ntest x ... ok\n\ntest result: ok. 1 passed; 0 failed; 0 ignored; 0 measured; 30 filtered out; finished in 1.20s\n";
+    assert!(common::ran_exactly_one(none).is_err());
+    assert!(common::ran_exactly_one(one).is_ok());
+    assert!(common::ran_exactly_one("no summary at all").is_err());
+    // And for real, where a namespace can be made: the re-execution of a name no test
+    // has panics instead of passing.
+    if !common::in_private_netns() {
+        let r = std::panic::catch_unwind(|| common::enter_private_netns("no_test_is_named_this"));
+        assert!(r.is_err(), "re-executing a name that runs nothing passed");
+    }
 }

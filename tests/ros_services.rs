@@ -446,3 +446,107 @@ fn a_duplicate_node_name_is_warned_about() {
     assert!(!ec.contains("another node named"), "{ec}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Watches a path for opens (inotify `IN_OPEN`): how a test sees that a process opened a
+/// device without being that process.
+struct OpenWatch(i32);
+
+impl OpenWatch {
+    fn new(path: &str) -> Self {
+        let c = std::ffi::CString::new(path).unwrap();
+        // SAFETY: plain syscalls on a descriptor this struct owns.
+        let fd = unsafe { libc::inotify_init1(libc::IN_NONBLOCK | libc::IN_CLOEXEC) };
+        assert!(fd >= 0, "inotify_init1");
+        let w = unsafe { libc::inotify_add_watch(fd, c.as_ptr(), libc::IN_OPEN) };
+        assert!(w >= 0, "inotify_add_watch {path}");
+        OpenWatch(fd)
+    }
+
+    /// Opens seen since the last call.
+    fn opens(&self) -> usize {
+        let mut buf = [0u8; 4096];
+        let mut n = 0;
+        loop {
+            // SAFETY: reads into a buffer of the length given.
+            let r = unsafe { libc::read(self.0, buf.as_mut_ptr().cast(), buf.len()) };
+            if r <= 0 {
+                return n;
+            }
+            // Each event is a 16-byte header (no name for a watched file itself).
+            n += r as usize / std::mem::size_of::<libc::inotify_event>();
+        }
+    }
+}
+
+impl Drop for OpenWatch {
+    fn drop(&mut self) {
+        unsafe { libc::close(self.0) };
+    }
+}
+
+/// A managed node does not open its device before configure: opening and closing a
+/// serial port toggles DTR, which resets many USB-serial boards. The watch proves itself
+/// by seeing configure's open.
+#[test]
+#[ignore = "needs the interop venv and unshare: scripts/test.sh runs it"]
+fn a_managed_node_opens_the_port_only_on_configure() {
+    if !common::enter_private_netns("a_managed_node_opens_the_port_only_on_configure") {
+        return;
+    }
+    let dir = common::tmp_dir("lifecycle_open");
+    let params = common::params_with(
+        &dir,
+        &[
+            ("service_mapping: enhanced", "service_mapping: cyclone"),
+            ("lifecycle: false", "lifecycle: true"),
+        ],
+    );
+    let (mut sim, pty) = common::start_sim_pty(
+        env!("CARGO_BIN_EXE_trifuse").as_ref(),
+        &["--duration", "30", "--scenario", "standstill"],
+    );
+    let watch = OpenWatch::new(&pty);
+    let node = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args(["run", "--port", &pty, "--params-file"])
+        .arg(&params)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start trifuse run");
+    // The client's first step answers only once the node is up (its services exist).
+    let client = |steps: &[&str]| {
+        let out = Command::new(common::python())
+            .arg(common::peers_dir().join("lifecycle_client.py"))
+            .arg("/trifuse")
+            .args(steps)
+            .current_dir(common::peers_dir())
+            .output()
+            .expect("run lifecycle_client.py");
+        assert!(
+            out.status.success(),
+            "client failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let before = client(&["get_state", "sleep:1"]);
+    let opens_before = watch.opens();
+    let after = client(&["change:1:", "sleep:0.5"]);
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    let opens_on_configure = watch.opens();
+    client(&["change:0:shutdown"]);
+    let err = common::stop_demo(node);
+    let _ = sim.kill();
+    let _ = sim.wait();
+    assert!(before.contains("unconfigured"), "{before}\n{err}");
+    assert_eq!(
+        opens_before, 0,
+        "the unconfigured node opened {pty} {opens_before} times\n{err}"
+    );
+    assert!(after.contains("true"), "configure: {after}\n{err}");
+    assert!(
+        opens_on_configure >= 1,
+        "configure did not open {pty} (is the watch blind?)\n{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -4,8 +4,8 @@
 //! A new endpoint is a new file implementing [`Endpoint`]; what it may do to the loop is
 //! [`Control`], the same for every endpoint.
 
-use super::source::Source;
-use crate::core::pipeline::Pipeline;
+use super::source::{Source, SourceError};
+use crate::core::pipeline::{Pipeline, RecalibrationError};
 use crate::params::Params;
 use nalgebra::Vector3;
 
@@ -54,7 +54,7 @@ impl Control<'_> {
     }
 
     /// A managed node's configure: the device is opened.
-    pub fn open_source(&mut self) -> Result<String, String> {
+    pub fn open_source(&mut self) -> Result<String, SourceError> {
         self.source.open()
     }
 
@@ -88,7 +88,7 @@ pub trait Endpoint {
     fn serve(&mut self, ctl: &mut Control<'_>);
 
     /// A gyro offset measurement finished (the offset, or why it failed).
-    fn gyro_calibration_done(&mut self, _result: &Result<Vector3<f64>, String>) {}
+    fn gyro_calibration_done(&mut self, _result: &Result<Vector3<f64>, RecalibrationError>) {}
 
     /// Once a second of host time while active: lines worth a warning (another node of
     /// this name on the graph).

@@ -17,7 +17,9 @@ pub enum SourceError {
     #[error(transparent)]
     Serial(#[from] SerialError),
     #[error("creating a pseudo-terminal: {0}")]
-    Pty(String),
+    Pty(#[source] serialport::Error),
+    #[error("creating a pseudo-terminal: it has no name")]
+    PtyName,
 }
 
 /// What one read of a source gave.
@@ -58,7 +60,7 @@ pub trait Source {
     }
 
     /// Opens the device (a managed node's configure); the message says what was done.
-    fn open(&mut self) -> Result<String, String> {
+    fn open(&mut self) -> Result<String, SourceError> {
         Ok(format!("{} opened", self.name()))
     }
 

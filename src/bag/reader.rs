@@ -68,8 +68,14 @@ pub struct ChannelInfo {
     pub metadata: BTreeMap<String, String>,
 }
 
-/// A bag read into memory (trifuse bags are small; a long one still fits easily).
+/// A bag read into memory (trifuse bags are small; a long one still fits easily): one
+/// `.mcap` file, or every file of a rosbag2 directory in order ([`mcap_files`]).
 pub struct BagReader {
+    parts: Vec<McapFile>,
+}
+
+/// One `.mcap` file of a bag.
+struct McapFile {
     file: PathBuf,
     data: Vec<u8>,
     /// The first chunk, in file order, whose records do not parse (offset, reason). The
@@ -78,10 +84,16 @@ pub struct BagReader {
     damage: Option<(usize, String)>,
 }
 
-/// Finds the .mcap file of a path that is a file or a rosbag2 bag directory.
-pub fn mcap_file(path: &Path) -> Result<PathBuf, BagReadError> {
+/// The `.mcap` files of a path that is a file or a rosbag2 bag directory, in order: the
+/// ones `metadata.yaml` lists (`relative_file_paths`, as rosbag2 reads a split bag), or,
+/// without a readable one (a recording killed before it was written), every `.mcap` in
+/// the directory by the number that ends its name (`NAME_0`, `NAME_1`, ... `NAME_10`).
+pub fn mcap_files(path: &Path) -> Result<Vec<PathBuf>, BagReadError> {
     if !path.is_dir() {
-        return Ok(path.to_path_buf());
+        return Ok(vec![path.to_path_buf()]);
+    }
+    if let Some(listed) = listed_files(path) {
+        return Ok(listed);
     }
     let rd = std::fs::read_dir(path).map_err(|source| BagReadError::Io {
         file: path.into(),
@@ -91,18 +103,93 @@ pub fn mcap_file(path: &Path) -> Result<PathBuf, BagReadError> {
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
         .collect();
-    files.sort();
-    files
-        .into_iter()
-        .next()
-        .ok_or_else(|| BagReadError::NoMcapInDir { file: path.into() })
+    let number = |p: &PathBuf| -> Option<u64> {
+        let stem = p.file_stem()?.to_str()?;
+        stem.rsplit('_').next()?.parse().ok()
+    };
+    files.sort_by(|a, b| (number(a), a).cmp(&(number(b), b)));
+    if files.is_empty() {
+        return Err(BagReadError::NoMcapInDir { file: path.into() });
+    }
+    Ok(files)
+}
+
+/// The files `dir/metadata.yaml` lists, if it is there and lists any.
+fn listed_files(dir: &Path) -> Option<Vec<PathBuf>> {
+    let text = std::fs::read_to_string(dir.join("metadata.yaml")).ok()?;
+    let y: serde_yaml::Value = serde_yaml::from_str(&text).ok()?;
+    let list = y
+        .get("rosbag2_bagfile_information")?
+        .get("relative_file_paths")?
+        .as_sequence()?;
+    let files: Vec<PathBuf> = list
+        .iter()
+        .filter_map(|f| f.as_str())
+        .map(|f| dir.join(f))
+        .collect();
+    (!files.is_empty()).then_some(files)
 }
 
 impl BagReader {
-    /// Opens and checks the start of the file (magic, profile). Truncation is found
-    /// by [`BagReader::check_complete`] or while iterating.
+    /// Opens every file of the bag and checks the start of each (magic, profile).
+    /// Truncation is found by [`BagReader::check_complete`] or while iterating.
     pub fn open(path: &Path) -> Result<Self, BagReadError> {
-        let file = mcap_file(path)?;
+        let parts = mcap_files(path)?
+            .into_iter()
+            .map(McapFile::open)
+            .collect::<Result<_, _>>()?;
+        Ok(BagReader { parts })
+    }
+
+    /// The bag's first file (where a bag's parameters and names are reported from).
+    pub fn path(&self) -> &Path {
+        &self.parts[0].file
+    }
+
+    /// The bag's files, in order.
+    pub fn files(&self) -> impl Iterator<Item = &Path> {
+        self.parts.iter().map(|p| p.file.as_path())
+    }
+
+    /// Errors unless every file ends properly (footer, summary) and every chunk parses.
+    pub fn check_complete(&self) -> Result<(), BagReadError> {
+        self.parts.iter().try_for_each(McapFile::check_complete)
+    }
+
+    /// Metadata records by name (a later file's record of a name replaces an earlier's).
+    pub fn metadata(&self) -> Result<BTreeMap<String, BTreeMap<String, String>>, BagReadError> {
+        let mut out = BTreeMap::new();
+        for p in &self.parts {
+            out.extend(p.metadata()?);
+        }
+        Ok(out)
+    }
+
+    /// Every message, file after file, each in file order. `lenient`: stop quietly at a
+    /// truncated tail (recover); otherwise a damaged or missing end is an error.
+    pub fn messages(&self, lenient: bool) -> Result<Vec<StoredMessage>, BagReadError> {
+        let mut out = Vec::new();
+        for p in &self.parts {
+            out.extend(p.messages(lenient)?);
+        }
+        Ok(out)
+    }
+
+    /// Schemas and metadata of every channel of every file (the first file that has a
+    /// topic describes it).
+    pub fn channels(&self, lenient: bool) -> Result<BTreeMap<String, ChannelInfo>, BagReadError> {
+        let mut out = BTreeMap::new();
+        for p in &self.parts {
+            for (topic, c) in p.channels(lenient)? {
+                out.entry(topic).or_insert(c);
+            }
+        }
+        Ok(out)
+    }
+}
+
+impl McapFile {
+    fn open(file: PathBuf) -> Result<Self, BagReadError> {
         let data = std::fs::read(&file).map_err(|source| BagReadError::Io {
             file: file.clone(),
             source,
@@ -111,7 +198,7 @@ impl BagReader {
             return Err(BagReadError::NotMcap { file });
         }
         let damage = first_damaged_chunk(&data);
-        let r = BagReader { file, data, damage };
+        let r = McapFile { file, data, damage };
         let profile = r.profile()?;
         if profile != "ros2" {
             return Err(BagReadError::WrongProfile {
@@ -120,10 +207,6 @@ impl BagReader {
             });
         }
         Ok(r)
-    }
-
-    pub fn path(&self) -> &Path {
-        &self.file
     }
 
     fn corrupt(&self, source: mcap::McapError) -> BagReadError {
@@ -166,7 +249,7 @@ impl BagReader {
     }
 
     /// Errors unless the file ends properly (footer, summary) and every chunk parses.
-    pub fn check_complete(&self) -> Result<(), BagReadError> {
+    fn check_complete(&self) -> Result<(), BagReadError> {
         let n = self.data.len();
         if n < 16 || self.data[n - mcap::MAGIC.len()..] != *mcap::MAGIC {
             return Err(BagReadError::Truncated {
@@ -189,7 +272,7 @@ impl BagReader {
     }
 
     /// Metadata records by name.
-    pub fn metadata(&self) -> Result<BTreeMap<String, BTreeMap<String, String>>, BagReadError> {
+    fn metadata(&self) -> Result<BTreeMap<String, BTreeMap<String, String>>, BagReadError> {
         let mut out = BTreeMap::new();
         let lr = mcap::read::LinearReader::new_with_options(
             self.readable(),
@@ -219,9 +302,8 @@ impl BagReader {
         mcap::MessageStream::new_with_options(self.readable(), opts).map_err(|e| self.corrupt(e))
     }
 
-    /// Every message in file order. `lenient`: stop quietly at a truncated tail (recover);
-    /// otherwise a damaged or missing end is an error.
-    pub fn messages(&self, lenient: bool) -> Result<Vec<StoredMessage>, BagReadError> {
+    /// Every message in file order (see [`BagReader::messages`]).
+    fn messages(&self, lenient: bool) -> Result<Vec<StoredMessage>, BagReadError> {
         if !lenient {
             self.check_complete()?;
         }
@@ -260,7 +342,7 @@ impl BagReader {
     }
 
     /// Schemas and metadata of every channel: topic -> (type, schema text, channel metadata).
-    pub fn channels(&self, lenient: bool) -> Result<BTreeMap<String, ChannelInfo>, BagReadError> {
+    fn channels(&self, lenient: bool) -> Result<BTreeMap<String, ChannelInfo>, BagReadError> {
         let stream = self.stream(lenient)?;
         let mut out = BTreeMap::new();
         for m in stream {
@@ -300,32 +382,39 @@ impl BagReader {
 /// the summary); a message whose channel is known nowhere is dropped.
 pub fn recover(input: &Path, output: &Path) -> Result<(u64, u64), RecoverError> {
     let r = BagReader::open(input)?;
-    let found = scan_records(&r.data);
-    let schemas: BTreeMap<u16, (String, String, Vec<u8>)> = found.schemas;
     let mut w = crate::bag::writer::BagWriter::create(output)?;
-    let mut topics: BTreeMap<u16, String> = BTreeMap::new();
-    for (id, c) in &found.channels {
-        let Some((name, encoding, data)) = schemas.get(&c.schema_id) else {
-            continue;
-        };
-        if encoding != "ros2msg" || topics.values().any(|t| t == &c.topic) {
-            continue;
+    let (mut n, mut crc_damaged) = (0, 0);
+    let mut added: Vec<String> = Vec::new();
+    // File after file: channel ids are each file's own.
+    for part in &r.parts {
+        let found = scan_records(&part.data);
+        let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+        for (id, c) in &found.channels {
+            let Some((name, encoding, data)) = found.schemas.get(&c.schema_id) else {
+                continue;
+            };
+            if encoding != "ros2msg" || topics.values().any(|t| t == &c.topic) {
+                continue;
+            }
+            if !added.contains(&c.topic) {
+                w.add_topic_raw(&c.topic, name, encoding, data, &c.metadata)?;
+                added.push(c.topic.clone());
+            }
+            topics.insert(*id, c.topic.clone());
         }
-        w.add_topic_raw(&c.topic, name, encoding, data, &c.metadata)?;
-        topics.insert(*id, c.topic.clone());
-    }
-    for (name, entries) in found.metadata {
-        w.write_metadata(&name, entries)?;
-    }
-    let mut n = 0;
-    for (channel, log, publish, data) in &found.messages {
-        if let Some(t) = topics.get(channel) {
-            w.write_cdr(t, data, *log, *publish)?;
-            n += 1;
+        for (name, entries) in found.metadata {
+            w.write_metadata(&name, entries)?;
         }
+        for (channel, log, publish, data) in &found.messages {
+            if let Some(t) = topics.get(channel) {
+                w.write_cdr(t, data, *log, *publish)?;
+                n += 1;
+            }
+        }
+        crc_damaged += found.crc_damaged_chunks;
     }
     w.finish()?;
-    Ok((n, found.crc_damaged_chunks))
+    Ok((n, crc_damaged))
 }
 
 /// The records of one chunk record and whether its CRC alone disagrees, or why it
@@ -336,13 +425,10 @@ fn read_chunk(
     record: &[u8],
     header: &mcap::records::ChunkHeader,
     file_len: usize,
-) -> Result<(Vec<mcap::records::Record<'static>>, bool), String> {
+) -> Result<(Vec<mcap::records::Record<'static>>, bool), ChunkDamage> {
     let limit = (file_len as u64).saturating_mul(64).max(64 << 20);
     if header.uncompressed_size > limit {
-        return Err(format!(
-            "uncompressed size {} bytes",
-            header.uncompressed_size
-        ));
+        return Err(ChunkDamage::Size(header.uncompressed_size));
     }
     let mut recs = Vec::new();
     let mut crc_bad = false;
@@ -350,10 +436,19 @@ fn read_chunk(
         match r {
             Ok(r) => recs.push(r),
             Err(mcap::McapError::BadChunkCrc { .. }) => crc_bad = true,
-            Err(e) => return Err(e.to_string()),
+            Err(e) => return Err(ChunkDamage::Records(e)),
         }
     }
     Ok((recs, crc_bad))
+}
+
+/// Why a chunk cannot be read.
+#[derive(Debug, Error)]
+enum ChunkDamage {
+    #[error("uncompressed size {0} bytes")]
+    Size(u64),
+    #[error(transparent)]
+    Records(mcap::McapError),
 }
 
 /// True when an attachment record's body holds the fields its lengths claim (MCAP spec:
@@ -479,7 +574,7 @@ fn first_damaged_chunk(data: &[u8]) -> Option<(usize, String)> {
             match mcap::read::parse_record(opcode, &data[i + 9..end]) {
                 Ok(Record::Chunk { header, .. }) => {
                     if let Err(reason) = read_chunk(&data[i..end], &header, data.len()) {
-                        return Some((i, reason));
+                        return Some((i, reason.to_string()));
                     }
                 }
                 Ok(_) => {}
@@ -575,4 +670,87 @@ pub enum RecoverError {
     Read(#[from] BagReadError),
     #[error(transparent)]
     Write(#[from] crate::bag::writer::BagError),
+}
+
+#[cfg(test)]
+mod split_tests {
+    use super::*;
+    use crate::bag::writer::{qos_yaml, BagWriter};
+    use crate::iface::msgs::{Header, Temperature, Time};
+
+    /// A bag of one topic, `temperature` messages numbered from `first`.
+    fn write(path: &Path, first: u32, n: u32) {
+        let mut w = BagWriter::create(path).unwrap();
+        let qos = qos_yaml(&crate::iface::qos::QosIntent::Sensor.qos());
+        let ch = w.add_topic::<Temperature>("/t", &qos).unwrap();
+        for i in first..first + n {
+            let m = Temperature {
+                header: Header {
+                    stamp: Time {
+                        sec: i as i32,
+                        nanosec: 0,
+                    },
+                    frame_id: String::new(),
+                },
+                temperature: f64::from(i),
+                variance: 0.0,
+            };
+            let t = u64::from(i) * 1_000_000_000;
+            w.write_to(ch, &m, t, t).unwrap();
+        }
+        w.write_metadata(
+            "part",
+            BTreeMap::from([("first".into(), first.to_string())]),
+        )
+        .unwrap();
+        w.finish().unwrap();
+    }
+
+    /// A rosbag2 directory of several files is read whole, in the order its
+    /// metadata.yaml lists them (here not the names' order), and without one by the
+    /// number that ends each name.
+    #[test]
+    fn every_file_of_a_split_bag_is_read_in_order() {
+        let d = std::env::temp_dir().join(format!("trifuse-split-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        write(&d.join("b_2.mcap"), 0, 5);
+        write(&d.join("b_10.mcap"), 5, 3);
+        write(&d.join("a_1.mcap"), 8, 4);
+        std::fs::write(
+            d.join("metadata.yaml"),
+            "rosbag2_bagfile_information:\n  relative_file_paths:\n  - b_2.mcap\n  - b_10.mcap\n  - a_1.mcap\n",
+        )
+        .unwrap();
+        let values = |r: &BagReader| -> Vec<u32> {
+            r.messages(false)
+                .unwrap()
+                .iter()
+                .map(|m| {
+                    crate::iface::cdr::from_cdr::<Temperature>(&m.data)
+                        .unwrap()
+                        .temperature as u32
+                })
+                .collect()
+        };
+        let r = BagReader::open(&d).unwrap();
+        assert_eq!(values(&r), (0..12).collect::<Vec<_>>());
+        assert_eq!(r.files().count(), 3);
+        assert_eq!(
+            r.metadata().unwrap()["part"]["first"],
+            "8",
+            "the last file's record"
+        );
+        assert_eq!(r.channels(false).unwrap().len(), 1);
+        // No metadata.yaml: by the number ending each name (1, 2, 10).
+        std::fs::remove_file(d.join("metadata.yaml")).unwrap();
+        let r = BagReader::open(&d).unwrap();
+        let v = values(&r);
+        assert_eq!(&v[..4], &[8, 9, 10, 11]);
+        assert_eq!(&v[4..9], &[0, 1, 2, 3, 4]);
+        // Recover saves the messages of every file.
+        let out = d.join("saved.mcap");
+        assert_eq!(recover(&d, &out).unwrap().0, 12);
+        let _ = std::fs::remove_dir_all(&d);
+    }
 }

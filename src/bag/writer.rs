@@ -551,6 +551,34 @@ impl Drop for BagWriter {
 mod prepare_tests {
     use super::*;
 
+    /// A full disk (`/dev/full` answers every write with ENOSPC): the error names it,
+    /// whatever the mcap crate says after it.
+    #[test]
+    fn a_full_disk_is_named_in_the_error() {
+        let d = std::env::temp_dir().join(format!("trifuse-full-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        let path = d.join("full.mcap");
+        std::os::unix::fs::symlink("/dev/full", &path).unwrap();
+        // The header is written at once, so creating may fail already; else a write.
+        let e = match BagWriter::create(&path) {
+            Err(e) => e,
+            Ok(mut w) => {
+                let qos = qos_yaml(&crate::iface::qos::QosIntent::Sensor.qos());
+                let ch = w
+                    .add_topic::<crate::iface::msgs::Imu>("/imu", &qos)
+                    .unwrap();
+                let imu = crate::iface::msgs::Imu::default();
+                (0..100_000u64)
+                    .find_map(|i| w.write_to(ch, &imu, i, i).err())
+                    .or_else(|| w.finish().err())
+                    .expect("writes to a full disk fail")
+            }
+        };
+        assert!(e.to_string().contains("No space left on device"), "{e}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
     #[test]
     fn an_existing_bag_is_refused_or_replaced_and_a_foreign_folder_never_deleted() {
         let d = std::env::temp_dir().join(format!("trifuse-prep-{}", std::process::id()));

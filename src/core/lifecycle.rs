@@ -172,6 +172,10 @@ pub const TRANSITIONS: [Transition; 7] = [
     ),
 ];
 
+/// Why a transition's work failed (the device would not open, say): the layer that
+/// does the work gives its own error.
+pub type WorkError = Box<dyn std::error::Error + Send + Sync>;
+
 /// Why a change_state request was refused.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum Refused {

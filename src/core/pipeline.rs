@@ -107,6 +107,13 @@ pub use crate::core::output::{Output, Phase, PipelineStats};
 /// window, s of sample time.
 pub const RECAL_TIMEOUT_S: f64 = 10.0;
 
+/// Why a gyro offset measurement asked for while running (`~/calibrate_gyro`) failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RecalibrationError {
+    #[error("the board did not stand still for {window_s:.1} s within {timeout_s:.0} s; the offset in use is kept")]
+    Moved { window_s: f64, timeout_s: f64 },
+}
+
 /// Averaging period of the published temperature, s of sample time (10 Hz): the
 /// temperature changes slowly and one reading is 0.145 degC coarse.
 pub const TEMPERATURE_PERIOD_S: f64 = 0.1;
@@ -213,7 +220,7 @@ pub struct Pipeline {
     /// A gyro offset measurement asked for while running (`~/calibrate_gyro`). The old
     /// offset stays in use.
     recal: Option<Recalibration>,
-    recal_result: Option<Result<Vector3<f64>, String>>,
+    recal_result: Option<Result<Vector3<f64>, RecalibrationError>>,
     /// Device time of the last sample, s.
     last_device_s: f64,
 }
@@ -439,11 +446,10 @@ impl Pipeline {
                 self.recal = None;
             }
             _ if device_s > r.deadline_s => {
-                self.recal_result = Some(Err(format!(
-                    "the board did not stand still for {:.1} s within {:.0} s; the offset in use is kept",
-                    self.recal_window().0,
-                    RECAL_TIMEOUT_S
-                )));
+                self.recal_result = Some(Err(RecalibrationError::Moved {
+                    window_s: self.recal_window().0,
+                    timeout_s: RECAL_TIMEOUT_S,
+                }));
                 self.recal = None;
             }
             _ => {}
@@ -520,7 +526,7 @@ impl Pipeline {
 
     /// The outcome of [`Self::start_gyro_calibration`], once: the new offset (rad/s) or
     /// why there is none.
-    pub fn take_gyro_calibration(&mut self) -> Option<Result<Vector3<f64>, String>> {
+    pub fn take_gyro_calibration(&mut self) -> Option<Result<Vector3<f64>, RecalibrationError>> {
         self.recal_result.take()
     }
 }

@@ -65,11 +65,9 @@ pub fn magnetometer(
             }
         }
     }
-    crate::core::calib::mag_fit::fit_ellipsoid(&samples).map_err(|reason| {
-        CalibrateError::Unusable {
-            file: bag.display().to_string(),
-            reason,
-        }
+    crate::core::calib::mag_fit::fit_ellipsoid(&samples).map_err(|e| CalibrateError::Unusable {
+        file: bag.display().to_string(),
+        reason: e.to_string(),
     })
 }
 

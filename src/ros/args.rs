@@ -63,35 +63,47 @@ fn token_ok(t: &str) -> bool {
         && c.all(|x| x.is_ascii_alphanumeric() || x == '_')
 }
 
+/// Why a node name or namespace breaks the ROS 2 naming rules.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum NameError {
+    #[error("'{0}' is not a valid node name (letters, digits and '_', not starting with a digit)")]
+    NodeName(String),
+    #[error("the namespace '{0}' must be absolute (start with /)")]
+    Relative(String),
+    #[error("the namespace '{0}' must not end with /")]
+    TrailingSlash(String),
+    #[error("the namespace '{0}' has an empty token (//)")]
+    EmptyToken(String),
+    #[error("the namespace '{ns}' has the invalid token '{token}' (letters, digits and '_', not starting with a digit)")]
+    Token { ns: String, token: String },
+}
+
 /// Checks a node name by the ROS 2 rules; the reason when it is not one.
-pub fn check_node_name(n: &str) -> Result<(), String> {
+pub fn check_node_name(n: &str) -> Result<(), NameError> {
     if token_ok(n) {
         Ok(())
     } else {
-        Err(format!(
-            "'{n}' is not a valid node name (letters, digits and '_', not starting with a digit)"
-        ))
+        Err(NameError::NodeName(n.into()))
     }
 }
 
 /// Checks an absolute namespace by the ROS 2 rules (`/`, or `/a/b` of valid tokens).
-pub fn check_namespace(ns: &str) -> Result<(), String> {
+pub fn check_namespace(ns: &str) -> Result<(), NameError> {
     if ns == "/" {
         return Ok(());
     }
     let Some(rest) = ns.strip_prefix('/') else {
-        return Err(format!(
-            "the namespace '{ns}' must be absolute (start with /)"
-        ));
+        return Err(NameError::Relative(ns.into()));
     };
     if rest.ends_with('/') {
-        return Err(format!("the namespace '{ns}' must not end with /"));
+        return Err(NameError::TrailingSlash(ns.into()));
     }
     match rest.split('/').find(|t| !token_ok(t)) {
-        Some("") => Err(format!("the namespace '{ns}' has an empty token (//)")),
-        Some(t) => Err(format!(
-            "the namespace '{ns}' has the invalid token '{t}' (letters, digits and '_', not starting with a digit)"
-        )),
+        Some("") => Err(NameError::EmptyToken(ns.into())),
+        Some(t) => Err(NameError::Token {
+            ns: ns.into(),
+            token: t.into(),
+        }),
         None => Ok(()),
     }
 }
@@ -232,7 +244,7 @@ fn apply_node_name(
             .strip_prefix("__node:=")
             .or(rule.text.strip_prefix("__name:="))
         {
-            check_node_name(n).map_err(|e| bad(&rule.text, &e))?;
+            check_node_name(n).map_err(|e| bad(&rule.text, &e.to_string()))?;
             out.node_name = Some(n.to_string());
             node_names.push(n.to_string());
         }
@@ -270,7 +282,7 @@ fn apply_remap(rule: &str, out: &mut RosArgs) -> Result<(), RosArgsError> {
             } else {
                 to
             };
-            check_namespace(to).map_err(|e| bad(rule, &e))?;
+            check_namespace(to).map_err(|e| bad(rule, &e.to_string()))?;
             out.namespace = Some(ns.to_string());
         }
         "__node" | "__name" => {}

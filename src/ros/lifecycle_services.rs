@@ -6,8 +6,8 @@
 
 use super::node::{create, server, RosConfig, RosError};
 use crate::core::lifecycle::{
-    Lifecycle, State, Transition, Work, TRANSITIONS, TRANSITION_CALLBACK_FAILURE,
-    TRANSITION_CALLBACK_SUCCESS,
+    Lifecycle, Refused, State, Transition, Work, WorkError, TRANSITIONS,
+    TRANSITION_CALLBACK_FAILURE, TRANSITION_CALLBACK_SUCCESS,
 };
 use crate::iface::msgs::{
     ChangeStateRequest, ChangeStateResponse, EmptyRequest, GetAvailableStatesResponse,
@@ -52,14 +52,24 @@ fn now_ns() -> u64 {
 }
 
 /// What one change_state request did.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Changed {
-    pub label: &'static str,
-    pub from: State,
-    pub to: State,
-    pub ok: bool,
-    /// The work's message (why it failed, or what it did).
-    pub message: String,
+#[derive(Debug)]
+pub enum Changed {
+    /// A request the state machine refused (the transition is not available now).
+    Refused { state: State, reason: Refused },
+    /// A transition that ran: what its work did, or why it failed.
+    Ran {
+        label: &'static str,
+        from: State,
+        to: State,
+        outcome: Result<String, WorkError>,
+    },
+}
+
+impl Changed {
+    /// Whether the request succeeded (the response's `success`).
+    pub fn ok(&self) -> bool {
+        matches!(self, Changed::Ran { outcome: Ok(_), .. })
+    }
 }
 
 impl LifecycleServers {
@@ -131,7 +141,7 @@ impl LifecycleServers {
     pub fn serve(
         &self,
         lc: &mut Lifecycle,
-        mut work: impl FnMut(Work) -> Result<String, String>,
+        mut work: impl FnMut(Work) -> Result<String, WorkError>,
     ) -> Vec<Changed> {
         // A failed send means the client left; nothing to do about it.
         while let Ok(Some((id, _))) = self.get_state.receive_request() {
@@ -168,12 +178,9 @@ impl LifecycleServers {
         while let Ok(Some((id, req))) = self.change_state.receive_request() {
             let from = lc.state();
             let c = match lc.begin(req.transition.id, &req.transition.label) {
-                Err(e) => Changed {
-                    label: "refused",
-                    from,
-                    to: from,
-                    ok: false,
-                    message: e.to_string(),
+                Err(reason) => Changed::Refused {
+                    state: from,
+                    reason,
                 },
                 Ok(t) => {
                     self.event((t.id, t.label), t.start, t.via);
@@ -185,18 +192,17 @@ impl LifecycleServers {
                         (TRANSITION_CALLBACK_FAILURE, "transition_failure")
                     };
                     self.event((code, label), t.via, to);
-                    Changed {
+                    Changed::Ran {
                         label: t.label,
                         from,
                         to,
-                        ok: r.is_ok(),
-                        message: r.unwrap_or_else(|e| e),
+                        outcome: r,
                     }
                 }
             };
             let _ = self
                 .change_state
-                .send_response(id, ChangeStateResponse { success: c.ok });
+                .send_response(id, ChangeStateResponse { success: c.ok() });
             changed.push(c);
         }
         changed

@@ -227,8 +227,17 @@ enum AnyPublisher {
 
 impl AnyPublisher {
     /// The writer of `msg`'s type on `topic`.
-    fn new(node: &mut Node, topic: &rustdds::Topic, msg: &MsgType) -> Result<Self, String> {
-        let e = |e: ros2_client::CreateError| format!("{e:?}");
+    fn new(
+        node: &mut Node,
+        topic: &rustdds::Topic,
+        name: &str,
+        msg: &MsgType,
+    ) -> Result<Self, RosError> {
+        let what = || format!("{name} publisher");
+        let e = |e: ros2_client::CreateError| RosError::Create {
+            what: what(),
+            reason: format!("{e:?}"),
+        };
         Ok(if msg.name == Imu::NAME {
             AnyPublisher::Imu(node.create_publisher(topic, None).map_err(e)?)
         } else if msg.name == MagneticField::NAME {
@@ -240,7 +249,10 @@ impl AnyPublisher {
         } else if msg.name == TfMessage::NAME {
             AnyPublisher::Tf(node.create_publisher(topic, None).map_err(e)?)
         } else {
-            return Err(format!("no DDS writer for {msg:?}"));
+            return Err(RosError::Create {
+                what: what(),
+                reason: format!("no DDS writer for {msg:?}"),
+            });
         })
     }
 
@@ -386,11 +398,7 @@ fn publishers(
         let full = t.resolve(&cfg.namespace, &cfg.remaps);
         let qos = super::qos::publisher_qos(t.qos, &full, &cfg.qos_overrides);
         let topic = dds_topic(node, cfg, t, &qos)?;
-        let w = AnyPublisher::new(node, &topic, &t.msg).map_err(|reason| RosError::Create {
-            what: format!("{full} publisher"),
-            reason,
-        })?;
-        writers[t.id as usize] = Some(w);
+        writers[t.id as usize] = Some(AnyPublisher::new(node, &topic, &full, &t.msg)?);
     }
     Ok(writers)
 }
@@ -623,7 +631,9 @@ impl RosNode {
     pub fn serve_lifecycle(
         &self,
         lc: &mut crate::core::lifecycle::Lifecycle,
-        work: impl FnMut(crate::core::lifecycle::Work) -> Result<String, String>,
+        work: impl FnMut(
+            crate::core::lifecycle::Work,
+        ) -> Result<String, crate::core::lifecycle::WorkError>,
     ) -> Vec<super::lifecycle_services::Changed> {
         self.lifecycle
             .as_ref()

@@ -131,8 +131,27 @@ pub fn to_ros(v: &Value) -> ParameterValue {
     p
 }
 
+/// Why a remote set is refused (the `reason` of its SetParametersResult).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Refusal {
+    #[error("no value (type NOT_SET)")]
+    NotSet,
+    #[error("parameter type {0} is not used by this node")]
+    Type(u8),
+    #[error("unknown parameter '{0}'")]
+    Unknown(String),
+    #[error(
+        "'{0}' is read-only while running: set it in the parameter file or with -p and restart"
+    )]
+    ReadOnly(String),
+    #[error("'{name}': {reason}")]
+    Value { name: String, reason: Box<Refusal> },
+    #[error(transparent)]
+    Invalid(#[from] crate::params::ValueError),
+}
+
 /// A ROS ParameterValue as ours (types we declare; the table then checks it).
-pub fn from_ros(p: &ParameterValue) -> Result<Value, String> {
+pub fn from_ros(p: &ParameterValue) -> Result<Value, Refusal> {
     Ok(match p.r#type {
         ptype::BOOL => Value::Bool(p.bool_value),
         ptype::INTEGER => Value::Int(p.integer_value),
@@ -143,8 +162,8 @@ pub fn from_ros(p: &ParameterValue) -> Result<Value, String> {
         ptype::INTEGER_ARRAY => {
             Value::DoubleArray(p.integer_array_value.iter().map(|i| *i as f64).collect())
         }
-        ptype::NOT_SET => return Err("no value (type NOT_SET)".into()),
-        t => return Err(format!("parameter type {t} is not used by this node")),
+        ptype::NOT_SET => return Err(Refusal::NotSet),
+        t => return Err(Refusal::Type(t)),
     })
 }
 
@@ -259,21 +278,20 @@ pub fn describe_many(req: &DescribeParametersRequest) -> DescribeParametersRespo
 }
 
 /// Validates one remote set against the table and the run-time rule, without applying it.
-fn check_one(params: &Params, p: &Parameter) -> Result<Value, String> {
+fn check_one(params: &Params, p: &Parameter) -> Result<Value, Refusal> {
     let Some(spec) = specs().into_iter().find(|s| s.name == p.name) else {
-        return Err(format!("unknown parameter '{}'", p.name));
+        return Err(Refusal::Unknown(p.name.clone()));
     };
     if !spec.runtime {
-        return Err(format!(
-            "'{}' is read-only while running: set it in the parameter file or with -p and restart",
-            p.name
-        ));
+        return Err(Refusal::ReadOnly(p.name.clone()));
     }
-    let v = from_ros(&p.value).map_err(|e| format!("'{}': {e}", p.name))?;
+    let named = |e: Refusal| Refusal::Value {
+        name: p.name.clone(),
+        reason: Box::new(e),
+    };
+    let v = from_ros(&p.value).map_err(named)?;
     let mut trial = params.clone();
-    trial
-        .set(&p.name, &v)
-        .map_err(|e| format!("'{}': {e}", p.name))?;
+    trial.set(&p.name, &v).map_err(|e| named(e.into()))?;
     Ok(v)
 }
 
@@ -296,9 +314,9 @@ pub fn set(
                     reason: String::new(),
                 }
             }
-            Err(reason) => SetParametersResult {
+            Err(e) => SetParametersResult {
                 successful: false,
-                reason,
+                reason: e.to_string(),
             },
         })
         .collect();
@@ -316,12 +334,12 @@ pub fn set_atomically(
             Ok(v) => {
                 let _ = trial.set(&p.name, &v);
             }
-            Err(reason) => {
+            Err(e) => {
                 return (
                     SetParametersAtomicallyResponse {
                         result: SetParametersResult {
                             successful: false,
-                            reason,
+                            reason: e.to_string(),
                         },
                     },
                     Vec::new(),

@@ -64,13 +64,42 @@ pub struct CaseStats {
     pub frames_decoded: u64,
 }
 
-/// Runs case `seed` with `n_frames` frames. `Err` describes a violated invariant.
-pub fn stream_case(seed: u64, n_frames: usize) -> Result<CaseStats, String> {
+/// An invariant a damaged stream broke.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum Violation {
+    #[error("non-finite output at seq {0}")]
+    NotFinite(u64),
+    #[error("intact frame {0} not recovered")]
+    IntactLost(u16),
+    #[error("decoder produced a frame never sent (counter {0})")]
+    Invented(u16),
+    #[error("counters {counters} disagree with {frames} frames, {bytes} bytes")]
+    Counters {
+        counters: String,
+        frames: usize,
+        bytes: usize,
+    },
+    #[error("more bytes accounted than received: {0}")]
+    Overcounted(String),
+    #[error("pipeline decoder {pipeline} != decoder {decoder}")]
+    PipelineCounters { pipeline: String, decoder: String },
+}
+
+/// A failed case: its seed (to run it again) and what broke.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("case {seed}: {violation}")]
+pub struct CaseFailure {
+    pub seed: u64,
+    pub violation: Violation,
+}
+
+/// Runs case `seed` with `n_frames` frames. `Err` names the violated invariant.
+pub fn stream_case(seed: u64, n_frames: usize) -> Result<CaseStats, CaseFailure> {
     let mut r = Rng::new(seed);
     let frames = random_frames(&mut r, n_frames);
     let damaged = damage(&mut r, &frames);
     let fed = feed(&mut r, &damaged.stream);
-    let fail = |e: String| format!("case {seed}: {e}");
+    let fail = |violation| CaseFailure { seed, violation };
     // The order of the checks is the order of the reports: the first one fails the case.
     check_outputs_finite(&fed).map_err(fail)?;
     check_intact_recovered(&damaged.intact, &fed.got).map_err(fail)?;
@@ -209,51 +238,48 @@ fn output_finite(o: &Output) -> bool {
 }
 
 /// Nothing non-finite was published.
-fn check_outputs_finite(fed: &Fed) -> Result<(), String> {
+fn check_outputs_finite(fed: &Fed) -> Result<(), Violation> {
     match fed.bad_output {
-        Some(seq) => Err(format!("non-finite output at seq {seq}")),
+        Some(seq) => Err(Violation::NotFinite(seq)),
         None => Ok(()),
     }
 }
 
 /// Damage to one frame loses no other: every intact frame is decoded.
-fn check_intact_recovered(intact: &[Frame], got: &[Frame]) -> Result<(), String> {
+fn check_intact_recovered(intact: &[Frame], got: &[Frame]) -> Result<(), Violation> {
     match intact.iter().find(|f| !got.contains(f)) {
-        Some(f) => Err(format!("intact frame {} not recovered", f.counter)),
+        Some(f) => Err(Violation::IntactLost(f.counter)),
         None => Ok(()),
     }
 }
 
 /// The CRC lets no damaged frame through: every decoded frame was sent.
-fn check_nothing_invented(frames: &[Frame], got: &[Frame]) -> Result<(), String> {
+fn check_nothing_invented(frames: &[Frame], got: &[Frame]) -> Result<(), Violation> {
     match got.iter().find(|g| !frames.contains(g)) {
-        Some(g) => Err(format!(
-            "decoder produced a frame never sent (counter {})",
-            g.counter
-        )),
+        Some(g) => Err(Violation::Invented(g.counter)),
         None => Ok(()),
     }
 }
 
 /// The counters account for the stream (diagnostics report them), and the pipeline's
 /// decoder counts what a bare decoder counts.
-fn check_counters(fed: &Fed, stream_len: usize) -> Result<(), String> {
+fn check_counters(fed: &Fed, stream_len: usize) -> Result<(), Violation> {
     let s = fed.decoder;
     if s.frames_ok != fed.got.len() as u64 || s.bytes_in != stream_len as u64 {
-        return Err(format!(
-            "counters {s:?} disagree with {} frames, {} bytes",
-            fed.got.len(),
-            stream_len
-        ));
+        return Err(Violation::Counters {
+            counters: format!("{s:?}"),
+            frames: fed.got.len(),
+            bytes: stream_len,
+        });
     }
     if s.skipped_bytes + s.frames_ok * WIRE_FRAME_LEN as u64 > s.bytes_in {
-        return Err(format!("more bytes accounted than received: {s:?}"));
+        return Err(Violation::Overcounted(format!("{s:?}")));
     }
     if fed.pipeline != s {
-        return Err(format!(
-            "pipeline decoder {:?} != decoder {s:?}",
-            fed.pipeline
-        ));
+        return Err(Violation::PipelineCounters {
+            pipeline: format!("{:?}", fed.pipeline),
+            decoder: format!("{s:?}"),
+        });
     }
     Ok(())
 }

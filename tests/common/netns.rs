@@ -25,16 +25,40 @@ pub fn enter_private_netns(test_name: &str) -> bool {
     );
     let exe = std::env::current_exe().expect("test binary path");
     let setup = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec \"$0\" \"$@\"";
-    let status = Command::new("unshare")
+    let out = Command::new("unshare")
         .env("TRIFUSE_IN_NETNS", "1")
         .args(["-n", "sh", "-c", setup])
         .arg(&exe)
         .args([test_name, "--exact", "--include-ignored", "--nocapture", "--test-threads=1"])
-        .status()
+        .stderr(std::process::Stdio::inherit())
+        .output()
         .expect("unshare (util-linux) must be installed; DDS tests refuse to run outside a private network namespace");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    print!("{stdout}");
     assert!(
-        status.success(),
+        out.status.success(),
         "{test_name} failed inside its private network namespace"
     );
+    if let Err(e) = ran_exactly_one(&stdout) {
+        panic!("{test_name}: {e}");
+    }
     false
+}
+
+/// The re-executed binary's summary must say it ran one test and it passed: a name that
+/// matches no test (a renamed test calling this with its old name) runs nothing, exits 0,
+/// and would pass without testing anything.
+pub fn ran_exactly_one(stdout: &str) -> Result<(), String> {
+    let summary = stdout
+        .lines()
+        .rev()
+        .find(|l| l.starts_with("test result:"))
+        .ok_or("the re-executed test printed no result")?;
+    if summary.contains(" 1 passed;") && summary.contains(" 0 failed;") {
+        Ok(())
+    } else {
+        Err(format!(
+            "the re-executed run did not run exactly this one test (is the name passed to enter_private_netns the test's own?): {summary}"
+        ))
+    }
 }

@@ -8,6 +8,7 @@
 
 use crate::app::endpoint::{Control, Endpoint};
 use crate::core::lifecycle::{Lifecycle, Work};
+use crate::core::pipeline::RecalibrationError;
 use crate::edge::logging::{console, Level};
 use crate::ros::lifecycle_services::Changed;
 use crate::ros::node::{RosNode, Service, ServiceCall};
@@ -29,23 +30,24 @@ fn say(node: &RosNode, warn: bool, line: &str) {
 }
 
 fn lifecycle_line(c: &Changed) -> String {
-    if c.label == "refused" {
-        format!("lifecycle: refused: {}", c.message)
-    } else if c.ok {
-        format!(
-            "lifecycle: {}: {} -> {} ({})",
-            c.label,
-            c.from.label(),
-            c.to.label(),
-            c.message
-        )
-    } else {
-        format!(
-            "lifecycle: {} failed, back to {}: {}",
-            c.label,
-            c.to.label(),
-            c.message
-        )
+    match c {
+        Changed::Refused { reason, .. } => format!("lifecycle: refused: {reason}"),
+        Changed::Ran {
+            label,
+            from,
+            to,
+            outcome: Ok(note),
+        } => format!(
+            "lifecycle: {label}: {} -> {} ({note})",
+            from.label(),
+            to.label()
+        ),
+        Changed::Ran {
+            label,
+            to,
+            outcome: Err(e),
+            ..
+        } => format!("lifecycle: {label} failed, back to {}: {e}", to.label()),
     }
 }
 
@@ -92,7 +94,7 @@ impl RosEndpoint {
             return;
         };
         let changes = self.node.serve_lifecycle(lc, |work| match work {
-            Work::Configure => ctl.open_source(),
+            Work::Configure => ctl.open_source().map_err(Into::into),
             Work::Activate => {
                 ctl.activate();
                 Ok("publishing and recording".into())
@@ -108,7 +110,7 @@ impl RosEndpoint {
             }
         });
         for c in changes {
-            say(&self.node, !c.ok, &lifecycle_line(&c));
+            say(&self.node, !c.ok(), &lifecycle_line(&c));
         }
     }
 }
@@ -120,13 +122,13 @@ impl Endpoint for RosEndpoint {
         self.transitions(ctl);
     }
 
-    fn gyro_calibration_done(&mut self, result: &Result<Vector3<f64>, String>) {
+    fn gyro_calibration_done(&mut self, result: &Result<Vector3<f64>, RecalibrationError>) {
         let (ok, msg) = match result {
             Ok(o) => (
                 true,
                 format!("gyro offset [{:.6}, {:.6}, {:.6}] rad/s", o.x, o.y, o.z),
             ),
-            Err(e) => (false, e.clone()),
+            Err(e) => (false, e.to_string()),
         };
         say(&self.node, !ok, &format!("~/calibrate_gyro: {msg}"));
         for call in self.calibrate_calls.drain(..) {

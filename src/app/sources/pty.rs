@@ -62,10 +62,8 @@ impl PtySource {
         link: &LinkSettings,
         open_now: bool,
     ) -> Result<Self, SourceError> {
-        let (mut master, slave) =
-            serialport::TTYPort::pair().map_err(|e| SourceError::Pty(e.to_string()))?;
-        let name = serialport::SerialPort::name(&slave)
-            .ok_or_else(|| SourceError::Pty("it has no name".into()))?;
+        let (mut master, slave) = serialport::TTYPort::pair().map_err(SourceError::Pty)?;
+        let name = serialport::SerialPort::name(&slave).ok_or(SourceError::PtyName)?;
         let (tx, truth_rx) = std::sync::mpsc::channel();
         let done = Arc::new(AtomicBool::new(false));
         let board_done = done.clone();
@@ -130,7 +128,7 @@ impl Source for PtySource {
             .map(|t| t.q_body_to_world)
     }
 
-    fn open(&mut self) -> Result<String, String> {
+    fn open(&mut self) -> Result<String, SourceError> {
         self.port.open()
     }
 

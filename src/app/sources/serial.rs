@@ -56,14 +56,16 @@ impl SerialSource {
         link: &LinkSettings,
         open_now: bool,
     ) -> Result<Self, SourceError> {
-        let opened = match SerialPort::open(port, baud) {
-            _ if !open_now => None,
-            Ok(p) => Some(p),
-            Err(e) if link.reconnect => {
+        // A managed node must not touch the device before configure: opening and
+        // closing it toggles DTR, which resets many USB-serial boards.
+        let opened = match open_now.then(|| SerialPort::open(port, baud)) {
+            None => None,
+            Some(Ok(p)) => Some(p),
+            Some(Err(e)) if link.reconnect => {
                 console(Level::Info, &format!("{e}; retrying (reconnect: true)"));
                 None
             }
-            Err(e) => return Err(e.into()),
+            Some(Err(e)) => return Err(e.into()),
         };
         let mut monitor = LinkMonitor::new();
         if opened.is_none() && open_now {
@@ -168,8 +170,8 @@ impl Source for SerialSource {
         Ok(Event::Bytes { stamp: None })
     }
 
-    fn open(&mut self) -> Result<String, String> {
-        let p = SerialPort::open(&self.name, self.baud).map_err(|e| e.to_string())?;
+    fn open(&mut self) -> Result<String, SourceError> {
+        let p = SerialPort::open(&self.name, self.baud)?;
         self.port = Some(p);
         self.wanted = true;
         self.ever_opened = true;

@@ -115,16 +115,17 @@ impl Calibration {
     /// The values the file sets, each checked (finite, in range; the soft iron not
     /// singular). The pipeline applies them (`PipelineConfig::apply_calibration`).
     pub fn checked(&self, file: &Path) -> Result<CalibrationValues, CalibrationError> {
-        let soft_iron = match &self.mag_soft_iron {
-            None => None,
-            Some(m) => Some(super::mag_iron::check_soft_iron(m).map_err(|reason| {
-                CalibrationError::Key {
-                    file: file.into(),
-                    key: "mag_soft_iron",
-                    reason,
-                }
-            })?),
-        };
+        let soft_iron =
+            match &self.mag_soft_iron {
+                None => None,
+                Some(m) => Some(super::mag_iron::check_soft_iron(m).map_err(|e| {
+                    CalibrationError::Key {
+                        file: file.into(),
+                        key: "mag_soft_iron",
+                        reason: e.to_string(),
+                    }
+                })?),
+            };
         Ok(CalibrationValues {
             gyro_offset_rad_s: vec3(file, "gyro_offset_rad_s", &self.gyro_offset_rad_s, 1.0)?,
             gyro_temp_coeff_rad_s_per_c: vec3(

@@ -34,12 +34,24 @@ pub struct MagFit {
 /// Fewest samples for a fit.
 pub const MIN_SAMPLES: usize = 50;
 
-pub fn fit_ellipsoid(samples_t: &[Vector3<f64>]) -> Result<MagFit, String> {
+/// Why no ellipsoid fits the samples.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FitError {
+    #[error("{0} magnetometer samples; need at least {MIN_SAMPLES}")]
+    TooFew(usize),
+    #[error("the samples cover too few orientations (coverage {0:.3}, need 0.15; a full turn-around gives 0.58): turn the board through all of them")]
+    Coverage(f64),
+    #[error("the fitted surface is not an ellipsoid (too few orientations, or a disturbed field)")]
+    NotAnEllipsoid,
+    #[error("the fit is singular: the samples do not span an ellipsoid")]
+    Singular,
+    #[error("the fitted quadric is degenerate (no centre)")]
+    NoCentre,
+}
+
+pub fn fit_ellipsoid(samples_t: &[Vector3<f64>]) -> Result<MagFit, FitError> {
     if samples_t.len() < MIN_SAMPLES {
-        return Err(format!(
-            "{} magnetometer samples; need at least {MIN_SAMPLES}",
-            samples_t.len()
-        ));
+        return Err(FitError::TooFew(samples_t.len()));
     }
     let pts: Vec<Vector3<f64>> = samples_t.iter().map(|m| m * 1e6).collect();
     // Coverage: the narrowest spread of the samples against the field's size.
@@ -51,9 +63,7 @@ pub fn fit_ellipsoid(samples_t: &[Vector3<f64>]) -> Result<MagFit, String> {
     let size = pts.iter().map(|p| p.norm()).sum::<f64>() / pts.len() as f64;
     let coverage = scatter.symmetric_eigenvalues().min().max(0.0).sqrt() / size.max(1e-9);
     if coverage < 0.15 {
-        return Err(format!(
-            "the samples cover too few orientations (coverage {coverage:.3}, need 0.15; a full turn-around gives 0.58): turn the board through all of them"
-        ));
+        return Err(FitError::Coverage(coverage));
     }
     let mut ata = SMatrix::<f64, 9, 9>::zeros();
     let mut atb = SVector::<f64, 9>::zeros();
@@ -73,24 +83,16 @@ pub fn fit_ellipsoid(samples_t: &[Vector3<f64>]) -> Result<MagFit, String> {
         ata += row * row.transpose();
         atb += row;
     }
-    let v = ata
-        .lu()
-        .solve(&atb)
-        .ok_or("the fit is singular: the samples do not span an ellipsoid")?;
+    let v = ata.lu().solve(&atb).ok_or(FitError::Singular)?;
     let q = Matrix3::new(v[0], v[3], v[4], v[3], v[1], v[5], v[4], v[5], v[2]);
     let g = Vector3::new(v[6], v[7], v[8]);
-    let qi = q
-        .try_inverse()
-        .ok_or("the fitted quadric is degenerate (no centre)")?;
+    let qi = q.try_inverse().ok_or(FitError::NoCentre)?;
     let h = -qi * g;
     let k = 1.0 + h.dot(&(q * h));
     let a = q / k;
     let eig = a.symmetric_eigen();
     if eig.eigenvalues.iter().any(|l| *l <= 0.0) || k <= 0.0 {
-        return Err(
-            "the fitted surface is not an ellipsoid (too few orientations, or a disturbed field)"
-                .into(),
-        );
+        return Err(FitError::NotAnEllipsoid);
     }
     let sqrt_a = eig.eigenvectors
         * Matrix3::from_diagonal(&eig.eigenvalues.map(f64::sqrt))
@@ -169,11 +171,15 @@ mod tests {
             .collect();
         let e = fit_ellipsoid(&samples).unwrap_err();
         assert!(
-            e.contains("orientations") || e.contains("ellipsoid") || e.contains("singular"),
+            matches!(
+                e,
+                FitError::Coverage(_) | FitError::NotAnEllipsoid | FitError::Singular
+            ),
             "{e}"
         );
-        assert!(fit_ellipsoid(&samples[..10])
-            .unwrap_err()
-            .contains("at least"));
+        assert_eq!(
+            fit_ellipsoid(&samples[..10]).unwrap_err(),
+            FitError::TooFew(10)
+        );
     }
 }

@@ -19,20 +19,26 @@ impl Default for MagCalibration {
     }
 }
 
+/// Why a soft-iron matrix is refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SoftIronError {
+    #[error("has {0} values, expected 9 (row-major 3x3)")]
+    Length(usize),
+    #[error("not finite or singular (|det| < 1e-6): it would flatten the field")]
+    Singular,
+}
+
 /// Checks a soft-iron matrix (row-major 3x3): finite and invertible. The one check for
 /// the `mag_soft_iron` parameter and the calibration file's key; the reason when not.
-pub fn check_soft_iron(m: &[f64]) -> Result<nalgebra::Matrix3<f64>, String> {
+pub fn check_soft_iron(m: &[f64]) -> Result<nalgebra::Matrix3<f64>, SoftIronError> {
     if m.len() != 9 {
-        return Err(format!(
-            "has {} values, expected 9 (row-major 3x3)",
-            m.len()
-        ));
+        return Err(SoftIronError::Length(m.len()));
     }
     let s = nalgebra::Matrix3::from_row_slice(m);
     // |det| below 1e-6: a matrix that maps the field onto a plane or a line (all zeros is
     // the extreme): every sample would lose its heading.
     if !s.iter().all(|x| x.is_finite()) || s.determinant().abs() < 1e-6 {
-        return Err("not finite or singular (|det| < 1e-6): it would flatten the field".into());
+        return Err(SoftIronError::Singular);
     }
     Ok(s)
 }
