@@ -215,9 +215,16 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
             .map(|(file, calibration)| LoadedCalibration { file, calibration }),
     )
     .map_err(ReplayError::Calibration)?;
+    // Whether a topic is an output, asked once per topic rather than per message.
+    let mut output_topics: BTreeMap<&str, bool> = BTreeMap::new();
     let recorded: Vec<&[u8]> = msgs
         .iter()
-        .filter(|m| is_output(&names, m) && !is_link_report(&names, m))
+        .filter(|m| {
+            *output_topics
+                .entry(&m.topic)
+                .or_insert_with(|| is_output(&names, m))
+                && !is_link_report(&names, m)
+        })
         .map(|m| m.data.as_slice())
         .collect();
     let recorded_stats = meta.get(Recorder::STATS_RECORD).cloned();

@@ -297,8 +297,25 @@ impl super::cdr::CdrEncode for MsgRef<'_> {
     }
 }
 
+/// The per-sample topics (origin `Sample`) in catalogue order, and how many there are:
+/// derived from [`CATALOGUE`] at compile time, so walking a sample's messages (every
+/// sink, every sample) filters nothing.
+const SAMPLE_TOPICS: ([&Topic; TOPICS], usize) = {
+    let mut out = [&CATALOGUE[0]; TOPICS];
+    let (mut i, mut n) = (0, 0);
+    while i < TOPICS {
+        if matches!(CATALOGUE[i].origin, Origin::Sample) {
+            out[n] = &CATALOGUE[i];
+            n += 1;
+        }
+        i += 1;
+    }
+    (out, n)
+};
+
 impl Messages {
     /// The sample's message on `id`, if this sample has one.
+    #[inline]
     pub fn get(&self, id: TopicId) -> Option<MsgRef<'_>> {
         match id {
             TopicId::ImuRaw => Some(MsgRef::Imu(&self.imu_raw)),
@@ -312,11 +329,11 @@ impl Messages {
     }
 
     /// The sample's messages in catalogue order, each with its topic.
+    #[inline]
     pub fn iter(&self) -> impl Iterator<Item = (&'static Topic, MsgRef<'_>)> {
-        CATALOGUE
+        SAMPLE_TOPICS.0[..SAMPLE_TOPICS.1]
             .iter()
-            .filter(|t| t.origin == Origin::Sample)
-            .filter_map(|t| self.get(t.id).map(|m| (t, m)))
+            .filter_map(|t| self.get(t.id).map(|m| (*t, m)))
     }
 }
 

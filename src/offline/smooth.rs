@@ -15,7 +15,7 @@
 use crate::bag::reader::{BagReadError, BagReader, StoredMessage};
 use crate::bag::recorder::recorded_names;
 use crate::bag::writer::{BagError, BagWriter};
-use crate::core::fusion::smoother::{SmoothInput, Smoother};
+use crate::core::fusion::smoother::{SmoothInput, Smoothed, Smoother};
 use crate::core::fusion::KalmanParams;
 use crate::iface::catalogue::{topic, TopicId};
 use crate::iface::cdr::from_cdr;
@@ -77,104 +77,192 @@ pub fn smooth_bag(
     }
     let reader = BagReader::open(input)?;
     let meta = reader.metadata()?;
-    let stored = match meta
+    let stored = stored_params(&meta, input)?;
+    let cfg = params.unwrap_or(&stored).pipeline_config();
+    let channels = reader.channels(false)?;
+    let msgs = reader.messages(false)?;
+    let topics = BagTopics::find(&meta, &channels, input)?;
+    let mut inputs = Inputs::read(&msgs, &topics, input)?;
+    let init = inputs.start_after_standstill();
+    let by_stamp = smooth(&inputs, init, cfg.filter.kalman, cfg.mag_latency_s);
+    let mut w = BagWriter::create(output)?;
+    copy_header(&mut w, &meta, &channels, input)?;
+    let mut report = SmoothReport {
+        samples: inputs.raw.len(),
+        rewritten: 0,
+        copied: 0,
+    };
+    for (i, m) in msgs.iter().enumerate() {
+        if rewrite(&mut w, m, &topics, &by_stamp).map_err(|e| e.at(m, i, input))? {
+            report.rewritten += 1;
+        } else {
+            w.write_cdr(&m.topic, &m.data, m.log_time_ns, m.publish_time_ns)?;
+            report.copied += 1;
+        }
+    }
+    w.finish()?;
+    Ok(report)
+}
+
+/// The parameters the bag was recorded with (the defaults when it stores none); only
+/// ENU bags: the filter's world is ENU.
+fn stored_params(
+    meta: &BTreeMap<String, BTreeMap<String, String>>,
+    input: &Path,
+) -> Result<crate::params::Params, SmoothError> {
+    let mut p = crate::params::Params::default();
+    if let Some(yaml) = meta
         .get(crate::bag::recorder::Recorder::SESSION_RECORD)
         .and_then(|m| m.get("params_yaml"))
     {
-        Some(yaml) => {
-            let mut p = crate::params::Params::default();
-            p.load_str(yaml, input, "trifuse", "/")
-                .map_err(|e| SmoothError::StoredParams {
-                    file: input.into(),
-                    reason: e.to_string(),
-                })?;
-            p
-        }
-        None => crate::params::Params::default(),
-    };
+        p.load_str(yaml, input, "trifuse", "/")
+            .map_err(|e| SmoothError::StoredParams {
+                file: input.into(),
+                reason: e.to_string(),
+            })?;
+    }
     // The recording's frame is the bag's; the filter's parameters may be the caller's.
-    if stored.settings().output.world_ned {
+    if p.settings().output.world_ned {
         return Err(SmoothError::NotEnu {
             file: input.into(),
             frame: "ned".to_string(),
         });
     }
-    let cfg = params.unwrap_or(&stored).pipeline_config();
-    let (p, mag_age_s): (KalmanParams, f64) = (cfg.filter.kalman, cfg.mag_latency_s);
-    let channels = reader.channels(false)?;
-    let msgs = reader.messages(false)?;
-    // The bag's names of the catalogue's topics (its record of them, or its namespace).
-    let serial = topic(TopicId::Serial);
-    let serial_topic = channels
-        .iter()
-        .find(|(_, c)| serial.msg.is(&c.type_name))
-        .map_or("", |(t, _)| t.as_str());
-    let names = recorded_names(&meta, serial_topic);
-    let find = |id: TopicId| {
-        let name = names.of(id);
-        channels
-            .contains_key(name)
-            .then(|| name.to_string())
-            .ok_or(SmoothError::MissingTopic {
-                file: input.into(),
-                what: topic(id).name,
-            })
-    };
-    let raw_topic = find(TopicId::ImuRaw)?;
-    let data_topic = find(TopicId::Imu)?;
-    let mag_topic = find(TopicId::Mag).ok();
-    let bad = |m: &StoredMessage, index: usize, e: cdr_encoding::Error| SmoothError::BadMessage {
-        file: input.into(),
-        topic: m.topic.clone(),
-        index,
-        type_name: m.type_name.clone(),
-        reason: e.to_string(),
-    };
+    Ok(p)
+}
 
-    // Inputs in stamp order, each field sample with the next inertial sample.
-    let mut raw: Vec<(u64, Imu)> = Vec::new();
-    let mut mags: Vec<(u64, Vector3<f64>)> = Vec::new();
-    for (i, m) in msgs.iter().enumerate() {
-        if m.topic == raw_topic {
-            let imu: Imu = from_cdr(&m.data).map_err(|e| bad(m, i, e))?;
-            raw.push((imu.header.stamp.as_nanos(), imu));
-        } else if Some(&m.topic) == mag_topic.as_ref() {
-            let f: MagneticField = from_cdr(&m.data).map_err(|e| bad(m, i, e))?;
-            mags.push((f.header.stamp.as_nanos(), v3(&f.magnetic_field)));
+/// The bag's names of the catalogue topics the smoother reads and rewrites.
+struct BagTopics {
+    raw: String,
+    data: String,
+    mag: Option<String>,
+}
+
+impl BagTopics {
+    /// From the bag's record of its names, or its serial topic's namespace.
+    fn find(
+        meta: &BTreeMap<String, BTreeMap<String, String>>,
+        channels: &BTreeMap<String, crate::bag::reader::ChannelInfo>,
+        input: &Path,
+    ) -> Result<Self, SmoothError> {
+        let serial = topic(TopicId::Serial);
+        let serial_topic = channels
+            .iter()
+            .find(|(_, c)| serial.msg.is(&c.type_name))
+            .map_or("", |(t, _)| t.as_str());
+        let names = recorded_names(meta, serial_topic);
+        let find = |id: TopicId| {
+            let name = names.of(id);
+            channels
+                .contains_key(name)
+                .then(|| name.to_string())
+                .ok_or(SmoothError::MissingTopic {
+                    file: input.into(),
+                    what: topic(id).name,
+                })
+        };
+        Ok(BagTopics {
+            raw: find(TopicId::ImuRaw)?,
+            data: find(TopicId::Imu)?,
+            mag: find(TopicId::Mag).ok(),
+        })
+    }
+}
+
+/// A message that does not decode, before its place in the bag is known.
+struct Undecodable(cdr_encoding::Error);
+
+impl Undecodable {
+    fn at(self, m: &StoredMessage, index: usize, file: &Path) -> SmoothError {
+        SmoothError::BadMessage {
+            file: file.into(),
+            topic: m.topic.clone(),
+            index,
+            type_name: m.type_name.clone(),
+            reason: self.0.to_string(),
         }
     }
-    raw.sort_by_key(|r| r.0);
-    mags.sort_by_key(|m| m.0);
-    // Before the first imu/data the node was measuring the gyro offset: those rates
-    // still carry it, and a filter that learnt it there would carry it on as an error.
-    let first_data = msgs
-        .iter()
-        .filter(|m| m.topic == data_topic)
-        .filter_map(|m| from_cdr::<Imu>(&m.data).ok())
-        .map(|i| i.header.stamp.as_nanos())
-        .min();
-    // The node starts its filter from the means over that standstill: so does this.
-    let mut init: Option<(Vector3<f64>, Option<Vector3<f64>>)> = None;
-    if let Some(first) = first_data {
-        let still: Vec<Vector3<f64>> = raw
+}
+
+/// The smoother's inputs in stamp order (ns): the inertial samples and the field.
+struct Inputs {
+    raw: Vec<(u64, Imu)>,
+    mags: Vec<(u64, Vector3<f64>)>,
+    /// The first `imu/data` stamp: the node's start-up standstill ends there.
+    first_data: Option<u64>,
+}
+
+impl Inputs {
+    fn read(msgs: &[StoredMessage], t: &BagTopics, input: &Path) -> Result<Self, SmoothError> {
+        let mut raw: Vec<(u64, Imu)> = Vec::new();
+        let mut mags: Vec<(u64, Vector3<f64>)> = Vec::new();
+        for (i, m) in msgs.iter().enumerate() {
+            let bad = |e| Undecodable(e).at(m, i, input);
+            if m.topic == t.raw {
+                let imu: Imu = from_cdr(&m.data).map_err(bad)?;
+                raw.push((imu.header.stamp.as_nanos(), imu));
+            } else if Some(&m.topic) == t.mag.as_ref() {
+                let f: MagneticField = from_cdr(&m.data).map_err(bad)?;
+                mags.push((f.header.stamp.as_nanos(), v3(&f.magnetic_field)));
+            }
+        }
+        raw.sort_by_key(|r| r.0);
+        mags.sort_by_key(|m| m.0);
+        let first_data = msgs
+            .iter()
+            .filter(|m| m.topic == t.data)
+            .filter_map(|m| from_cdr::<Imu>(&m.data).ok())
+            .map(|i| i.header.stamp.as_nanos())
+            .min();
+        Ok(Inputs {
+            raw,
+            mags,
+            first_data,
+        })
+    }
+
+    /// Drops the samples before the first `imu/data` (the node was measuring the gyro
+    /// offset: those rates still carry it, and a filter that learnt it there would carry
+    /// it on as an error) and returns the means over that standstill (force, field),
+    /// which the node starts its filter from: so does this.
+    fn start_after_standstill(&mut self) -> Option<(Vector3<f64>, Option<Vector3<f64>>)> {
+        let first = self.first_data?;
+        let still: Vec<Vector3<f64>> = self
+            .raw
             .iter()
             .filter(|r| r.0 < first)
             .map(|r| v3(&r.1.linear_acceleration))
             .collect();
-        let field: Vec<Vector3<f64>> = mags.iter().filter(|m| m.0 < first).map(|m| m.1).collect();
+        let field: Vec<Vector3<f64>> = self
+            .mags
+            .iter()
+            .filter(|m| m.0 < first)
+            .map(|m| m.1)
+            .collect();
         let mean = |v: &[Vector3<f64>]| v.iter().sum::<Vector3<f64>>() / v.len() as f64;
-        if !still.is_empty() {
-            init = Some((mean(&still), (!field.is_empty()).then(|| mean(&field))));
-        }
-        raw.retain(|r| r.0 >= first);
+        let init =
+            (!still.is_empty()).then(|| (mean(&still), (!field.is_empty()).then(|| mean(&field))));
+        self.raw.retain(|r| r.0 >= first);
+        init
     }
+}
+
+/// Runs the smoother; its estimate by inertial stamp (each field sample goes with the
+/// first inertial sample at or after it, `mag_age_s` old).
+fn smooth(
+    inputs: &Inputs,
+    init: Option<(Vector3<f64>, Option<Vector3<f64>>)>,
+    p: KalmanParams,
+    mag_age_s: f64,
+) -> HashMap<u64, Smoothed> {
     let mut sm = Smoother::new(p);
     if let Some((acc, mag)) = &init {
         sm.initialise(acc, mag.as_ref());
     }
+    let (raw, mags) = (&inputs.raw, &inputs.mags);
     let mut smoothed = Vec::with_capacity(raw.len());
     let mut next_mag = 0;
-    for (stamp, imu) in &raw {
+    for (stamp, imu) in raw {
         let mut mag = None;
         while next_mag < mags.len() && mags[next_mag].0 <= *stamp {
             mag = Some(mags[next_mag].1);
@@ -188,14 +276,20 @@ pub fn smooth_bag(
         }));
     }
     smoothed.extend(sm.finish());
-    let by_stamp: HashMap<u64, crate::core::fusion::smoother::Smoothed> = raw
-        .iter()
+    raw.iter()
         .zip(&smoothed)
         .filter_map(|((s, _), o)| o.map(|o| (*s, o)))
-        .collect();
+        .collect()
+}
 
-    let mut w = BagWriter::create(output)?;
-    for (name, entries) in &meta {
+/// The new bag's metadata (the input's and this run's) and channels (the input's).
+fn copy_header(
+    w: &mut BagWriter,
+    meta: &BTreeMap<String, BTreeMap<String, String>>,
+    channels: &BTreeMap<String, crate::bag::reader::ChannelInfo>,
+    input: &Path,
+) -> Result<(), SmoothError> {
+    for (name, entries) in meta {
         w.write_metadata(name, entries.clone())?;
     }
     w.write_metadata(
@@ -208,29 +302,45 @@ pub fn smooth_bag(
             ),
         ]),
     )?;
-    for (topic, c) in &channels {
+    for (topic, c) in channels {
         w.add_topic_raw(topic, &c.type_name, "ros2msg", &c.schema, &c.metadata)?;
     }
-    let mut report = SmoothReport {
-        samples: raw.len(),
-        rewritten: 0,
-        copied: 0,
-    };
-    for (i, m) in msgs.iter().enumerate() {
-        if m.topic == data_topic && topic(TopicId::Imu).msg.is(&m.type_name) {
-            let mut imu: Imu = from_cdr(&m.data).map_err(|e| bad(m, i, e))?;
-            if let Some(s) = by_stamp.get(&imu.header.stamp.as_nanos()) {
-                imu.orientation = s.orientation.into();
-                imu.orientation_covariance =
-                    std::array::from_fn(|k| s.covariance_world[(k / 3, k % 3)]);
-                w.write(&m.topic, &imu, m.log_time_ns, m.publish_time_ns)?;
-                report.rewritten += 1;
-                continue;
-            }
-        }
-        w.write_cdr(&m.topic, &m.data, m.log_time_ns, m.publish_time_ns)?;
-        report.copied += 1;
+    Ok(())
+}
+
+/// Writes `m` with the smoothed orientation if it is an `imu/data` message the smoother
+/// has an estimate for; false when it is to be copied unchanged.
+fn rewrite(
+    w: &mut BagWriter,
+    m: &StoredMessage,
+    t: &BagTopics,
+    by_stamp: &HashMap<u64, Smoothed>,
+) -> Result<bool, RewriteError> {
+    if m.topic != t.data || !topic(TopicId::Imu).msg.is(&m.type_name) {
+        return Ok(false);
     }
-    w.finish()?;
-    Ok(report)
+    let mut imu: Imu = from_cdr(&m.data).map_err(|e| RewriteError::Decode(Undecodable(e)))?;
+    let Some(s) = by_stamp.get(&imu.header.stamp.as_nanos()) else {
+        return Ok(false);
+    };
+    imu.orientation = s.orientation.into();
+    imu.orientation_covariance = std::array::from_fn(|k| s.covariance_world[(k / 3, k % 3)]);
+    w.write(&m.topic, &imu, m.log_time_ns, m.publish_time_ns)
+        .map_err(RewriteError::Write)?;
+    Ok(true)
+}
+
+/// Why a message could not be rewritten.
+enum RewriteError {
+    Decode(Undecodable),
+    Write(BagError),
+}
+
+impl RewriteError {
+    fn at(self, m: &StoredMessage, index: usize, file: &Path) -> SmoothError {
+        match self {
+            RewriteError::Decode(u) => u.at(m, index, file),
+            RewriteError::Write(e) => SmoothError::Write(e),
+        }
+    }
 }
