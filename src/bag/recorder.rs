@@ -112,7 +112,7 @@ impl Recorder {
     /// One sample's recorded messages, in catalogue order.
     pub fn messages(&mut self, m: &Messages, receive_s: f64) -> Result<(), BagError> {
         let log = Time::from_secs_f64(receive_s).as_nanos();
-        for (t, msg) in m.iter() {
+        for (t, msg) in m.recorded() {
             if let Some(ch) = self.channels[t.id as usize] {
                 self.bag.write_to(ch, &msg, log, msg.stamp_ns())?;
             }

@@ -286,6 +286,7 @@ impl MsgRef<'_> {
 }
 
 impl super::cdr::CdrEncode for MsgRef<'_> {
+    #[inline]
     fn encode(&self, w: &mut super::cdr::CdrWriter) {
         match self {
             MsgRef::Imu(m) => m.encode(w),
@@ -297,21 +298,24 @@ impl super::cdr::CdrEncode for MsgRef<'_> {
     }
 }
 
-/// The per-sample topics (origin `Sample`) in catalogue order, and how many there are:
-/// derived from [`CATALOGUE`] at compile time, so walking a sample's messages (every
-/// sink, every sample) filters nothing.
-const SAMPLE_TOPICS: ([&Topic; TOPICS], usize) = {
+/// The per-sample topics (origin `Sample`) in catalogue order, and how many there are,
+/// all or only the recorded ones: derived from [`CATALOGUE`] at compile time, so
+/// walking a sample's messages (every sink, every sample) filters nothing.
+const fn sample_topics(recorded_only: bool) -> ([&'static Topic; TOPICS], usize) {
     let mut out = [&CATALOGUE[0]; TOPICS];
     let (mut i, mut n) = (0, 0);
     while i < TOPICS {
-        if matches!(CATALOGUE[i].origin, Origin::Sample) {
-            out[n] = &CATALOGUE[i];
+        let t = &CATALOGUE[i];
+        if matches!(t.origin, Origin::Sample) && (t.recorded || !recorded_only) {
+            out[n] = t;
             n += 1;
         }
         i += 1;
     }
     (out, n)
-};
+}
+const SAMPLE_TOPICS: ([&Topic; TOPICS], usize) = sample_topics(false);
+const RECORDED_SAMPLE_TOPICS: ([&Topic; TOPICS], usize) = sample_topics(true);
 
 impl Messages {
     /// The sample's message on `id`, if this sample has one.
@@ -332,6 +336,15 @@ impl Messages {
     #[inline]
     pub fn iter(&self) -> impl Iterator<Item = (&'static Topic, MsgRef<'_>)> {
         SAMPLE_TOPICS.0[..SAMPLE_TOPICS.1]
+            .iter()
+            .filter_map(|t| self.get(t.id).map(|m| (*t, m)))
+    }
+
+    /// The sample's recorded messages in catalogue order (the recorder's, and so the
+    /// golden comparison's).
+    #[inline]
+    pub fn recorded(&self) -> impl Iterator<Item = (&'static Topic, MsgRef<'_>)> {
+        RECORDED_SAMPLE_TOPICS.0[..RECORDED_SAMPLE_TOPICS.1]
             .iter()
             .filter_map(|t| self.get(t.id).map(|m| (*t, m)))
     }

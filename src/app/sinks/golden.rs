@@ -51,7 +51,7 @@ impl Sink for GoldenComparator<'_> {
     }
 
     fn sample(&mut self, s: &Sample<'_>) -> Result<(), SinkError> {
-        for (topic, msg) in s.messages.iter().filter(|(t, _)| t.recorded) {
+        for (topic, msg) in s.messages.recorded() {
             msg.encode_into(&mut self.cdr_buf);
             let g = &mut self.golden;
             let i = g.replayed as usize;
