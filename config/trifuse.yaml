@@ -72,8 +72,11 @@
     gyro_offset_window_s: 2.0
     # Largest gyro rms about the mean that still counts as standstill, deg/s (0.01..100).
     gyro_offset_max_rms_dps: 3.0
-    # Stored gyro offset, rad/s, body x y z (double[0 or 3]). Empty: measure at start-up.
-    gyro_offset_rad_s: []
+    # Stored gyro offset, rad/s, body x y z (double[0 or 3]). Left out (the default, an
+    # empty list): measured at start-up. Not written as an empty list here: rcl's YAML parser, which
+    # every rclcpp/rclpy node uses, cannot type an empty list (it would be NOT_SET), so a
+    # file ROS tools load gives the key only with an offset, e.g.
+    # gyro_offset_rad_s: [0.001, -0.002, 0.0005]
     # Gyro temperature drift from 25 degC, rad/s per degC, body x y z (seed eq. 1).
     gyro_temp_coeff_rad_s_per_c: [0.0017453292519943296, -0.0013962634015954637, 0.0010471975511965976]
     # Accelerometer temperature drift from 25 degC, m/s^2 per degC, body x y z (seed eq. 3).

@@ -37,6 +37,18 @@ if ! .venv/bin/python -c 'import cyclonedds, mcap, mcap_ros2, vqf, colcon_core, 
   .venv/bin/pip install -q --disable-pip-version-check -r tests/peers/requirements.txt
 fi
 export TRIFUSE_PYTHON="$PWD/.venv/bin/python"
+# Real ROS 2 (rclpy on rmw_fastrtps_cpp, PyPI wheels), one venv per distribution: both
+# install the module `rclpy` (tests/ros_rclpy.rs).
+for distro in jazzy kilted; do
+  if ! ".venv-$distro/bin/python" -c 'import rclpy, sensor_msgs, std_srvs, rcl_interfaces' 2>/dev/null; then
+    log "creating .venv-$distro with rclpy ($distro)"
+    rm -rf ".venv-$distro"
+    python3 -m venv ".venv-$distro"
+    ".venv-$distro/bin/pip" install -q --disable-pip-version-check -r "tests/peers/rclpy-$distro.txt"
+  fi
+done
+export TRIFUSE_RCLPY_JAZZY="$PWD/.venv-jazzy/bin/python"
+export TRIFUSE_RCLPY_KILTED="$PWD/.venv-kilted/bin/python"
 
 # --- Cargo tools -----------------------------------------------------------------------
 # cargo-ament-build: what colcon-ros-cargo calls (tests/ros_colcon.rs); cargo-fuzz: the

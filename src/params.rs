@@ -1029,14 +1029,21 @@ mod tests {
             Params::default(),
             "config/trifuse.yaml must list the defaults"
         );
-        // And it names every declared parameter, so it documents all of them.
+        // And it names every declared parameter, so it documents all of them. An empty
+        // list default is shown in a comment: rcl cannot type `[]` (it comes out NOT_SET),
+        // and every value of a file ROS tools load must be typed.
         for s in specs() {
-            assert!(
-                text.contains(&format!("    {}:", s.name)),
-                "config/trifuse.yaml lacks {}",
-                s.name
-            );
+            let line = match &s.default {
+                Value::DoubleArray(v) if v.is_empty() => format!("    # {}: [", s.name),
+                _ => format!("    {}:", s.name),
+            };
+            assert!(text.contains(&line), "config/trifuse.yaml lacks {line:?}");
         }
+        let values = text.lines().filter(|l| !l.trim_start().starts_with('#'));
+        assert!(
+            values.clone().all(|l| !l.contains("[]")),
+            "rcl cannot type an empty list"
+        );
     }
 
     #[test]

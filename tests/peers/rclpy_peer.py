@@ -1,0 +1,193 @@
+#!/usr/bin/env python3
+"""A real ROS 2 node (rclpy from PyPI's ros-jazzy-* / ros-kilted-* wheels, on
+rmw_fastrtps_cpp) as a peer of trifuse. Runs under the distribution's own venv
+(.venv-jazzy, .venv-kilted: both install the module `rclpy`).
+
+usage:
+  rclpy_peer.py sub OUT.jsonl SECONDS default|sensor
+      subscribes imu/data_raw, imu/data, imu/mag and imu/temperature with rclpy's
+      default subscription (reliable, volatile, keep last 10) or SensorDataQoS, prints
+      'ready', writes one JSON line per message (check_bag.py's format), then prints one
+      JSON object: the graph as rclpy sees it (nodes, topic types, each publisher's
+      type hash and QoS).
+  rclpy_peer.py services NODE
+      the parameter services (list, get, describe, set: valid, out of range, unknown,
+      read-only, wrong type) and the std_srvs/Trigger services ~/reset and
+      ~/calibrate_gyro of NODE (e.g. /trifuse); prints one JSON object.
+  rclpy_peer.py yaml FILE
+      rcl's own YAML parser on FILE (rclpy.init --params-file): prints one JSON object,
+      name -> [type, value], of what a node named trifuse would be given.
+Exits non-zero with a reason on a missing reply."""
+import json
+import sys
+import time
+
+import rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+
+SENSOR_TOPICS = ("imu/data_raw", "imu/data", "imu/mag", "imu/temperature")
+
+
+def fail(msg):
+    print(f"rclpy_peer: FAIL: {msg}", file=sys.stderr)
+    sys.exit(1)
+
+
+def vec(v):
+    return [v.x, v.y, v.z]
+
+
+def as_dict(topic, m):
+    d = {"topic": "/" + topic, "sec": m.header.stamp.sec, "nanosec": m.header.stamp.nanosec,
+         "frame_id": m.header.frame_id}
+    if hasattr(m, "orientation"):
+        o = m.orientation
+        d.update(orientation=[o.x, o.y, o.z, o.w],
+                 orientation_covariance=list(m.orientation_covariance),
+                 angular_velocity=vec(m.angular_velocity),
+                 angular_velocity_covariance=list(m.angular_velocity_covariance),
+                 linear_acceleration=vec(m.linear_acceleration),
+                 linear_acceleration_covariance=list(m.linear_acceleration_covariance))
+    elif hasattr(m, "temperature"):
+        d.update(temperature=m.temperature, variance=m.variance)
+    else:
+        d.update(magnetic_field=vec(m.magnetic_field),
+                 magnetic_field_covariance=list(m.magnetic_field_covariance))
+    return d
+
+
+def sub(out, seconds, qos_name):
+    from sensor_msgs.msg import Imu, MagneticField, Temperature
+    types = {"imu/data_raw": Imu, "imu/data": Imu, "imu/mag": MagneticField,
+             "imu/temperature": Temperature}
+    qos = QoSProfile(depth=10) if qos_name == "default" else qos_profile_sensor_data
+    node = Node("rclpy_peer")
+    got = []
+    for t in SENSOR_TOPICS:
+        node.create_subscription(types[t], t, lambda m, t=t: got.append(as_dict(t, m)), qos)
+    print("ready", flush=True)
+    graph, complete = {}, False
+    end = time.time() + seconds
+    next_look = time.time()
+    while time.time() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+        # The graph while trifuse runs (it may be gone at the end), looked at twice a
+        # second until it is whole: the node list (ros_discovery_info) can lag the
+        # endpoints.
+        if not complete and time.time() >= next_look:
+            next_look = time.time() + 0.5
+            if node.count_publishers("/imu/data") > 0:
+                graph = graph_of(node)
+                complete = "/trifuse" in graph["nodes"] and all(graph["publishers"].values())
+    with open(out, "w") as f:
+        for g in got:
+            f.write(json.dumps(g) + "\n")
+    graph["received"] = len(got)
+    print(json.dumps(graph))
+
+
+def graph_of(node):
+    pubs = {}
+    for t in SENSOR_TOPICS:
+        infos = node.get_publishers_info_by_topic("/" + t)
+        pubs[t] = [{
+            "node": i.node_name, "namespace": i.node_namespace, "type": i.topic_type,
+            "type_hash": str(i.topic_type_hash),
+            "reliability": i.qos_profile.reliability.name.lower(),
+            "durability": i.qos_profile.durability.name.lower(),
+            "history": i.qos_profile.history.name.lower(), "depth": i.qos_profile.depth,
+        } for i in infos]
+    return {
+        "nodes": sorted(f"{ns.rstrip('/')}/{n}" for n, ns in node.get_node_names_and_namespaces()),
+        "topics": {n: t for n, t in node.get_topic_names_and_types()},
+        "publishers": pubs,
+    }
+
+
+def call(node, srv_type, name, request, timeout=10.0):
+    c = node.create_client(srv_type, name)
+    if not c.wait_for_service(timeout_sec=timeout):
+        fail(f"service {name} not available")
+    fut = c.call_async(request)
+    rclpy.spin_until_future_complete(node, fut, timeout_sec=timeout)
+    if not fut.done():
+        fail(f"no reply from {name}")
+    return fut.result()
+
+
+def services(target):
+    from rcl_interfaces.msg import ParameterType
+    from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
+    from std_srvs.srv import Trigger
+    node = Node("rclpy_param_client")
+    out = {}
+    r = call(node, ListParameters, f"{target}/list_parameters", ListParameters.Request())
+    out["list"] = list(r.result.names)
+    r = call(node, GetParameters, f"{target}/get_parameters",
+             GetParameters.Request(names=["frame_id", "complementary_tilt_tau_s", "baud"]))
+    out["get"] = [[v.type, Parameter.from_parameter_msg(_param("x", v)).value] for v in r.values]
+    r = call(node, DescribeParameters, f"{target}/describe_parameters",
+             DescribeParameters.Request(names=["complementary_tilt_tau_s", "baud", "frame_id"]))
+    out["describe"] = [{
+        "name": d.name, "type": d.type, "read_only": d.read_only,
+        "float_range": [[x.from_value, x.to_value] for x in d.floating_point_range],
+        "integer_range": [[x.from_value, x.to_value] for x in d.integer_range],
+        "description": d.description,
+    } for d in r.descriptors]
+    sets = [
+        Parameter("orientation_stddev", Parameter.Type.DOUBLE, 0.02),  # valid, at run time
+        Parameter("orientation_stddev", Parameter.Type.DOUBLE, -1.0),  # out of range
+        Parameter("no_such_parameter", Parameter.Type.BOOL, True),  # unknown
+        Parameter("baud", Parameter.Type.INTEGER, 115200),  # read-only while running
+        Parameter("frame_id", Parameter.Type.DOUBLE, 1.0),  # wrong type
+    ]
+    r = call(node, SetParameters, f"{target}/set_parameters",
+             SetParameters.Request(parameters=[p.to_parameter_msg() for p in sets]))
+    out["set"] = [[x.successful, x.reason] for x in r.results]
+    r = call(node, GetParameters, f"{target}/get_parameters",
+             GetParameters.Request(names=["orientation_stddev"]))
+    out["after_set"] = r.values[0].double_value if r.values[0].type == ParameterType.PARAMETER_DOUBLE else None
+    for s in ("reset", "calibrate_gyro"):
+        r = call(node, Trigger, f"{target}/{s}", Trigger.Request(), timeout=20.0)
+        out[s] = [r.success, r.message]
+    print(json.dumps(out))
+
+
+def _param(name, value_msg):
+    from rcl_interfaces.msg import Parameter as ParameterMsg
+    return ParameterMsg(name=name, value=value_msg)
+
+
+def yaml(path):
+    rclpy.shutdown()
+    rclpy.init(args=["--ros-args", "--params-file", path])
+    node = Node("trifuse", allow_undeclared_parameters=True,
+                automatically_declare_parameters_from_overrides=True)
+    out = {}
+    for name, p in node._parameter_overrides.items():
+        out[name] = [p.type_.name.lower(), p.value if not hasattr(p.value, "tolist") else p.value.tolist()]
+    for name, v in out.items():
+        if isinstance(v[1], (tuple,)) or (hasattr(v[1], "__iter__") and not isinstance(v[1], str)):
+            v[1] = list(v[1])
+    print(json.dumps(out))
+
+
+def main():
+    rclpy.init()
+    mode = sys.argv[1]
+    if mode == "sub":
+        sub(sys.argv[2], float(sys.argv[3]), sys.argv[4])
+    elif mode == "services":
+        services(sys.argv[2])
+    elif mode == "yaml":
+        yaml(sys.argv[2])
+    else:
+        fail(f"unknown mode {mode}")
+    if rclpy.ok():
+        rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    main()
