@@ -52,6 +52,9 @@
     port: /dev/trifuse
     # UART baud rate (9600..921600, the standard rates); the firmware sends at 460800.
     baud: 460800
+    # Live view for Foxglove: a WebSocket server on 127.0.0.1 at this port (integer,
+    # 0..65535; Foxglove's default is 8765); 0: off. `--foxglove ADDR:PORT` overrides it.
+    foxglove_port: 0
     # Record a bag while running (string): a .mcap file, else a rosbag2 directory; empty:
     # no recording. `run --record` overrides it.
     record: ""

@@ -50,6 +50,15 @@ done
 export TRIFUSE_RCLPY_JAZZY="$PWD/.venv-jazzy/bin/python"
 export TRIFUSE_RCLPY_KILTED="$PWD/.venv-kilted/bin/python"
 
+# --- Foxglove client (npm) -------------------------------------------------------------
+# Foxglove's own client libraries for the live-view test (tests/app_foxglove.rs), pinned
+# by tests/peers/foxglove/package-lock.json; Node.js and npm come with the machine.
+command -v node >/dev/null || { echo "test.sh: node (Node.js) is needed for tests/app_foxglove.rs" >&2; exit 1; }
+if [ ! -d tests/peers/foxglove/node_modules/@foxglove/ws-protocol ]; then
+  log "installing the Foxglove client's npm packages"
+  (cd tests/peers/foxglove && npm ci --no-audit --no-fund --loglevel=error)
+fi
+
 # --- Cargo tools -----------------------------------------------------------------------
 # cargo-ament-build: what colcon-ros-cargo calls (tests/ros_colcon.rs); cargo-fuzz: the
 # coverage-guided fuzzers (scripts/fuzz.sh). Both build on stable Rust.

@@ -162,6 +162,8 @@ pub fn specs() -> Vec<Spec> {
             description: "record a bag while running: a .mcap file, else a rosbag2 directory; empty: no recording; `run --record` overrides it", runtime: false },
         Spec { name: "no_publish", kind: Kind::Bool, default: Value::Bool(false),
             description: "record only: open no DDS participant; `run --no-publish` overrides it", runtime: false },
+        Spec { name: "foxglove_port", kind: Kind::Int { min: 0, max: 65535, allowed: &[] }, default: Value::Int(0),
+            description: "serve a live view to Foxglove (WebSocket, foxglove.sdk.v1) on 127.0.0.1 at this port (Foxglove's is 8765); 0: off; `--foxglove ADDR:PORT` overrides it (another interface only when asked)", runtime: false },
         Spec { name: "lifecycle", kind: Kind::Bool, default: Value::Bool(false),
             description: "managed node: start unconfigured and follow lifecycle_msgs ~/change_state (configure opens the port, activate publishes and records, deactivate stops, cleanup closes the port, shutdown exits)", runtime: false },
         Spec { name: "reconnect", kind: Kind::Bool, default: Value::Bool(true),
@@ -747,6 +749,8 @@ impl Params {
                     .then(|| self.str("fixed_frame").to_string()),
                 mounting_rpy_deg: [rpy(0), rpy(1), rpy(2)],
                 world_ned: self.str("world_frame") == "ned",
+                fixed_frame: self.str("fixed_frame").to_string(),
+                foxglove_port: u16::try_from(self.int("foxglove_port")).unwrap_or(0),
             },
             record: RecordSettings {
                 path: path("record"),
@@ -900,6 +904,10 @@ pub struct OutputSettings {
     pub mounting_rpy_deg: [f64; 3],
     /// `world_frame: ned`.
     pub world_ned: bool,
+    /// `fixed_frame`, whether or not `/tf` is published (the live view's pose).
+    pub fixed_frame: String,
+    /// `foxglove_port`: the live view on loopback; 0 = off.
+    pub foxglove_port: u16,
 }
 
 impl OutputSettings {

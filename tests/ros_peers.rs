@@ -242,11 +242,39 @@ fn filter_mode_serves_another_driver() {
     if !common::enter_private_netns("filter_mode_serves_another_driver") {
         return;
     }
-    let filter = Command::new(env!("CARGO_BIN_EXE_trifuse"))
-        .args(["filter", "--ros-args", "-r", "__ns:=/other"])
+    use std::io::BufRead;
+    // With the live view too: a Foxglove client sees the filter's imu/data.
+    let mut filter = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args([
+            "filter",
+            "--foxglove",
+            "127.0.0.1:0",
+            "--ros-args",
+            "-r",
+            "__ns:=/other",
+        ])
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("start trifuse filter");
+    let mut err = std::io::BufReader::new(filter.stderr.take().unwrap());
+    let mut ferr = String::new();
+    let url = loop {
+        let mut line = String::new();
+        assert!(
+            err.read_line(&mut line).unwrap() > 0,
+            "no live view: {ferr}"
+        );
+        ferr.push_str(&line);
+        if let Some(rest) = line.split("Foxglove live view on ").nth(1) {
+            break rest.split_whitespace().next().unwrap().to_string();
+        }
+    };
+    let view = Command::new("node")
+        .arg(common::peers_dir().join("foxglove/client.mjs"))
+        .args([url.as_str(), "7", "/dev/null"])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("node: the Foxglove client");
     let out = Command::new(common::python())
         .arg(common::peers_dir().join("imu_pub.py"))
         .args(["/other", "8"])
@@ -255,9 +283,15 @@ fn filter_mode_serves_another_driver() {
         .expect("run imu_pub.py");
     // SAFETY: kill(2) of our own child: SIGINT ends the filter node cleanly.
     unsafe { libc::kill(filter.id() as i32, libc::SIGINT) };
-    let f = filter.wait_with_output().expect("trifuse filter");
-    let ferr = String::from_utf8_lossy(&f.stderr);
-    assert!(f.status.success(), "filter node failed: {ferr}");
+    let status = filter.wait().expect("trifuse filter");
+    std::io::Read::read_to_string(&mut err, &mut ferr).unwrap();
+    assert!(status.success(), "filter node failed: {ferr}");
+    let v = view.wait_with_output().unwrap();
+    let vs: Y = serde_yaml::from_str(String::from_utf8_lossy(&v.stdout).trim()).expect("json");
+    assert!(
+        vs["counts"]["/other/imu/data"].as_u64().unwrap_or(0) > 500,
+        "the live view: {vs:?}"
+    );
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),

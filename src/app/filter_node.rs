@@ -19,6 +19,8 @@ pub enum FilterModeError {
     Ros(#[from] RosError),
     #[error("creating {what}: {reason}")]
     Create { what: String, reason: String },
+    #[error("{0}")]
+    View(String),
 }
 
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -37,7 +39,22 @@ fn create<T>(what: &str, r: Result<T, impl std::fmt::Debug>) -> Result<T, Filter
     })
 }
 
-pub fn run(params: &Params, ros: &RosConfig) -> Result<FilterSummary, FilterModeError> {
+/// Runs the filter node; `view`: the Foxglove live view's address (its `imu/data`).
+pub fn run(
+    params: &Params,
+    ros: &RosConfig,
+    view: Option<std::net::SocketAddr>,
+) -> Result<FilterSummary, FilterModeError> {
+    let mut view = view
+        .map(|addr| {
+            crate::app::setup::foxglove(
+                addr,
+                params,
+                crate::iface::catalogue::TopicNames::resolve(&ros.namespace, &ros.remaps),
+            )
+        })
+        .transpose()
+        .map_err(|e| FilterModeError::View(e.to_string()))?;
     let (_context, mut node) = open_node(ros)?;
     use crate::ros::qos::{publisher_qos, sensor_subscription_qos};
     // The node's own topics, read from another driver and written as the node would.
@@ -84,6 +101,9 @@ pub fn run(params: &Params, ros: &RosConfig) -> Result<FilterSummary, FilterMode
             s.imu_in += 1;
             idle = false;
             if let Some(o) = stage.imu(&m) {
+                if let Some(v) = view.as_mut() {
+                    v.log(TopicId::Imu, crate::iface::catalogue::MsgRef::Imu(&o));
+                }
                 // Best effort: a failed write is counted as not published.
                 if out.publish(o).is_ok() {
                     s.published += 1;

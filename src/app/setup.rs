@@ -6,6 +6,7 @@
 
 use super::sink::{Sink, SinkError};
 use super::sinks::csv::CsvSink;
+use super::sinks::foxglove::{FoxgloveSink, ViewConfig};
 use super::sinks::recorder::RecorderSink;
 use crate::bag::recorder::{Recorder, RecorderConfig};
 use crate::bag::writer::BagError;
@@ -45,6 +46,18 @@ pub struct Outputs {
     pub record: Option<PathBuf>,
     /// A CSV file of every sample (`sinks/csv.rs`).
     pub csv: Option<PathBuf>,
+    /// The Foxglove live view's address (`sinks/foxglove.rs`); `None`: the
+    /// `foxglove_port` parameter's (off at 0).
+    pub foxglove: Option<std::net::SocketAddr>,
+}
+
+impl Outputs {
+    /// The live view's address: the flag's, else loopback at `foxglove_port` (0: off).
+    pub fn foxglove_addr(&self, params: &Params) -> Option<std::net::SocketAddr> {
+        let port = params.settings().output.foxglove_port;
+        self.foxglove
+            .or_else(|| (port != 0).then(|| std::net::SocketAddr::from(([127, 0, 0, 1], port))))
+    }
 }
 
 /// What a recording is of.
@@ -86,6 +99,7 @@ pub fn output_sinks<'a>(
     of: RecordingOf<'_>,
 ) -> Result<Vec<Box<dyn Sink + 'a>>, SinkError> {
     let mut sinks: Vec<Box<dyn Sink + 'a>> = Vec::new();
+    let (view_names, params) = (of.names.clone(), of.params);
     if let Some(path) = &outputs.record {
         sinks.push(Box::new(
             recorder(path, of).map_err(|e| SinkError::new("recorder", e))?,
@@ -96,5 +110,35 @@ pub fn output_sinks<'a>(
             CsvSink::create(path).map_err(|e| SinkError::new("csv", e))?,
         ));
     }
+    if let Some(addr) = outputs.foxglove_addr(params) {
+        sinks.push(Box::new(foxglove(addr, params, view_names)?));
+    }
     Ok(sinks)
+}
+
+/// The Foxglove live view on `addr`, for the topics in `names`; says where it listens.
+pub fn foxglove(
+    addr: std::net::SocketAddr,
+    params: &Params,
+    names: TopicNames,
+) -> Result<FoxgloveSink, SinkError> {
+    let s = params.settings();
+    let sink = FoxgloveSink::start(
+        addr,
+        ViewConfig {
+            names,
+            fixed_frame: s.output.fixed_frame.clone(),
+            frame_id: s.output.frame_id.clone(),
+            declination_rad: s.pipeline.filter.kalman.declination_rad,
+        },
+    )
+    .map_err(|e| SinkError::new("foxglove", e))?;
+    crate::edge::logging::console(
+        crate::edge::logging::Level::Info,
+        &format!(
+            "Foxglove live view on ws://{} (open it in Foxglove: Open connection, Foxglove WebSocket; layout config/foxglove_layout.json)",
+            sink.addr()
+        ),
+    );
+    Ok(sink)
 }

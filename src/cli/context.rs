@@ -88,3 +88,8 @@ pub fn find_scenario(name: &str) -> Result<trifuse::sim::scenario::Scenario> {
         anyhow::anyhow!("unknown scenario '{name}'; scenarios: {}", names.join(", "))
     })
 }
+
+/// `--foxglove ADDR:PORT` (clap's value parser).
+pub fn foxglove_addr(s: &str) -> Result<std::net::SocketAddr, String> {
+    trifuse::app::sinks::foxglove::parse_addr(s).map_err(|e| e.to_string())
+}

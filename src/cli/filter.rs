@@ -9,6 +9,12 @@ pub struct Args {
     /// ROS 2 parameter file.
     #[arg(long)]
     params_file: Option<PathBuf>,
+    /// Serve a live view to Foxglove (WebSocket) on ADDR:PORT; alone, 127.0.0.1:8765
+    /// (another interface only when given, as with DDS); overrides `foxglove_port`.
+    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1,
+          default_missing_value = trifuse::app::sinks::foxglove::DEFAULT_ADDR,
+          value_parser = super::context::foxglove_addr)]
+    foxglove: Option<std::net::SocketAddr>,
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
@@ -26,7 +32,12 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         params.settings().pipeline.filter.kind.name(),
         ros.domain_id
     );
-    let s = trifuse::app::filter_node::run(&params, &ros).context("filter node")?;
+    let view = trifuse::app::setup::Outputs {
+        foxglove: a.foxglove,
+        ..Default::default()
+    }
+    .foxglove_addr(&params);
+    let s = trifuse::app::filter_node::run(&params, &ros, view).context("filter node")?;
     eprintln!(
         "trifuse: filter: {} {} and {} {} in, {} {} out, {} restarts, {} dropped",
         s.imu_in,

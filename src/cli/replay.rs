@@ -29,6 +29,12 @@ pub struct Args {
     /// SI units in the header), for plotting.
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// Serve a live view to Foxglove (WebSocket) on ADDR:PORT; alone, 127.0.0.1:8765
+    /// (another interface only when given, as with DDS); overrides `foxglove_port`.
+    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1,
+          default_missing_value = trifuse::app::sinks::foxglove::DEFAULT_ADDR,
+          value_parser = super::context::foxglove_addr)]
+    foxglove: Option<std::net::SocketAddr>,
     /// Re-fuse with these parameters instead of the ones stored in the bag.
     #[arg(long)]
     params_file: Option<PathBuf>,
@@ -64,6 +70,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             outputs: Outputs {
                 record: a.record.clone(),
                 csv: a.csv.clone(),
+                foxglove: a.foxglove,
             },
         },
     )

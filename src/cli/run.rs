@@ -29,6 +29,12 @@ pub struct Args {
     /// SI units in the header), for plotting.
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// Serve a live view to Foxglove (WebSocket) on ADDR:PORT; alone, 127.0.0.1:8765
+    /// (another interface only when given, as with DDS); overrides `foxglove_port`.
+    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1,
+          default_missing_value = trifuse::app::sinks::foxglove::DEFAULT_ADDR,
+          value_parser = super::context::foxglove_addr)]
+    foxglove: Option<std::net::SocketAddr>,
     /// Record only: open no DDS participant; overrides `no_publish`.
     #[arg(long)]
     no_publish: bool,
@@ -57,7 +63,11 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             params,
             ros,
             publish: !no_publish,
-            outputs: Outputs { record, csv: a.csv },
+            outputs: Outputs {
+                record,
+                csv: a.csv,
+                foxglove: a.foxglove,
+            },
             calibration,
         },
         |link, open_now| Ok(SerialSource::new(&port, baud, link, open_now)?),
