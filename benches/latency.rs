@@ -108,6 +108,21 @@ fn main() {
         .spawn()
         .expect("start trifuse run");
     let pid = node_proc.id();
+    // TRIFUSE_LATENCY_FOXGLOVE=ws://HOST:PORT: one Foxglove client (Foxglove's npm
+    // libraries, tests/peers/foxglove) subscribed to every channel of the node's live view
+    // (pass `--foxglove HOST:PORT` in TRIFUSE_LATENCY_ARGS), for its CPU and latency cost.
+    let view_client = std::env::var("TRIFUSE_LATENCY_FOXGLOVE").ok().map(|url| {
+        std::thread::sleep(Duration::from_millis(500));
+        Command::new("node")
+            .arg(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/tests/peers/foxglove/client.mjs"
+            ))
+            .args([url.as_str(), &format!("{}", secs + 40.0), "/dev/null"])
+            .stdout(Stdio::null())
+            .spawn()
+            .expect("node: the Foxglove client")
+    });
 
     let ctx = Context::new().expect("DDS context");
     let mut node = ctx
@@ -221,6 +236,10 @@ fn main() {
     // SAFETY: plain kill(2) of our own child.
     unsafe { libc::kill(pid as i32, libc::SIGINT) };
     let _ = node_proc.wait();
+    if let Some(mut c) = view_client {
+        let _ = c.kill();
+        let _ = c.wait();
+    }
     let _ = std::fs::remove_file(&log);
 
     lat_us.sort_by(f64::total_cmp);

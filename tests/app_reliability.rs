@@ -59,7 +59,12 @@ fn params(dir: &Path, body: &str) -> PathBuf {
     common::write_params(dir, body)
 }
 
-fn run_node(port: &Path, params: Option<&Path>, bag: Option<&Path>, stderr: &Path) -> Child {
+fn run_node(
+    port: &Path,
+    params: Option<&Path>,
+    bag: Option<&Path>,
+    stderr: &Path,
+) -> common::KillOnDrop {
     let mut c = trifuse();
     c.args(["run", "--no-publish", "--port"]).arg(port);
     if let Some(p) = params {
@@ -68,10 +73,12 @@ fn run_node(port: &Path, params: Option<&Path>, bag: Option<&Path>, stderr: &Pat
     if let Some(b) = bag {
         c.arg("--record").arg(b);
     }
-    c.stdout(Stdio::null())
-        .stderr(std::fs::File::create(stderr).unwrap())
-        .spawn()
-        .expect("start trifuse run")
+    common::KillOnDrop(
+        c.stdout(Stdio::null())
+            .stderr(std::fs::File::create(stderr).unwrap())
+            .spawn()
+            .expect("start trifuse run"),
+    )
 }
 
 fn stop(child: &mut Child) -> std::process::ExitStatus {
@@ -141,7 +148,12 @@ fn unplug_and_replug_reconnects_and_frames_resume() {
     while count("reconnected") < 2 && start.elapsed() < Duration::from_secs(5) {
         std::thread::sleep(Duration::from_millis(50));
     }
-    assert_eq!(count("reconnected"), 2);
+    assert_eq!(
+        count("reconnected"),
+        2,
+        "{}",
+        std::fs::read_to_string(&log).unwrap()
+    );
     gaps.push(outages[1].elapsed().as_secs_f64());
     for _ in 0..VirtualBoard::frames_for(gaps[1]) {
         vb.next_frame();

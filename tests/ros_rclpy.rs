@@ -7,7 +7,9 @@
 //! - the parameter services (list, get, describe with ranges and read-only, set valid,
 //!   out-of-range, unknown, read-only and wrong-type values) and the Trigger services;
 //! - rcl's own YAML parser on `config/trifuse.yaml`: every value typed, and the same
-//!   names, types and values trifuse loads.
+//!   names, types and values trifuse loads;
+//! - a lifecycle client (configure, activate, deactivate, shutdown, transition events),
+//!   a `/clock` publisher for `use_sim_time`, and a driver feeding `trifuse filter`.
 //!
 //! Known gap (docs/ARCHITECTURE.md): rclpy reports trifuse's type hashes as INVALID,
 //! because RustDDS 0.15.1 writes no USER_DATA into discovery (its SEDP writer ignores the
@@ -154,6 +156,12 @@ fn parameters_and_triggers(distro: &str) {
     assert!(!set(3).0 && set(3).1.contains("read-only"), "{:?}", set(3));
     assert!(!set(4).0 && set(4).1.contains("wrong type"), "{:?}", set(4));
     assert_eq!(r["after_set"].as_f64(), Some(0.02));
+    // /parameter_events: one event with the accepted change only.
+    let ev = &r["parameter_events"];
+    assert_eq!(ev.as_sequence().map(Vec::len), Some(1), "{ev:?}");
+    assert_eq!(ev[0][0][0].as_str(), Some("orientation_stddev"), "{ev:?}");
+    assert_eq!(ev[0][0][1].as_f64(), Some(0.02), "{ev:?}");
+    assert_eq!(ev[0].as_sequence().map(Vec::len), Some(1), "{ev:?}");
     // The Trigger services: a filter restart, and a gyro offset measured at standstill.
     assert_eq!(r["reset"][0].as_bool(), Some(true), "{:?}", r["reset"]);
     assert_eq!(
@@ -213,6 +221,156 @@ fn rcl_reads_the_parameter_file(distro: &str) {
     }
 }
 
+/// A managed node driven by rclpy's lifecycle client: configure, activate, deactivate,
+/// shutdown, with every transition event.
+fn lifecycle(distro: &str) {
+    let dir = common::tmp_dir(&format!("rclpy_lifecycle_{distro}"));
+    let params = common::params_with(&dir, &[("lifecycle: false", "lifecycle: true")]);
+    let (mut sim, pty) = common::start_sim_pty(
+        env!("CARGO_BIN_EXE_trifuse").as_ref(),
+        &["--duration", "30", "--scenario", "standstill"],
+    );
+    let node = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args(["run", "--port", &pty, "--params-file"])
+        .arg(&params)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let r = peer(distro, &["lifecycle".as_ref(), "/trifuse".as_ref()]);
+    let t0 = std::time::Instant::now();
+    let mut node = node;
+    let status = loop {
+        if let Some(s) = node.try_wait().unwrap() {
+            break Some(s);
+        }
+        if t0.elapsed().as_secs() > 10 {
+            break None;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    let err = common::stop_demo(node);
+    let _ = sim.kill();
+    let _ = sim.wait();
+    assert_eq!(r["initial"].as_str(), Some("unconfigured"), "{r:?}");
+    let steps: Vec<(bool, &str)> = r["steps"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .map(|s| (s[1].as_bool().unwrap(), s[2].as_str().unwrap()))
+        .collect();
+    assert_eq!(
+        steps,
+        [(true, "inactive"), (true, "active"), (true, "inactive")],
+        "{err}"
+    );
+    assert_eq!(r["shutdown"].as_bool(), Some(true));
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "the node did not exit cleanly after shutdown: {err}"
+    );
+    let events: Vec<Vec<&str>> = r["events"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .map(|e| common::strings(e))
+        .collect();
+    let want = [
+        ["unconfigured", "configuring"],
+        ["configuring", "inactive"],
+        ["inactive", "activating"],
+        ["activating", "active"],
+        ["active", "deactivating"],
+        ["deactivating", "inactive"],
+        ["inactive", "shuttingdown"],
+        ["shuttingdown", "finalized"],
+    ];
+    assert_eq!(events, want, "{r:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `use_sim_time` with an rclpy `/clock` publisher: every stamp is sim time.
+fn sim_time(distro: &str) {
+    use std::io::{BufRead, BufReader};
+    let dir = common::tmp_dir(&format!("rclpy_clock_{distro}"));
+    let params = dir.join("p.yaml");
+    std::fs::write(
+        &params,
+        "trifuse:\n  ros__parameters:\n    use_sim_time: true\n",
+    )
+    .unwrap();
+    let mut clock = Command::new(rclpy(distro))
+        .arg(common::peers_dir().join("rclpy_peer.py"))
+        .args(["clock", "12"])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(clock.stdout.as_mut().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    assert_eq!(line.trim(), "ready");
+    let bag = dir.join("simtime.mcap");
+    let p = params.display().to_string();
+    common::run_demo(&["--duration", "6", "--params-file", &p], &bag);
+    let _ = clock.kill();
+    let _ = clock.wait();
+    let stamps: Vec<f64> = trifuse::bag::reader::BagReader::open(&bag)
+        .unwrap()
+        .messages(false)
+        .unwrap()
+        .iter()
+        .filter(|m| m.topic == "/imu/data_raw")
+        .map(|m| {
+            trifuse::iface::cdr::from_cdr::<trifuse::iface::msgs::Imu>(&m.data)
+                .unwrap()
+                .header
+                .stamp
+                .as_secs_f64()
+        })
+        .collect();
+    assert!(stamps.len() > 2000, "{} samples", stamps.len());
+    assert!(
+        stamps.windows(2).all(|w| w[1] > w[0]),
+        "stamps not monotonic"
+    );
+    // Sim time from 1000 s, not the system clock.
+    assert!(
+        stamps.iter().all(|t| (1000.0..1015.0).contains(t)),
+        "{:?} .. {:?}",
+        stamps.first(),
+        stamps.last()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `trifuse filter` fed by an rclpy driver's imu/data_raw and imu/mag; rclpy takes its
+/// imu/data and scores it against the truth.
+fn filter(distro: &str) {
+    let f = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args(["filter", "--ros-args", "-r", "__ns:=/other"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start trifuse filter");
+    let r = peer(
+        distro,
+        &["filter".as_ref(), "/other".as_ref(), "8".as_ref()],
+    );
+    // SAFETY: kill(2) of our own child: SIGINT ends the filter node cleanly.
+    unsafe { libc::kill(f.id() as i32, libc::SIGINT) };
+    let out = f.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let (sent, got) = (r["sent"].as_u64().unwrap(), r["received"].as_u64().unwrap());
+    // Discovery takes the first second or two (rclpy and RustDDS on two cores).
+    assert!(
+        got * 2 >= sent,
+        "{got} imu/data for {sent} imu/data_raw: {err}"
+    );
+    assert!(r["scored"].as_u64().unwrap() > 500, "{r:?}");
+    let worst = r["max_error_deg"].as_f64().unwrap();
+    assert!(worst < 1.0, "orientation error up to {worst} deg");
+}
+
 macro_rules! for_both_distros {
     ($($name:ident => $body:ident($distro:literal);)*) => {$(
         #[test]
@@ -233,4 +391,10 @@ for_both_distros! {
     rclpy_kilted_parameters_and_triggers => parameters_and_triggers("kilted");
     rcl_jazzy_reads_the_parameter_file => rcl_reads_the_parameter_file("jazzy");
     rcl_kilted_reads_the_parameter_file => rcl_reads_the_parameter_file("kilted");
+    rclpy_jazzy_drives_the_lifecycle => lifecycle("jazzy");
+    rclpy_kilted_drives_the_lifecycle => lifecycle("kilted");
+    rclpy_jazzy_clock_drives_sim_time => sim_time("jazzy");
+    rclpy_kilted_clock_drives_sim_time => sim_time("kilted");
+    rclpy_jazzy_feeds_trifuse_filter => filter("jazzy");
+    rclpy_kilted_feeds_trifuse_filter => filter("kilted");
 }

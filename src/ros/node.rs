@@ -276,6 +276,8 @@ pub struct RosNode {
     calibrate_gyro: Server<TriggerRequest, TriggerResponse>,
     reset: Server<TriggerRequest, TriggerResponse>,
     params: ParamServers,
+    /// `/parameter_events`, after each accepted remote set.
+    parameter_events: Publisher<ps::ParameterEvent>,
     lifecycle: Option<super::lifecycle_services::LifecycleServers>,
     clock: Option<ros2_client::Subscription<Clock>>,
     graph: NameWatch,
@@ -481,6 +483,22 @@ fn param_servers(
     })
 }
 
+/// `/parameter_events`: rmw_qos_profile_parameter_events (reliable, volatile, keep last
+/// 1000), as rclcpp's parameter service publishes it.
+fn parameter_events_publisher(node: &mut Node) -> Result<Publisher<ps::ParameterEvent>, RosError> {
+    let qos = QosProfile::publisher_default().history(History::KeepLast { depth: 1000 });
+    let t = global_topic(
+        node,
+        "parameter_events",
+        ("rcl_interfaces", "ParameterEvent"),
+        &qos,
+    )?;
+    create(
+        "/parameter_events publisher",
+        node.create_publisher(&t, None),
+    )
+}
+
 /// `/clock` (use_sim_time): best effort keeps last 1 and matches reliable and
 /// best-effort publishers.
 fn clock_subscription(node: &mut Node) -> Result<ros2_client::Subscription<Clock>, RosError> {
@@ -501,6 +519,7 @@ impl RosNode {
         let calibrate_gyro = server(&mut node, cfg, &node_path, "calibrate_gyro", trigger, q)?;
         let reset = server(&mut node, cfg, &node_path, "reset", trigger, q)?;
         let params = param_servers(&mut node, cfg, &node_path, q)?;
+        let parameter_events = parameter_events_publisher(&mut node)?;
         let lifecycle = cfg
             .lifecycle
             .then(|| super::lifecycle_services::LifecycleServers::new(&mut node, cfg, &node_path))
@@ -512,6 +531,7 @@ impl RosNode {
             .transpose()?;
         Ok(RosNode {
             publishers,
+            parameter_events,
             calibrate_gyro,
             reset,
             params,
@@ -590,6 +610,9 @@ impl RosNode {
             changed.extend(c);
             let _ = s.set_atomically.send_response(id, resp);
         }
+        if !changed.is_empty() {
+            self.publish_parameter_event(params, &changed);
+        }
         // With their new values, for the log line.
         changed
             .into_iter()
@@ -598,6 +621,29 @@ impl RosNode {
                 (name, v)
             })
             .collect()
+    }
+
+    /// One ParameterEvent listing the parameters a set changed, with their new values.
+    fn publish_parameter_event(&self, params: &crate::params::Params, changed: &[String]) {
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0.0, |d| d.as_secs_f64());
+        let event = ps::ParameterEvent {
+            stamp: Time::from_secs_f64(now),
+            node: self._node.fully_qualified_name(),
+            changed_parameters: changed
+                .iter()
+                .filter_map(|n| {
+                    Some(ps::Parameter {
+                        name: n.clone(),
+                        value: ps::to_ros(params.get(n)?),
+                    })
+                })
+                .collect(),
+            ..ps::ParameterEvent::default()
+        };
+        // A failed write loses one event no one may listen to; the set itself stands.
+        let _ = self.parameter_events.publish(event);
     }
 
     /// Answers a request; a failed send is reported as false (the client may be gone).

@@ -44,6 +44,20 @@ pub struct Parameter {
     pub value: ParameterValue,
 }
 
+/// rcl_interfaces/ParameterEvent: what an accepted set changed, as every rclcpp/rclpy
+/// node publishes it on `/parameter_events` (`ros2 param` and parameter caches listen).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct ParameterEvent {
+    pub stamp: crate::iface::msgs::Time,
+    /// The node's fully qualified name.
+    pub node: String,
+    pub new_parameters: Vec<Parameter>,
+    pub changed_parameters: Vec<Parameter>,
+    pub deleted_parameters: Vec<Parameter>,
+}
+
+impl ros2_client::Message for ParameterEvent {}
+
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub struct SetParametersResult {
     pub successful: bool,

@@ -17,8 +17,19 @@ usage:
   rclpy_peer.py yaml FILE
       rcl's own YAML parser on FILE (rclpy.init --params-file): prints one JSON object,
       name -> [type, value], of what a node named trifuse would be given.
+  rclpy_peer.py lifecycle NODE
+      a lifecycle_msgs client: get_state, configure, activate, (1 s), deactivate,
+      shutdown, reading NODE/transition_event; prints one JSON object.
+  rclpy_peer.py clock SECONDS
+      publishes /clock (rosgraph_msgs/Clock) at 200 Hz, sim time from 1000 s at wall
+      speed, as a simulator does for use_sim_time; prints 'ready'.
+  rclpy_peer.py filter NAMESPACE SECONDS
+      another IMU driver: imu/data_raw at 200 Hz and imu/mag at 50 Hz of a body tilted
+      20 deg roll, -10 deg pitch, turning at 20 deg/s; takes imu/data (`trifuse filter`)
+      and scores it against the truth; prints one JSON object.
 Exits non-zero with a reason on a missing reply."""
 import json
+import math
 import sys
 import time
 
@@ -106,10 +117,20 @@ def graph_of(node):
     }
 
 
+CLIENTS = {}
+
+
 def call(node, srv_type, name, request, timeout=10.0):
-    c = node.create_client(srv_type, name)
-    if not c.wait_for_service(timeout_sec=timeout):
-        fail(f"service {name} not available")
+    c = CLIENTS.get(name)
+    if c is None:
+        c = node.create_client(srv_type, name)
+        if not c.wait_for_service(timeout_sec=timeout):
+            fail(f"service {name} not available")
+        # wait_for_service sees the server's request reader; its reply writer may not
+        # have matched our reply reader yet, and a reply sent before that is lost
+        # (volatile). Give discovery a moment, as `ros2 service call` effectively does.
+        time.sleep(0.5)
+        CLIENTS[name] = c
     fut = c.call_async(request)
     rclpy.spin_until_future_complete(node, fut, timeout_sec=timeout)
     if not fut.done():
@@ -118,11 +139,18 @@ def call(node, srv_type, name, request, timeout=10.0):
 
 
 def services(target):
-    from rcl_interfaces.msg import ParameterType
+    from rcl_interfaces.msg import ParameterEvent, ParameterType
     from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
     from std_srvs.srv import Trigger
     node = Node("rclpy_param_client")
     out = {}
+    events = []
+
+    def on_event(e):
+        if e.node == target:
+            events.append([[p.name, Parameter.from_parameter_msg(p).value] for p in e.changed_parameters])
+
+    node.create_subscription(ParameterEvent, "/parameter_events", on_event, QoSProfile(depth=1000))
     r = call(node, ListParameters, f"{target}/list_parameters", ListParameters.Request())
     out["list"] = list(r.result.names)
     r = call(node, GetParameters, f"{target}/get_parameters",
@@ -149,6 +177,10 @@ def services(target):
     r = call(node, GetParameters, f"{target}/get_parameters",
              GetParameters.Request(names=["orientation_stddev"]))
     out["after_set"] = r.values[0].double_value if r.values[0].type == ParameterType.PARAMETER_DOUBLE else None
+    end = time.time() + 1.0
+    while time.time() < end and not events:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    out["parameter_events"] = events
     for s in ("reset", "calibrate_gyro"):
         r = call(node, Trigger, f"{target}/{s}", Trigger.Request(), timeout=20.0)
         out[s] = [r.success, r.message]
@@ -174,6 +206,126 @@ def yaml(path):
     print(json.dumps(out))
 
 
+def lifecycle(target):
+    from lifecycle_msgs.msg import Transition, TransitionEvent
+    from lifecycle_msgs.srv import ChangeState, GetState
+    node = Node("rclpy_lifecycle_client")
+    events = []
+    node.create_subscription(TransitionEvent, f"{target}/transition_event",
+                             lambda e: events.append([e.start_state.label, e.goal_state.label]),
+                             QoSProfile(depth=10))
+    out = {"steps": []}
+
+    def state():
+        return call(node, GetState, f"{target}/get_state", GetState.Request()).current_state.label
+
+    def change(tid):
+        r = call(node, ChangeState, f"{target}/change_state",
+                 ChangeState.Request(transition=Transition(id=tid)))
+        out["steps"].append([tid, r.success, state()])
+
+    out["initial"] = state()
+    change(Transition.TRANSITION_CONFIGURE)
+    change(Transition.TRANSITION_ACTIVATE)
+    end = time.time() + 1.0
+    while time.time() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    change(Transition.TRANSITION_DEACTIVATE)
+    r = call(node, ChangeState, f"{target}/change_state",
+             ChangeState.Request(transition=Transition(id=Transition.TRANSITION_INACTIVE_SHUTDOWN)))
+    out["shutdown"] = r.success
+    end = time.time() + 0.5
+    while time.time() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    out["events"] = events
+    print(json.dumps(out))
+
+
+def clock(seconds):
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+    node = Node("rclpy_clock")
+    pub = node.create_publisher(Clock, "/clock", QoSProfile(depth=1))
+    print("ready", flush=True)
+    start = time.monotonic()
+    while time.monotonic() - start < seconds:
+        sim = 1000.0 + time.monotonic() - start
+        sec = int(sim)
+        pub.publish(Clock(clock=Time(sec=sec, nanosec=int((sim - sec) * 1e9))))
+        time.sleep(0.005)
+
+
+def qmul(a, b):
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
+
+
+def axis(ax, angle):
+    s = math.sin(angle / 2)
+    return (math.cos(angle / 2), *(s * c for c in ax))
+
+
+RATE, ROLL, PITCH, W = 200.0, math.radians(20), math.radians(-10), math.radians(20)
+
+
+def truth(t):
+    """Body to ENU: yaw(t) * pitch * roll (fixed axes)."""
+    return qmul(axis((0, 0, 1), 0.3 + W * t), qmul(axis((0, 1, 0), PITCH), axis((1, 0, 0), ROLL)))
+
+
+def body(q, v):
+    """World vector v in body coordinates: q^-1 v q."""
+    w, x, y, z = q
+    return qmul(qmul((w, -x, -y, -z), (0.0, *v)), q)[1:]
+
+
+def filter_feed(ns, seconds):
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import Vector3
+    from sensor_msgs.msg import Imu, MagneticField
+    from std_msgs.msg import Header
+    node = Node("rclpy_imu_driver", namespace=ns)
+    w_raw = node.create_publisher(Imu, "imu/data_raw", qos_profile_sensor_data)
+    w_mag = node.create_publisher(MagneticField, "imu/mag", qos_profile_sensor_data)
+    t0, errors, got = 1.8e9, [], [0]
+
+    def on_imu(m):
+        got[0] += 1
+        ts = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 - t0
+        qt, o = truth(ts), m.orientation
+        dot = abs(o.w * qt[0] + o.x * qt[1] + o.y * qt[2] + o.z * qt[3])
+        if ts > 2.0:
+            errors.append(math.degrees(2 * math.acos(min(1.0, dot))))
+
+    node.create_subscription(Imu, "imu/data", on_imu, QoSProfile(depth=10))
+    start, k, sent = time.monotonic(), 0, 0
+    while time.monotonic() - start < seconds:
+        t = k / RATE
+        q, stamp = truth(t), t0 + t
+        sec = int(stamp)
+        hdr = Header(stamp=Time(sec=sec, nanosec=int(round((stamp - sec) * 1e9))), frame_id="other_imu")
+        m = Imu(header=hdr)
+        m.orientation_covariance[0] = -1.0
+        m.angular_velocity = Vector3(**dict(zip("xyz", body(q, (0.0, 0.0, W)))))
+        m.linear_acceleration = Vector3(**dict(zip("xyz", body(q, (0.0, 0.0, 9.81)))))
+        w_raw.publish(m)
+        if k % 4 == 0:
+            f = MagneticField(header=hdr)
+            f.magnetic_field = Vector3(**dict(zip("xyz", body(q, (0.0, 2.0e-5, -4.3e-5)))))
+            w_mag.publish(f)
+        sent += 1
+        rclpy.spin_once(node, timeout_sec=0)
+        k += 1
+        time.sleep(max(0.0, start + k / RATE - time.monotonic()))
+    end = time.time() + 0.5
+    while time.time() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    print(json.dumps({"sent": sent, "received": got[0], "scored": len(errors),
+                      "max_error_deg": max(errors) if errors else None}))
+
+
 def main():
     rclpy.init()
     mode = sys.argv[1]
@@ -183,6 +335,12 @@ def main():
         services(sys.argv[2])
     elif mode == "yaml":
         yaml(sys.argv[2])
+    elif mode == "lifecycle":
+        lifecycle(sys.argv[2])
+    elif mode == "clock":
+        clock(float(sys.argv[2]))
+    elif mode == "filter":
+        filter_feed(sys.argv[2], float(sys.argv[3]))
     else:
         fail(f"unknown mode {mode}")
     if rclpy.ok():
