@@ -110,18 +110,21 @@ fn main() {
     let pid = node_proc.id();
     // TRIFUSE_LATENCY_FOXGLOVE=ws://HOST:PORT: one Foxglove client (Foxglove's npm
     // libraries, tests/peers/foxglove) subscribed to every channel of the node's live view
-    // (pass `--foxglove HOST:PORT` in TRIFUSE_LATENCY_ARGS), for its CPU and latency cost.
+    // (pass `--foxglove HOST:PORT` in TRIFUSE_LATENCY_ARGS), for its CPU and latency cost;
+    // with TRIFUSE_LATENCY_FOXGLOVE_STALL=1 the client subscribes and then reads nothing.
     let view_client = std::env::var("TRIFUSE_LATENCY_FOXGLOVE").ok().map(|url| {
         std::thread::sleep(Duration::from_millis(500));
-        Command::new("node")
-            .arg(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/tests/peers/foxglove/client.mjs"
-            ))
-            .args([url.as_str(), &format!("{}", secs + 40.0), "/dev/null"])
-            .stdout(Stdio::null())
-            .spawn()
-            .expect("node: the Foxglove client")
+        let mut c = Command::new("node");
+        c.arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/peers/foxglove/client.mjs"
+        ))
+        .args([url.as_str(), &format!("{}", secs + 40.0), "/dev/null"])
+        .stdout(Stdio::null());
+        if std::env::var_os("TRIFUSE_LATENCY_FOXGLOVE_STALL").is_some() {
+            c.arg("--stall");
+        }
+        c.spawn().expect("node: the Foxglove client")
     });
 
     let ctx = Context::new().expect("DDS context");

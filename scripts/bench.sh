@@ -47,10 +47,17 @@ replay() { # label, extra args...
 echo "bench: live latency, CPU and RSS (25 s)"
 cargo bench --bench latency --quiet -- 20 >"$work/latency.txt" 2>&1 || {
   cat "$work/latency.txt"; exit 1; }
-echo "bench: the same with the Foxglove live view and one client subscribed to every channel (25 s)"
+echo "bench: the same with the Foxglove live view: no client, one reading client, one client that reads nothing (3 x 25 s)"
+TRIFUSE_LATENCY_ARGS="--foxglove 127.0.0.1:18765" \
+  cargo bench --bench latency --quiet -- 20 >"$work/latency_view.txt" 2>&1 || {
+  cat "$work/latency_view.txt"; exit 1; }
 TRIFUSE_LATENCY_ARGS="--foxglove 127.0.0.1:18765" TRIFUSE_LATENCY_FOXGLOVE=ws://127.0.0.1:18765 \
   cargo bench --bench latency --quiet -- 20 >"$work/latency_foxglove.txt" 2>&1 || {
   cat "$work/latency_foxglove.txt"; exit 1; }
+TRIFUSE_LATENCY_ARGS="--foxglove 127.0.0.1:18765" TRIFUSE_LATENCY_FOXGLOVE=ws://127.0.0.1:18765 \
+  TRIFUSE_LATENCY_FOXGLOVE_STALL=1 \
+  cargo bench --bench latency --quiet -- 20 >"$work/latency_stall.txt" 2>&1 || {
+  cat "$work/latency_stall.txt"; exit 1; }
 
 echo "bench: offline smoother over 1 h at 819.2 Hz (one core)"
 taskset -c 0 cargo bench --bench smoother --quiet -- 1 >"$work/smoother.txt" 2>&1 || {
@@ -136,15 +143,20 @@ print(f"| messages matched to frames | {v['matched']} ({v['lost']} missing) |")
 print(f"| latency p50 / p99 / max | {float(v['p50_us']):.0f} / {float(v['p99_us']):.0f} / {float(v['max_us']):.0f} us |")
 print(f"| CPU of `trifuse run` | {float(v['cpu_pct']):.2f} % of one core |")
 print(f"| RSS of `trifuse run` | {float(v['rss_mib']):.1f} MiB (peak {float(v['hwm_mib']):.1f} MiB) |")
-fl = next(l for l in open(os.path.join(work, "latency_foxglove.txt")) if l.startswith("LATENCY"))
-fv = dict(kv.split("=") for kv in fl.split()[1:])
-print("\nThe same run with the Foxglove live view (`--foxglove`) and one client (Foxglove's npm")
-print("libraries, `tests/peers/foxglove/client.mjs`) subscribed to every channel, decoding the CDR:\n")
-print("| live | without the view | with the view and one client |")
-print("|---|---|---|")
-print(f"| DDS latency p50 / p99 | {float(v['p50_us']):.0f} / {float(v['p99_us']):.0f} us | {float(fv['p50_us']):.0f} / {float(fv['p99_us']):.0f} us |")
-print(f"| CPU of `trifuse run` | {float(v['cpu_pct']):.2f} % | {float(fv['cpu_pct']):.2f} % of one core |")
-print(f"| RSS of `trifuse run` | {float(v['rss_mib']):.1f} MiB | {float(fv['rss_mib']):.1f} MiB |")
+def lat(name):
+    l = next(l for l in open(os.path.join(work, name)) if l.startswith("LATENCY"))
+    return dict(kv.split("=") for kv in l.split()[1:])
+runs = [("no view", v), ("view, no client", lat("latency_view.txt")),
+        ("view, one reading client", lat("latency_foxglove.txt")),
+        ("view, one client that reads nothing", lat("latency_stall.txt"))]
+print("\nThe same run with the Foxglove live view (`--foxglove`): without a client, with one")
+print("client (Foxglove's npm libraries, `tests/peers/foxglove/client.mjs`, on the same two")
+print("cores) subscribed to every channel and decoding the CDR, and with one that subscribes")
+print("and then reads nothing:\n")
+print("| live | DDS latency p50 / p99 | CPU of `trifuse run` | RSS |")
+print("|---|---|---|---|")
+for label, r in runs:
+    print(f"| {label} | {float(r['p50_us']):.0f} / {float(r['p99_us']):.0f} us | {float(r['cpu_pct']):.2f} % | {float(r['rss_mib']):.1f} MiB |")
 
 sm = next(l for l in open(os.path.join(work, "smoother.txt")) if l.startswith("SMOOTH"))
 sv = dict(kv.split("=") for kv in sm.split()[1:])

@@ -54,8 +54,12 @@ impl<'a> CdrWriter<'a> {
     }
     pub fn f64s(&mut self, v: &[f64]) {
         self.align(8);
-        for x in v {
-            self.out.extend_from_slice(&x.to_le_bytes());
+        // One resize and fixed-size stores: no capacity check per element (a
+        // sensor_msgs/Imu is 37 doubles; this is most of its encoding).
+        let start = self.out.len();
+        self.out.resize(start + v.len() * 8, 0);
+        for (dst, x) in self.out[start..].chunks_exact_mut(8).zip(v) {
+            dst.copy_from_slice(&x.to_le_bytes());
         }
     }
     pub fn string(&mut self, s: &str) {
