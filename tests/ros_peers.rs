@@ -110,19 +110,11 @@ fn sim_time_follows_clock_through_jumps() {
     );
     clock.kill().ok();
     clock.wait().ok();
-    let r = trifuse::bag::reader::BagReader::open(&bag).unwrap();
-    let msgs = r.messages(false).unwrap();
-    let stamps: Vec<f64> = msgs
-        .iter()
-        .filter(|m| m.topic == "/imu/data_raw")
-        .map(|m| {
-            trifuse::iface::cdr::from_cdr::<trifuse::iface::msgs::Imu>(&m.data)
-                .unwrap()
-                .header
-                .stamp
-                .as_secs_f64()
-        })
-        .collect();
+    let msgs = trifuse::bag::reader::BagReader::open(&bag)
+        .unwrap()
+        .messages(false)
+        .unwrap();
+    let stamps = common::imu_raw_stamps(&bag);
     assert!(stamps.len() > 5000, "{} samples", stamps.len());
     assert!(
         stamps.windows(2).all(|w| w[1] > w[0]),

@@ -314,20 +314,7 @@ fn sim_time(distro: &str) {
     common::run_demo(&["--duration", "6", "--params-file", &p], &bag);
     let _ = clock.kill();
     let _ = clock.wait();
-    let stamps: Vec<f64> = trifuse::bag::reader::BagReader::open(&bag)
-        .unwrap()
-        .messages(false)
-        .unwrap()
-        .iter()
-        .filter(|m| m.topic == "/imu/data_raw")
-        .map(|m| {
-            trifuse::iface::cdr::from_cdr::<trifuse::iface::msgs::Imu>(&m.data)
-                .unwrap()
-                .header
-                .stamp
-                .as_secs_f64()
-        })
-        .collect();
+    let stamps = common::imu_raw_stamps(&bag);
     assert!(stamps.len() > 2000, "{} samples", stamps.len());
     assert!(
         stamps.windows(2).all(|w| w[1] > w[0]),

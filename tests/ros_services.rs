@@ -250,18 +250,8 @@ fn lifecycle_transitions_from_a_cyclone_client() {
         return;
     }
     let dir = common::tmp_dir("lifecycle");
-    let params = common::params_with(
-        &dir,
-        &[
-            ("service_mapping: enhanced", "service_mapping: cyclone"),
-            ("lifecycle: false", "lifecycle: true"),
-        ],
-    );
     // The virtual board on a pseudo-terminal, and the node on it as on a real port.
-    let (mut sim, pty) = common::start_sim_pty(
-        env!("CARGO_BIN_EXE_trifuse").as_ref(),
-        &["--duration", "60", "--scenario", "standstill"],
-    );
+    let (params, mut sim, pty) = managed_board(&dir, 60);
     let bag = dir.join("managed.mcap");
     let node = Command::new(env!("CARGO_BIN_EXE_trifuse"))
         .args(["run", "--port", &pty, "--params-file"])
@@ -494,17 +484,7 @@ fn a_managed_node_opens_the_port_only_on_configure() {
         return;
     }
     let dir = common::tmp_dir("lifecycle_open");
-    let params = common::params_with(
-        &dir,
-        &[
-            ("service_mapping: enhanced", "service_mapping: cyclone"),
-            ("lifecycle: false", "lifecycle: true"),
-        ],
-    );
-    let (mut sim, pty) = common::start_sim_pty(
-        env!("CARGO_BIN_EXE_trifuse").as_ref(),
-        &["--duration", "30", "--scenario", "standstill"],
-    );
+    let (params, mut sim, pty) = managed_board(&dir, 30);
     let watch = OpenWatch::new(&pty);
     let node = Command::new(env!("CARGO_BIN_EXE_trifuse"))
         .args(["run", "--port", &pty, "--params-file"])
@@ -549,4 +529,29 @@ fn a_managed_node_opens_the_port_only_on_configure() {
         "configure did not open {pty} (is the watch blind?)\n{err}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A managed node's parameters (Cyclone service mapping: the Cyclone lifecycle client)
+/// and the virtual board standing still on a pseudo-terminal for `seconds`.
+fn managed_board(
+    dir: &std::path::Path,
+    seconds: u32,
+) -> (std::path::PathBuf, std::process::Child, String) {
+    let params = common::params_with(
+        dir,
+        &[
+            ("service_mapping: enhanced", "service_mapping: cyclone"),
+            ("lifecycle: false", "lifecycle: true"),
+        ],
+    );
+    let (sim, pty) = common::start_sim_pty(
+        env!("CARGO_BIN_EXE_trifuse").as_ref(),
+        &[
+            "--duration",
+            &seconds.to_string(),
+            "--scenario",
+            "standstill",
+        ],
+    );
+    (params, sim, pty)
 }

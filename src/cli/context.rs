@@ -89,6 +89,21 @@ pub fn find_scenario(name: &str) -> Result<trifuse::sim::scenario::Scenario> {
     })
 }
 
+/// The outputs `run`, `demo` and `replay` share besides `--record` (`app::setup::Outputs`).
+#[derive(clap::Args)]
+pub struct OutputArgs {
+    /// Write every sample to this CSV file (stamp, orientation, rates, forces, field;
+    /// SI units in the header), for plotting.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Serve a live view to Foxglove (WebSocket) on ADDR:PORT; alone, 127.0.0.1:8765
+    /// (another interface only when given, as with DDS); overrides `foxglove_port`.
+    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1,
+          default_missing_value = trifuse::app::sinks::foxglove::DEFAULT_ADDR,
+          value_parser = foxglove_addr)]
+    pub foxglove: Option<std::net::SocketAddr>,
+}
+
 /// `--foxglove ADDR:PORT` (clap's value parser).
 pub fn foxglove_addr(s: &str) -> Result<std::net::SocketAddr, String> {
     trifuse::app::sinks::foxglove::parse_addr(s).map_err(|e| e.to_string())

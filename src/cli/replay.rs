@@ -25,16 +25,8 @@ pub struct Args {
     /// Replace an existing bag at the --record path (never a folder that is not a bag).
     #[arg(long)]
     overwrite: bool,
-    /// Write every sample to this CSV file (stamp, orientation, rates, forces, field;
-    /// SI units in the header), for plotting.
-    #[arg(long)]
-    csv: Option<PathBuf>,
-    /// Serve a live view to Foxglove (WebSocket) on ADDR:PORT; alone, 127.0.0.1:8765
-    /// (another interface only when given, as with DDS); overrides `foxglove_port`.
-    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1,
-          default_missing_value = trifuse::app::sinks::foxglove::DEFAULT_ADDR,
-          value_parser = super::context::foxglove_addr)]
-    foxglove: Option<std::net::SocketAddr>,
+    #[command(flatten)]
+    outputs: super::context::OutputArgs,
     /// Re-fuse with these parameters instead of the ones stored in the bag.
     #[arg(long)]
     params_file: Option<PathBuf>,
@@ -69,8 +61,8 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             publish,
             outputs: Outputs {
                 record: a.record.clone(),
-                csv: a.csv.clone(),
-                foxglove: a.foxglove,
+                csv: a.outputs.csv.clone(),
+                foxglove: a.outputs.foxglove,
             },
         },
     )

@@ -20,31 +20,7 @@ from cyclonedds.topic import Topic
 
 from ros_types import Header, Imu, MagneticField, Quaternion, Time, Vector3
 
-RATE, ROLL, PITCH, W = 200.0, math.radians(20), math.radians(-10), math.radians(20)
-
-
-def qmul(a, b):
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
-
-
-def axis(ax, angle):
-    s = math.sin(angle / 2)
-    return (math.cos(angle / 2), *(s * c for c in ax))
-
-
-def truth(t):
-    """Body to ENU: yaw(t) * pitch * roll (fixed axes)."""
-    return qmul(axis((0, 0, 1), 0.3 + W * t), qmul(axis((0, 1, 0), PITCH), axis((1, 0, 0), ROLL)))
-
-
-def rotate_inv(q, v):
-    """v (world) in body coordinates: q^-1 v q."""
-    w, x, y, z = q
-    qi = (w, -x, -y, -z)
-    return qmul(qmul(qi, (0.0, *v)), q)[1:]
+from motion import RATE, W, rotate_inv, truth
 
 
 def main():

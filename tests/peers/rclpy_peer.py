@@ -38,6 +38,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 
+from motion import RATE, W, rotate_inv, truth
+
 SENSOR_TOPICS = ("imu/data_raw", "imu/data", "imu/mag", "imu/temperature")
 
 
@@ -255,32 +257,6 @@ def clock(seconds):
         time.sleep(0.005)
 
 
-def qmul(a, b):
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
-
-
-def axis(ax, angle):
-    s = math.sin(angle / 2)
-    return (math.cos(angle / 2), *(s * c for c in ax))
-
-
-RATE, ROLL, PITCH, W = 200.0, math.radians(20), math.radians(-10), math.radians(20)
-
-
-def truth(t):
-    """Body to ENU: yaw(t) * pitch * roll (fixed axes)."""
-    return qmul(axis((0, 0, 1), 0.3 + W * t), qmul(axis((0, 1, 0), PITCH), axis((1, 0, 0), ROLL)))
-
-
-def body(q, v):
-    """World vector v in body coordinates: q^-1 v q."""
-    w, x, y, z = q
-    return qmul(qmul((w, -x, -y, -z), (0.0, *v)), q)[1:]
-
-
 def filter_feed(ns, seconds):
     from builtin_interfaces.msg import Time
     from geometry_msgs.msg import Vector3
@@ -308,12 +284,12 @@ def filter_feed(ns, seconds):
         hdr = Header(stamp=Time(sec=sec, nanosec=int(round((stamp - sec) * 1e9))), frame_id="other_imu")
         m = Imu(header=hdr)
         m.orientation_covariance[0] = -1.0
-        m.angular_velocity = Vector3(**dict(zip("xyz", body(q, (0.0, 0.0, W)))))
-        m.linear_acceleration = Vector3(**dict(zip("xyz", body(q, (0.0, 0.0, 9.81)))))
+        m.angular_velocity = Vector3(**dict(zip("xyz", rotate_inv(q, (0.0, 0.0, W)))))
+        m.linear_acceleration = Vector3(**dict(zip("xyz", rotate_inv(q, (0.0, 0.0, 9.81)))))
         w_raw.publish(m)
         if k % 4 == 0:
             f = MagneticField(header=hdr)
-            f.magnetic_field = Vector3(**dict(zip("xyz", body(q, (0.0, 2.0e-5, -4.3e-5)))))
+            f.magnetic_field = Vector3(**dict(zip("xyz", rotate_inv(q, (0.0, 2.0e-5, -4.3e-5)))))
             w_mag.publish(f)
         sent += 1
         rclpy.spin_once(node, timeout_sec=0)
