@@ -8,7 +8,9 @@ Each excerpt is the trial's first EXCERPT_S seconds, unchanged otherwise, gzippe
 without a timestamp so a rerun is byte-identical. One trial per phone (three IMUs, three
 rates): a walk with the phone held (Nexus 5, 200 Hz), an arm swinging the phone
 (iPhone 4S, 107 Hz: the shaking test on the force vector, docs/fusion.md "6D"), and
-augmented-reality use (iPhone 5, 94 Hz).
+augmented-reality use (iPhone 5, 94 Hz); and a phone in a running hand (iPhone 4S: 2 g
+and up to 400 deg/s from the first sample, the recovery of a force rejected for its norm,
+docs/fusion.md "Session 10").
 """
 import gzip
 import io
@@ -20,6 +22,7 @@ TRIALS = [
     "Nexus5/Thibaud_Nexus5_NoDist_Texting",
     "iPhone4S/Thibaud_iPhone4S_NoDist_Swinging",
     "iPhone5/Guillaume_iPhone5_NoDist_AR",
+    "iPhone4S/Jakob_iPhone4S_NoDist_RunningHand",
 ]
 
 

@@ -6,16 +6,40 @@
 use std::path::PathBuf;
 use std::process::Command;
 
+/// The running-hand excerpt has a test of its own.
+const RUNNING: &str = "Jakob_iPhone4S_NoDist_RunningHand";
+
+/// The three excerpts of the regression bounds (one per phone).
 fn tyrex() -> Vec<PathBuf> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/tyrex");
     let mut f: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.to_string_lossy().ends_with(".csv.gz"))
+        .filter(|p| !p.to_string_lossy().contains(RUNNING))
         .collect();
     f.sort();
     assert_eq!(f.len(), 3, "{f:?}");
     f
+}
+
+/// A phone in a running hand (2 g of mean force, up to 400 deg/s) starts 53 deg off in
+/// tilt: its first sample is no gravity. The low-passed force then stays outside the
+/// norm gate; until session 10 it was rejected for the whole trial and the tilt stayed
+/// 42 deg off (6D 42.8 deg on this excerpt). Used after two low-pass time constants,
+/// with the low-pass turned along with the corrections, it brings the excerpt to 18.4
+/// deg (bound: + 10 %; VQF 14.7 on it, which never gates its force). In 9D the field's
+/// reference is taken again once the tilt is corrected: 47.3 -> 28.1 deg (VQF 32.3).
+#[test]
+fn a_running_phone_recovers_its_tilt() {
+    let f = vec![PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/tyrex")
+        .join(format!("{RUNNING}.csv.gz"))];
+    let six = mean(&eval(&f, true, None));
+    let nine = mean(&eval(&f, false, None));
+    eprintln!("running hand: 6D {six:.2}, 9D {nine:.2} deg");
+    assert!(six <= 1.1 * 18.36, "6D {six}");
+    assert!(nine <= 1.1 * 28.08, "9D {nine}");
 }
 
 /// `trifuse eval --json` (Kalman, defaults unless `params` is a parameter file's

@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 8
   storage_identifier: mcap
   duration:
-    nanoseconds: 9048363448
+    nanoseconds: 9048583031
   starting_time:
-    nanoseconds_since_epoch: 1797560445244827747
+    nanoseconds_since_epoch: 1797578994676490307
   message_count: 22655
   topics_with_message_count:
   - topic_metadata:
@@ -168,9 +168,9 @@ rosbag2_bagfile_information:
   files:
   - path: kalman_tilt_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797560445244827747
+      nanoseconds_since_epoch: 1797578994676490307
     duration:
-      nanoseconds: 9048363448
+      nanoseconds: 9048583031
     message_count: 22655
   custom_data: {}
   ros_distro: jazzy

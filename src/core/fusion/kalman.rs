@@ -49,7 +49,9 @@ pub struct KalmanParams {
     /// (its ratio to the gyro noise is the tilt time constant, here 3 s). Range (0, 10].
     /// Default 0.012.
     pub acc_noise_rad_sqrt_s: f64,
-    /// Largest deviation of |specific force| from g that is still used, m/s^2.
+    /// Largest deviation of |specific force| from g that is still used, m/s^2. A
+    /// low-passed force that stays outside for [`ACC_NORM_RECOVER_TAUS`] low-pass time
+    /// constants is used all the same (its direction, through the innovation gate).
     /// Range (0, 100]. Default 2.0.
     pub acc_reject_m_s2: f64,
     /// The accelerometer corrects the gyro bias (and the scale) only while the rms
@@ -147,6 +149,12 @@ impl Default for KalmanParams {
 }
 
 impl KalmanParams {
+    /// How long the low-passed force may stay outside `acc_reject_m_s2` before it is
+    /// used anyway, s ([`ACC_NORM_RECOVER_TAUS`]; without a low-pass, [`ACC_RECOVER_S`]).
+    fn acc_norm_recover_s(&self) -> f64 {
+        (ACC_NORM_RECOVER_TAUS * self.acc_lowpass_tau_s).max(ACC_RECOVER_S)
+    }
+
     fn mag_gate(&self) -> MagGateParams {
         MagGateParams {
             norm_tolerance: self.mag_norm_tolerance,
@@ -197,6 +205,15 @@ pub const SCALE_TAU_S: f64 = 600.0;
 pub const FORCE_RMS_TAU_S: f64 = 1.0;
 /// Gated-out time after which the tilt is taken from the accelerometer again, s.
 const ACC_RECOVER_S: f64 = 1.0;
+/// Time, in world-frame low-pass time constants (`acc_lowpass_tau_s`), for which the
+/// low-passed force may stay outside `acc_reject_m_s2` before its direction is used
+/// anyway. A translation's acceleration has left the low-pass by then (e^-2: 14 % of a
+/// step remains), and a horizontal one must exceed 6.6 m/s^2 for that long to move its
+/// norm 2 m/s^2 off g, which nothing on legs or wheels sustains; what stays outside is
+/// a low-pass averaging a force in a wrong frame: an estimate tilted 40 deg while the
+/// body spins (a phone in a running hand, 2 g and 300 deg/s, stayed 42 deg off for the
+/// whole trial, its force always rejected; session 10).
+pub const ACC_NORM_RECOVER_TAUS: f64 = 2.0;
 
 /// What a measurement update may teach besides the attitude.
 #[derive(Debug, Clone, Copy)]
@@ -251,6 +268,8 @@ struct State {
     mag_due_s: f64,
     /// Time the accelerometer innovation has been gated out in a row, s.
     acc_gated_s: f64,
+    /// Time the low-passed force's norm has been outside `acc_reject_m_s2`, s.
+    acc_norm_out_s: f64,
     /// Low-passed specific force in the world frame (`acc_lowpass_tau_s`).
     acc_lp_world: Option<Vector3<f64>>,
     /// Samples in that low-pass since its start (its equal-weight start).
@@ -290,6 +309,7 @@ impl State {
             acc_due_s: 0.0,
             mag_due_s: 0.0,
             acc_gated_s: 0.0,
+            acc_norm_out_s: 0.0,
             acc_lp_world: None,
             acc_lp_n: 0,
             force_dev_ms: 0.0,
@@ -358,7 +378,20 @@ impl Kalman {
         // (Markley 2003, the Gibbs-vector reset), without sin/cos.
         let h = 0.5 * Vector3::new(dx[0], dx[1], dx[2]);
         let dq = UnitQuaternion::new_normalize(nalgebra::Quaternion::new(1.0, h.x, h.y, h.z));
+        let q_old = s.q;
         s.q *= dq;
+        // While a persistently rejected force is used anyway (`acc_update`), the
+        // low-passed force turns with each correction: it was averaged in a frame now
+        // known to be wrong, and left where it is it would drag the estimate after its
+        // own error (the running phone's trial, 6D: 43 deg with its force always
+        // rejected, 55 with the force used but the low-pass left, 13 with both).
+        // Otherwise it stays, as tuned since session 2 (turned always: BROAD 9D 1.96 ->
+        // 2.16 deg, the phones 6D better by up to 1.2 deg; left for a later session).
+        if s.acc_norm_out_s >= self.p.acc_norm_recover_s() {
+            if let Some(lp) = s.acc_lp_world.as_mut() {
+                *lp = s.q * q_old.inverse_transform_vector(lp);
+            }
+        }
         s.bias += Vector3::new(dx[3], dx[4], dx[5]);
         // The scale factor is held within its bound by projecting the estimate back
         // (the "estimate projection" of constrained Kalman filtering, D. Simon, IET
@@ -574,9 +607,26 @@ impl Kalman {
     /// the estimated gravity direction, gated by the force's norm and the innovation.
     fn acc_update(&mut self, acc: &Vector3<f64>, dt: f64) {
         let n = acc.norm();
-        if n < 1e-6 || (n - G).abs() > self.p.acc_reject_m_s2 || dt <= 0.0 {
+        if n < 1e-6 || dt <= 0.0 {
             self.state.acc_rejected += 1;
             return;
+        }
+        let norm_off = (n - G).abs() > self.p.acc_reject_m_s2;
+        if norm_off {
+            self.state.acc_norm_out_s += dt;
+            if self.state.acc_norm_out_s < self.p.acc_norm_recover_s() {
+                self.state.acc_rejected += 1;
+                return;
+            }
+            // The tilt is known wrong: the field's dip cannot be judged against it.
+            self.state.mag_gate.clear_reference();
+        } else {
+            if self.state.acc_norm_out_s >= self.p.acc_norm_recover_s() {
+                // The tilt has been corrected by the persistent force: the field's
+                // reference dip was measured with the tilt before; take it again.
+                self.state.mag_gate.clear_reference();
+            }
+            self.state.acc_norm_out_s = 0.0;
         }
         let hv = self.state.q.inverse_transform_vector(&Vector3::z());
         let resid = acc / n - hv;
@@ -590,7 +640,7 @@ impl Kalman {
             && self.state.force_dev_ms - self.state.force_noise_ms
                 > self.p.bias_acc_max_m_s2 * self.p.bias_acc_max_m_s2;
         let learn = Learn {
-            bias: !shaken,
+            bias: !shaken && !norm_off,
             scale_step: Some(self.p.gyr_scale_max * dt / SCALE_SLEW_S),
         };
         if self.update3(&resid, &pht, &(s_mat + r), 25.0, vertical, learn) {
@@ -833,13 +883,23 @@ impl Kalman {
         let mut dx = k * resid;
         // P - K H P = P - (P H^T)(P H^T)^T / s: an outer product, symmetric as computed.
         let mut p_new = self.state.cov - pht * pht.transpose() / s;
-        // The scale is not learnt from the field (an indoor field is off by degrees from
-        // place to place, and a scale estimate would take that up): a consider state,
-        // as in `update3`.
-        dx.fixed_rows_mut::<3>(6).fill(0.0);
+        // Neither the bias nor the scale is learnt from the field: both are consider
+        // states (Schmidt) here, their block of P unchanged, their correlations with
+        // the attitude updated. An indoor field is off by degrees from place to place,
+        // and a heading that starts from a disturbed field is tens of degrees off, so
+        // every heading innovation the field gives is partly the environment's; taught
+        // to the bias it becomes a false vertical drift rate that turns the heading for
+        // as long as the field is then rejected (a phone texting by a magnet: 102 deg
+        // against 47 without). VQF's bias estimate, too, comes from rest and the
+        // inclination correction only (Laidig & Seel 2023). The vertical bias is learnt
+        // at rest, and from the accelerometer once the body has turned that axis away
+        // from the vertical. Session 10, 9D, every dataset of docs/fusion.md: BROAD 2.00
+        // -> 1.96, the phones 9.92 -> 10.15 / 18.88 -> 16.24 / 18.86 -> 17.86, the robot
+        // arm's boards 7.72 -> 7.74 / 7.31 -> 6.58 / 6.33 -> 6.30 deg.
+        dx.fixed_rows_mut::<6>(3).fill(0.0);
         p_new
-            .fixed_view_mut::<3, 3>(6, 6)
-            .copy_from(&self.state.cov.fixed_view::<3, 3>(6, 6));
+            .fixed_view_mut::<6, 6>(3, 3)
+            .copy_from(&self.state.cov.fixed_view::<6, 6>(3, 3));
         // Heading only: the attitude correction is kept about the vertical alone.
         if self.p.decouple_heading {
             let a: Vector3<f64> = dx.fixed_rows::<3>(0).into();
