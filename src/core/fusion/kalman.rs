@@ -866,6 +866,10 @@ impl Kalman {
                 }
                 MagUse::Use(f) => f,
             };
+        // The heading was taken from a disturbed field's one sample: take it again.
+        if self.state.mag_gate.take_replaced_provisional() {
+            self.state.have_heading = false;
+        }
         // Yaw error (true - estimate) of the world frame: north should lie at 90 deg - D.
         let resid = wrap_pi(std::f64::consts::FRAC_PI_2 - p.declination_rad - mw.y.atan2(mw.x));
         if !self.state.have_heading {

@@ -15,6 +15,12 @@
 //!   [`NEW_MIN_RATE_RAD_S`]) replaces a reference the field has left: a homogeneous
 //!   new field keeps its norm and dip while the body turns, a magnet carried along
 //!   does not;
+//! - a reference taken from one sample (the first, or the first after the tilt was
+//!   found wrong) is provisional until the field has stayed inside it for
+//!   [`NEW_FIRST_TIME_S`]; a candidate replaces a provisional reference after that time
+//!   of rotation rather than `new_time_s`, as VQF's magNewFirstTime (a phone swung by a
+//!   magnet at the start: the true field was rejected for the 60 s time-out, 43.9 deg
+//!   against 10.3 for VQF; session 10);
 //! - a disturbed field is not used for `reject_timeout_s`; after that it is used with
 //!   its noise raised by [`REJECTION_FACTOR`] (a gyro-only heading would drift without
 //!   bound). The time-out budget recovers at [`REJECTION_FACTOR`] times the rate it was
@@ -30,6 +36,9 @@ pub const MIN_UNDISTURBED_S: f64 = 0.5;
 /// Smallest rotation rate at which a candidate field accumulates time, rad/s (20 deg/s,
 /// magNewMinGyr).
 pub const NEW_MIN_RATE_RAD_S: f64 = 0.349_065_850_398_865_9;
+/// Time a provisional reference (one sample's) must be confirmed by, and after which a
+/// candidate replaces it, s (VQF's magNewFirstTime).
+pub const NEW_FIRST_TIME_S: f64 = 5.0;
 /// After the time-out a disturbed field is used with its noise density times this
 /// (the gain about halved), and undisturbed time refills the budget this much faster.
 pub const REJECTION_FACTOR: f64 = 2.0;
@@ -85,6 +94,12 @@ pub struct MagGate {
     undisturbed_s: f64,
     disturbed: bool,
     rejected_s: f64,
+    /// The reference is one sample's, not yet confirmed ([`NEW_FIRST_TIME_S`]).
+    provisional: bool,
+    /// Time the field has been inside a provisional reference, s.
+    confirmed_s: f64,
+    /// A candidate replaced a provisional reference (for [`MagGate::take_replaced_provisional`]).
+    replaced_provisional: bool,
 }
 
 impl MagGate {
@@ -99,11 +114,28 @@ impl MagGate {
             undisturbed_s: 0.0,
             disturbed: false,
             rejected_s: 0.0,
+            provisional: false,
+            confirmed_s: 0.0,
+            replaced_provisional: false,
         }
     }
 
-    /// Takes this field as the reference (the filter's heading was just set from it).
+    /// Takes this field as the reference (the filter's heading was just set from it):
+    /// provisional until the field confirms it.
     pub fn set_reference(&mut self, norm_t: f64, sin_dip: f64) {
+        self.adopt(norm_t, sin_dip);
+        self.provisional = true;
+        self.confirmed_s = 0.0;
+    }
+
+    /// Whether a candidate replaced a provisional reference since the last call: the
+    /// heading taken from that one sample was a disturbed field's.
+    pub fn take_replaced_provisional(&mut self) -> bool {
+        std::mem::take(&mut self.replaced_provisional)
+    }
+
+    fn adopt(&mut self, norm_t: f64, sin_dip: f64) {
+        self.provisional = false;
         let f = NormDip {
             norm: norm_t,
             sin_dip,
@@ -194,6 +226,10 @@ impl MagGate {
             None => self.set_reference(cur.norm, cur.sin_dip),
             Some(r) if self.inside(&r, &cur) => {
                 self.undisturbed_s += dt;
+                if self.provisional {
+                    self.confirmed_s += dt;
+                    self.provisional = self.confirmed_s < NEW_FIRST_TIME_S;
+                }
                 if self.undisturbed_s >= MIN_UNDISTURBED_S {
                     self.disturbed = false;
                     if let Some(r) = self.reference.as_mut() {
@@ -214,9 +250,15 @@ impl MagGate {
                 if let Some(c) = self.candidate.as_mut() {
                     c.follow(&cur, k_ref);
                 }
-                if self.disturbed && self.candidate_s >= self.p.new_time_s {
+                let need_s = if self.provisional {
+                    NEW_FIRST_TIME_S.min(self.p.new_time_s)
+                } else {
+                    self.p.new_time_s
+                };
+                if self.disturbed && self.candidate_s >= need_s {
                     let c = self.candidate.unwrap_or(cur);
-                    self.set_reference(c.norm, c.sin_dip);
+                    self.replaced_provisional = self.provisional;
+                    self.adopt(c.norm, c.sin_dip);
                     self.current = Some(cur);
                 }
             }
@@ -306,6 +348,41 @@ mod tests {
                 last = g.step(0.8 * N, s(60.0), rate, dt);
             }
             assert_eq!(last == MagUse::Use(1.0), adopted, "rate {rate}");
+        }
+    }
+
+    /// A reference from one sample (a magnet by the board at the start) gives way to the
+    /// field after `NEW_FIRST_TIME_S` of rotation and says so; one the field confirmed
+    /// for that long gives way only after `new_time_s`.
+    #[test]
+    fn a_provisional_reference_gives_way_sooner() {
+        let dt = 0.01;
+        // (seconds inside the reference first, expected adoption time of the new field)
+        for (confirm_s, expect_s) in [(0.0, NEW_FIRST_TIME_S), (6.0, 20.0)] {
+            let mut g = MagGate::new(MagGateParams {
+                reject_timeout_s: 1e9,
+                ..params()
+            });
+            g.set_reference(2.0 * N, s(40.0));
+            for _ in 0..(confirm_s / dt) as usize {
+                assert_eq!(g.step(2.0 * N, s(40.0), 1.0, dt), MagUse::Use(1.0));
+            }
+            let mut adopted_s = None;
+            for i in 0..3_000 {
+                if g.step(N, s(65.0), 1.0, dt) == MagUse::Use(1.0) {
+                    adopted_s = Some(i as f64 * dt);
+                    break;
+                }
+            }
+            let t = adopted_s.expect("adopted");
+            // Plus the current value's low-pass crossing over (the candidate restarts
+            // while it moves): about 0.5 s.
+            assert!(
+                t >= expect_s && t < expect_s + 0.6,
+                "confirmed {confirm_s} s: adopted after {t} s"
+            );
+            assert_eq!(g.take_replaced_provisional(), confirm_s == 0.0);
+            assert!(!g.take_replaced_provisional(), "reported once");
         }
     }
 
