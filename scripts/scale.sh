@@ -8,6 +8,7 @@
 # - replay time for 1, 10 and 100 minutes of recorded data (`trifuse replay`, one core,
 #   the whole process: reading the bag included), and its peak RSS.
 # Prints two markdown tables. About 4 minutes; `scripts/bench.sh` includes it.
+# Usage: scripts/scale.sh [--replay-only]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ "${TRIFUSE_IN_NETNS:-}" != 1 ]; then
@@ -23,9 +24,11 @@ tck=$(getconf CLK_TCK)
 cpu_ticks() { awk '{ sub(/^.*\) /, ""); split($0, f, " "); print f[12] + f[13] }' "/proc/$1/stat"; }
 rss_kib() { awk '/^VmRSS:/ {print $2}' "/proc/$1/status"; }
 
+boards=(1 2 4 8)
+[ "${1:-}" = --replay-only ] && boards=()
 echo "| boards (one node each) | CPU per node, % of one core | all nodes | RSS per node | all nodes |" >"$work/boards.md"
 echo "|---|---|---|---|---|" >>"$work/boards.md"
-for n in 1 2 4 8; do
+for n in "${boards[@]}"; do
   echo "scale: $n boards"
   nodes=()
   for k in $(seq 1 "$n"); do

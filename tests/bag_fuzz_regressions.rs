@@ -39,6 +39,18 @@ fn bag_inputs_get_an_answer() {
             let _ = r.messages(true);
             let _ = r.channels(true);
         }
+        // The streaming reader (replay): an answer for each message, then the end.
+        if let Ok(ix) = trifuse::bag::stream::BagIndex::open(&bag) {
+            let mut errors = 0;
+            for m in ix.stream() {
+                errors += usize::from(m.is_err());
+            }
+            assert!(
+                errors <= 1,
+                "{}: the stream goes on after an error",
+                bag.display()
+            );
+        }
         let out = dir.join("recovered.mcap");
         let _ = std::fs::remove_file(&out);
         match trifuse::bag::reader::recover(&bag, &out) {

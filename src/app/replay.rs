@@ -9,19 +9,22 @@ use super::sink::{Sink, SinkError};
 use super::sinks::golden::{Golden, GoldenComparator};
 use super::sinks::ros::RosSink;
 use super::sinks::truth::{TruthScore, TruthScorer};
-use super::sources::bag::BagSource;
+use super::sources::bag::{BagFeed, BagSource, Classify, Recorded};
 use super::stamp_clock::HostClock;
-use crate::bag::chunks::{bad, serial_chunks};
-use crate::bag::reader::{BagReadError, BagReader, StoredMessage};
+use crate::bag::chunks::{bad, Chunk};
+use crate::bag::reader::{BagReadError, StoredMessage};
 use crate::bag::recorder::{recorded_names, Recorder};
+use crate::bag::stream::BagIndex;
 use crate::core::calib::Calibration;
 use crate::core::output::PipelineStats;
 use crate::iface::catalogue::{Origin, TopicId, TopicNames};
 use crate::iface::cdr::from_cdr;
-use crate::iface::msgs::{DiagnosticArray, QuaternionStamped};
+use crate::iface::msgs::{DiagnosticArray, QuaternionStamped, SerialChunk};
+use crate::iface::schema::RosType;
 use crate::params::{ParamError, Params};
 use crate::ros::node::{RosConfig, RosError, RosNode};
 use nalgebra::{Quaternion, UnitQuaternion};
+use std::cell::RefCell;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
@@ -74,8 +77,9 @@ pub struct ReplayReport {
     pub recorded_stats: Option<BTreeMap<String, String>>,
     /// Gyro offset the pipeline ended with, rad/s.
     pub gyro_offset_rad_s: Option<nalgebra::Vector3<f64>>,
-    /// Wall time of the processing loop (decode, fuse, encode, compare, record), s;
-    /// reading the bag before and finishing the output after are not included.
+    /// Wall time of the processing loop (read the bag as it streams, decode, fuse,
+    /// encode, compare, record), s; opening the bag's summaries before and finishing the
+    /// output after are not included.
     pub process_s: f64,
 }
 
@@ -98,7 +102,7 @@ fn is_link_report(names: &TopicNames, m: &StoredMessage) -> bool {
 
 /// The parameters to replay with: given, or the bag's, or the defaults.
 fn replay_params(
-    reader: &BagReader,
+    bag_file: &Path,
     meta: &BTreeMap<String, BTreeMap<String, String>>,
     given: Option<Params>,
 ) -> Result<(Params, ParamsSource), ReplayError> {
@@ -112,9 +116,9 @@ fn replay_params(
         return Ok((Params::default(), ParamsSource::Defaults));
     };
     let mut p = Params::default();
-    p.load_str(yaml, reader.path(), "trifuse", "/")
+    p.load_str(yaml, bag_file, "trifuse", "/")
         .map_err(|source| ReplayError::StoredParams {
-            file: reader.path().into(),
+            file: bag_file.into(),
             source,
         })?;
     Ok((p, ParamsSource::Bag))
@@ -124,7 +128,7 @@ fn replay_params(
 /// parameters were given; then their `calibration_file` applies (a missing or bad file
 /// is an error naming it), so a `calibrate mag` result can be checked on a recorded bag.
 fn replay_calibration(
-    reader: &BagReader,
+    bag_file: &Path,
     meta: &BTreeMap<String, BTreeMap<String, String>>,
     params: &Params,
     source: ParamsSource,
@@ -143,8 +147,8 @@ fn replay_calibration(
             .and_then(|m| m.get("calibration_yaml"))
         {
             Some(yaml) => Some((
-                reader.path().to_path_buf(),
-                Calibration::parse(yaml, reader.path()).map_err(ReplayError::Calibration)?,
+                bag_file.to_path_buf(),
+                Calibration::parse(yaml, bag_file).map_err(ReplayError::Calibration)?,
             )),
             None => None,
         },
@@ -153,33 +157,56 @@ fn replay_calibration(
     Ok(cal)
 }
 
-/// The bag's ground truth, by sample.
-fn recorded_truth(
-    reader: &BagReader,
-    names: &TopicNames,
-    msgs: &[StoredMessage],
-) -> Result<Vec<UnitQuaternion<f64>>, BagReadError> {
-    msgs.iter()
-        .filter(|m| m.topic == names.of(TopicId::Truth))
-        .map(|m| {
-            let q: QuaternionStamped =
-                from_cdr(&m.data).map_err(|e| bad(reader.path(), &m.topic, e))?;
+/// What each recorded message is to the replay: its input (serial chunks), what it
+/// must reproduce (the per-sample outputs, not the link reports), its ground truth.
+fn classifier(file: PathBuf, names: TopicNames) -> Classify {
+    // Whether a topic is an output, asked once per topic rather than per message.
+    let mut output_topics: BTreeMap<String, bool> = BTreeMap::new();
+    Box::new(move |m: &StoredMessage| {
+        if SerialChunk::is(&m.type_name) {
+            let c: SerialChunk = from_cdr(&m.data).map_err(|e| bad(&file, &m.topic, e))?;
+            return Ok(Recorded::Chunk(Chunk {
+                stamp: c.header.stamp,
+                data: c.data,
+                topic: m.topic.clone(),
+                port: c.header.frame_id,
+            }));
+        }
+        if m.topic == names.of(TopicId::Truth) {
+            let q: QuaternionStamped = from_cdr(&m.data).map_err(|e| bad(&file, &m.topic, e))?;
             let q = q.quaternion;
-            Ok(UnitQuaternion::new_normalize(Quaternion::new(
-                q.w, q.x, q.y, q.z,
-            )))
+            return Ok(Recorded::Truth(UnitQuaternion::new_normalize(
+                Quaternion::new(q.w, q.x, q.y, q.z),
+            )));
+        }
+        let output = *output_topics
+            .entry(m.topic.clone())
+            .or_insert_with(|| is_output(&names, m));
+        Ok(if output && !is_link_report(&names, m) {
+            Recorded::Output
+        } else {
+            Recorded::Other
         })
-        .collect()
+    })
 }
 
 pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayError> {
-    let reader = BagReader::open(bag)?;
-    let msgs = reader.messages(false)?;
-    let meta = reader.metadata()?;
-    let (params, params_source) = replay_params(&reader, &meta, opts.params)?;
-    let chunks = serial_chunks(&reader, &msgs)?;
-    let names = recorded_names(&meta, &chunks[0].topic);
-    let truth = recorded_truth(&reader, &names, &msgs)?;
+    // Streamed: the summaries now, the messages while the pipeline runs.
+    let index = BagIndex::open(bag)?;
+    let bag_file = index.path().to_path_buf();
+    let meta = index.metadata();
+    let channels = index.channels();
+    let (params, params_source) = replay_params(&bag_file, &meta, opts.params)?;
+    let serial_topic = channels
+        .iter()
+        .find(|(_, c)| SerialChunk::is(&c.type_name))
+        .map(|(t, _)| t.clone())
+        .ok_or_else(|| BagReadError::MissingTopic {
+            file: bag_file.clone(),
+            type_name: SerialChunk::type_name(),
+        })?;
+    let names = recorded_names(&meta, &serial_topic);
+    let has_truth = channels.contains_key(names.of(TopicId::Truth));
     // The live session corrected receive times by the line time at its baud rate.
     let baud = meta
         .get(Recorder::SESSION_RECORD)
@@ -194,7 +221,7 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
             RosNode::new(&r)
         })
         .transpose()?;
-    let calibration = replay_calibration(&reader, &meta, &params, params_source)?;
+    let calibration = replay_calibration(&bag_file, &meta, &params, params_source)?;
     let outputs = setup::output_sinks(
         &opts.outputs,
         RecordingOf {
@@ -202,7 +229,7 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
             names: names.clone(),
             source: &format!("replay of {}", bag.display()),
             baud,
-            with_truth: !truth.is_empty(),
+            with_truth: has_truth,
             // A replay's bag stores its parameters, not the calibration file.
             calibration: None,
         },
@@ -215,28 +242,29 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
             .map(|(file, calibration)| LoadedCalibration { file, calibration }),
     )
     .map_err(ReplayError::Calibration)?;
-    // Whether a topic is an output, asked once per topic rather than per message.
-    let mut output_topics: BTreeMap<&str, bool> = BTreeMap::new();
-    let recorded: Vec<&[u8]> = msgs
-        .iter()
-        .filter(|m| {
-            *output_topics
-                .entry(&m.topic)
-                .or_insert_with(|| is_output(&names, m))
-                && !is_link_report(&names, m)
-        })
-        .map(|m| m.data.as_slice())
-        .collect();
+    let feed = Rc::new(RefCell::new(BagFeed::new(
+        index.stream(),
+        classifier(bag_file.clone(), names.clone()),
+    )));
     let recorded_stats = meta.get(Recorder::STATS_RECORD).cloned();
     let mut sinks: Vec<Box<dyn Sink>> = vec![
-        Box::new(GoldenComparator::new(recorded)),
+        Box::new(GoldenComparator::new(Rc::clone(&feed))),
         Box::new(TruthScorer::default()),
     ];
     if let Some(n) = node {
         sinks.push(Box::new(RosSink::new(Rc::new(n))));
     }
     sinks.extend(outputs);
-    let mut source = BagSource::new(chunks, truth, baud, opts.rate);
+    // The source is named by its port before its first read (a bag without a serial
+    // read is refused as serial_chunks refuses it).
+    let port = feed
+        .borrow_mut()
+        .first_port()?
+        .ok_or_else(|| BagReadError::MissingTopic {
+            file: bag_file.clone(),
+            type_name: SerialChunk::type_name(),
+        })?;
+    let mut source = BagSource::new(feed, has_truth, port, baud, opts.rate);
     let r = RunLoop {
         pipeline,
         params,

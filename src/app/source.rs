@@ -20,6 +20,9 @@ pub enum SourceError {
     Pty(#[source] serialport::Error),
     #[error("creating a pseudo-terminal: it has no name")]
     PtyName,
+    /// A bag being replayed turned out damaged while it streamed.
+    #[error(transparent)]
+    Bag(#[from] crate::bag::reader::BagReadError),
 }
 
 /// What one read of a source gave.

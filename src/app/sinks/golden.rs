@@ -1,6 +1,8 @@
 //! The golden comparator as a run-loop sink: each replayed output message, encoded to
 //! CDR, against the recorded one at the same place (replay with the bag's parameters
 //! reproduces them byte for byte). The order is the catalogue's, as the recorder writes.
+//! The recorded ones stream in with the bag (`sources/bag.rs`), each dropped once
+//! compared.
 
 use crate::app::report::RunReport;
 use crate::app::sink::{Sample, Sink, SinkError};
@@ -24,28 +26,41 @@ impl Golden {
     }
 }
 
-pub struct GoldenComparator<'a> {
-    /// The recorded output messages' CDR, in the recorder's order (borrowed from the
-    /// bag read before the run: nothing is copied or freed while it runs).
-    recorded: Vec<&'a [u8]>,
+/// Where the recorded outputs come from, in the recorder's order.
+pub trait RecordedOutputs {
+    fn next_output(&mut self) -> Option<Vec<u8>>;
+    /// How many there are (read when the run has ended).
+    fn total(&self) -> u64;
+}
+
+/// The replay's bag feed (`sources/bag.rs`), shared with the source.
+impl RecordedOutputs for std::rc::Rc<std::cell::RefCell<crate::app::sources::bag::BagFeed>> {
+    fn next_output(&mut self) -> Option<Vec<u8>> {
+        self.borrow_mut().next_output()
+    }
+
+    fn total(&self) -> u64 {
+        self.borrow().outputs_total()
+    }
+}
+
+pub struct GoldenComparator<R: RecordedOutputs> {
+    recorded: R,
     golden: Golden,
     cdr_buf: Vec<u8>,
 }
 
-impl<'a> GoldenComparator<'a> {
-    pub fn new(recorded: Vec<&'a [u8]>) -> Self {
+impl<R: RecordedOutputs> GoldenComparator<R> {
+    pub fn new(recorded: R) -> Self {
         GoldenComparator {
-            golden: Golden {
-                recorded: recorded.len() as u64,
-                ..Golden::default()
-            },
+            golden: Golden::default(),
             recorded,
             cdr_buf: Vec::with_capacity(1024),
         }
     }
 }
 
-impl Sink for GoldenComparator<'_> {
+impl<R: RecordedOutputs> Sink for GoldenComparator<R> {
     fn name(&self) -> &'static str {
         "golden comparator"
     }
@@ -54,13 +69,13 @@ impl Sink for GoldenComparator<'_> {
         for (topic, msg) in s.messages.recorded() {
             msg.encode_into(&mut self.cdr_buf);
             let g = &mut self.golden;
-            let i = g.replayed as usize;
+            let i = g.replayed;
             g.replayed += 1;
-            match self.recorded.get(i) {
-                Some(r) if *r == self.cdr_buf.as_slice() => g.identical += 1,
+            match self.recorded.next_output() {
+                Some(r) if r == self.cdr_buf => g.identical += 1,
                 _ => {
                     g.first_difference
-                        .get_or_insert((i as u64, topic.name.to_string()));
+                        .get_or_insert((i, topic.name.to_string()));
                 }
             }
         }
@@ -68,6 +83,8 @@ impl Sink for GoldenComparator<'_> {
     }
 
     fn report(&self, r: &mut RunReport) {
-        r.put(self.golden.clone());
+        let mut g = self.golden.clone();
+        g.recorded = self.recorded.total();
+        r.put(g);
     }
 }
