@@ -27,8 +27,8 @@
     # Parent frame of that transform (string), as imu_filter_madgwick's fixed_frame.
     fixed_frame: odom
     # Orientation filter (string): kalman = multiplicative EKF with gyro bias and
-    # (optional, off by default) gyro scale states (BROAD 9D 2.00 deg, 6D 2.42 deg, VQF
-    # 2.36/2.43; six more IMUs in docs/fusion.md; seed scenario 0.35 deg), its
+    # (optional, off by default) gyro scale states (BROAD 9D 1.96 deg, 6D 2.42 deg, VQF
+    # 2.36/2.43; six more IMUs in docs/fusion.md; seed scenario 0.33 deg), its
     # parameters the kalman_* below; complementary = the seed's filter (Skula, Fig. 9) on
     # quaternions, with the gyro offset measured at every standstill (BROAD 2.27/2.38
     # deg; seed scenario 0.42 deg).

@@ -145,7 +145,7 @@ pub fn specs() -> Vec<Spec> {
         Spec { name: "fixed_frame", kind: Kind::Str { allowed: &[] }, default: Value::Str("odom".into()),
             description: "parent frame of the /tf transform (as imu_filter_madgwick's fixed_frame)", runtime: false },
         Spec { name: "filter", kind: Kind::Str { allowed: &FilterKind::NAMES }, default: Value::Str("kalman".into()),
-            description: "orientation filter: kalman (MEKF with gyro bias, optional gyro scale; BROAD 9D 2.00 / 6D 2.42 deg against VQF's 2.36 / 2.43, docs/fusion.md) or complementary (the seed's, Fig. 9, on quaternions; BROAD 2.27 / 2.38 deg)", runtime: false },
+            description: "orientation filter: kalman (MEKF with gyro bias, optional gyro scale; BROAD 9D 1.96 / 6D 2.42 deg against VQF's 2.36 / 2.43, docs/fusion.md) or complementary (the seed's, Fig. 9, on quaternions; BROAD 2.27 / 2.38 deg)", runtime: false },
         Spec { name: "timestamp_source", kind: Kind::Str { allowed: &["device", "receive"] }, default: Value::Str("device".into()),
             description: "stamps from the board's sample clock mapped to host time (device) or the host receive time (receive)", runtime: false },
         Spec { name: "use_sim_time", kind: Kind::Bool, default: Value::Bool(false),

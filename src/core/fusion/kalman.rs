@@ -115,10 +115,12 @@ pub struct KalmanParams {
     /// off. Range [0, 0.1]. Default 0 (off, session 8): on the smartphone and robot
     /// datasets the estimate, even restricted to what is observable
     /// ([`SCALE_OBS_RATE_RAD_S`], [`SCALE_SLEW_S`], [`SCALE_TAU_S`]; learnt from the
-    /// accelerometer only), makes single trials worse than with it off by up to 3 deg,
-    /// and leaving one dataset out picks 0 (docs/fusion.md, "Scale"). For a gyro with
-    /// a known scale-factor error and fast rotation about its axes (BROAD's hand-turned
-    /// trials, 0.003: 9D 2.00 -> 1.75 deg) it can be switched on.
+    /// accelerometer only), makes single trials worse than with it off (up to 0.7 deg
+    /// on BROAD, 0.34 on the phones, session 10), the safety criterion issue 27 sets;
+    /// leaving one dataset out would pick 0.003, on BROAD's 9D gain alone, the others
+    /// barely move (docs/fusion.md, "Scale"). For a gyro with a known scale-factor error
+    /// and fast rotation about its axes (BROAD's hand-turned trials, 0.003: 9D 1.96 ->
+    /// 1.66 deg) it can be switched on.
     pub gyr_scale_max: f64,
 }
 
