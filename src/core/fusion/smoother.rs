@@ -11,7 +11,7 @@
 //!   sample i's force and field), giving `q_b`, `P_b`.
 //! - **Combination**, per sample, in the world frame: `d = Log(q_b q_f^-1)`,
 //!   `K = P_f (P_f + P_b')^-1`, `q = Exp(K d) q_f`, `P = (I - K) P_f`, where `P_b'` is
-//!   `P_b` with its heading variance times [`BACKWARD_HEADING_VAR_FACTOR`]. Starting the
+//!   `P_b` times [`BACKWARD_VAR_FACTOR`]. Starting the
 //!   backward pass from the forward state keeps the two headings on one reference in 6D
 //!   (where heading is unobservable); the price is that the two are not independent,
 //!   and the formula, which assumes they are, over-weights the backward heading.
@@ -33,13 +33,16 @@ pub const BLOCK_S: f64 = 30.0;
 /// of the filter's tilt (3 s) and its heading (37 s against the gyro) correction.
 pub const LEAD_S: f64 = 30.0;
 
-/// The backward heading's variance is taken this many times larger in the combination
-/// (its standard deviation twice): the backward pass starts from the forward state and
-/// sees the same magnetometer, so its heading shares the forward's information; and
-/// on BROAD the backward heading alone is the weaker one (9D 2.26 against 1.68 deg).
-/// The value was chosen by split-half validation (docs/fusion.md, "Offline smoother"):
-/// 4 on one half, 8 on the other, the neighbourhood 2..16 flat within 0.06 deg.
-pub const BACKWARD_HEADING_VAR_FACTOR: f64 = 4.0;
+/// The backward estimate's covariance is taken this many times larger in the
+/// combination: the backward pass starts from the forward state and sees the same
+/// data, so it shares the forward's information, and the formula, which assumes the
+/// two independent, would over-weight it. Until session 10 only the heading variance
+/// was scaled (by 4, chosen by split-half validation on BROAD alone: docs/fusion.md,
+/// "Offline smoother"); on the other six datasets the backward tilt then dragged the
+/// 6D score above the causal filter's. Session 10 scales the whole covariance, the
+/// factor chosen leaving one dataset out from 1, 2, 4, 8, 16 (docs/fusion.md, "Session
+/// 10"): 2 on six of seven held-out sets, 1 with BROAD held out.
+pub const BACKWARD_VAR_FACTOR: f64 = 2.0;
 
 /// One input sample (body frame, SI).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -85,11 +88,9 @@ fn estimate(d: &FilterDriver, q: Option<UnitQuaternion<f64>>) -> Option<Smoothed
 /// The combination of two estimates (module header).
 fn combine(f: &Smoothed, b: &Smoothed) -> Smoothed {
     let d = (b.orientation * f.orientation.inverse()).scaled_axis();
-    let mut pb = b.covariance_world;
-    for i in 0..3 {
-        pb[(i, 2)] *= BACKWARD_HEADING_VAR_FACTOR.sqrt();
-        pb[(2, i)] *= BACKWARD_HEADING_VAR_FACTOR.sqrt();
-    }
+    // The backward estimate's whole covariance, taken BACKWARD_VAR_FACTOR times
+    // larger (see the constant).
+    let pb = b.covariance_world * BACKWARD_VAR_FACTOR;
     let sum = f.covariance_world + pb;
     let Some(inv) = sum.try_inverse() else {
         return *f;
