@@ -12,9 +12,9 @@ use super::sinks::truth::{TruthScore, TruthScorer};
 use super::sources::bag::{BagFeed, BagSource, Classify, Recorded};
 use super::stamp_clock::HostClock;
 use crate::bag::chunks::{bad, Chunk};
-use crate::bag::reader::{BagReadError, StoredMessage};
+use crate::bag::reader::BagReadError;
 use crate::bag::recorder::{recorded_names, Recorder};
-use crate::bag::stream::BagIndex;
+use crate::bag::stream::{BagIndex, StreamedMessage};
 use crate::core::calib::Calibration;
 use crate::core::output::PipelineStats;
 use crate::iface::catalogue::{Origin, TopicId, TopicNames};
@@ -28,6 +28,7 @@ use std::cell::RefCell;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
+use std::sync::Arc;
 use thiserror::Error;
 
 #[derive(Debug, Error)]
@@ -84,20 +85,19 @@ pub struct ReplayReport {
 }
 
 /// A recorded output of the pipeline (a per-sample topic of the catalogue).
-fn is_output(names: &TopicNames, m: &StoredMessage) -> bool {
+fn is_output(names: &TopicNames, topic: &str) -> bool {
     names
-        .find(&m.topic)
+        .find(topic)
         .is_some_and(|t| t.recorded && t.origin == Origin::Sample)
 }
 
 /// The link reports describe the live port, not the data: replay does not make them.
-fn is_link_report(names: &TopicNames, m: &StoredMessage) -> bool {
-    m.topic == names.of(TopicId::Diagnostics)
-        && from_cdr::<DiagnosticArray>(&m.data).is_ok_and(|d| {
-            d.status
-                .first()
-                .is_some_and(|s| s.name == super::run_loop::LINK_STATUS_NAME)
-        })
+fn is_link_report(data: &[u8]) -> bool {
+    from_cdr::<DiagnosticArray>(data).is_ok_and(|d| {
+        d.status
+            .first()
+            .is_some_and(|s| s.name == super::run_loop::LINK_STATUS_NAME)
+    })
 }
 
 /// The parameters to replay with: given, or the bag's, or the defaults.
@@ -160,32 +160,63 @@ fn replay_calibration(
 /// What each recorded message is to the replay: its input (serial chunks), what it
 /// must reproduce (the per-sample outputs, not the link reports), its ground truth.
 fn classifier(file: PathBuf, names: TopicNames) -> Classify {
-    // Whether a topic is an output, asked once per topic rather than per message.
-    let mut output_topics: BTreeMap<String, bool> = BTreeMap::new();
-    Box::new(move |m: &StoredMessage| {
-        if SerialChunk::is(&m.type_name) {
-            let c: SerialChunk = from_cdr(&m.data).map_err(|e| bad(&file, &m.topic, e))?;
-            return Ok(Recorded::Chunk(Chunk {
-                stamp: c.header.stamp,
-                data: c.data,
-                topic: m.topic.clone(),
-                port: c.header.frame_id,
-            }));
-        }
-        if m.topic == names.of(TopicId::Truth) {
-            let q: QuaternionStamped = from_cdr(&m.data).map_err(|e| bad(&file, &m.topic, e))?;
-            let q = q.quaternion;
-            return Ok(Recorded::Truth(UnitQuaternion::new_normalize(
-                Quaternion::new(q.w, q.x, q.y, q.z),
-            )));
-        }
-        let output = *output_topics
-            .entry(m.topic.clone())
-            .or_insert_with(|| is_output(&names, m));
-        Ok(if output && !is_link_report(&names, m) {
-            Recorded::Output
-        } else {
-            Recorded::Other
+    #[derive(Clone, Copy, PartialEq)]
+    enum Kind {
+        Serial,
+        Truth,
+        Output,
+        /// `/diagnostics`: an output unless a link report.
+        Diagnostics,
+        Other,
+    }
+    // Each channel's kind, found once: the reader shares one `Arc` per channel of a
+    // file among its messages (a bag has a handful of channels; kept, so no address
+    // is reused).
+    let mut kinds: Vec<(Arc<mcap::Channel<'static>>, Kind)> = Vec::new();
+    Box::new(move |m: &StreamedMessage| {
+        let known = kinds.iter().find(|(c, _)| Arc::ptr_eq(c, &m.channel));
+        let kind = match known {
+            Some((_, k)) => *k,
+            None => {
+                let topic = m.topic();
+                let k = if SerialChunk::is(m.type_name()) {
+                    Kind::Serial
+                } else if topic == names.of(TopicId::Truth) {
+                    Kind::Truth
+                } else if topic == names.of(TopicId::Diagnostics) {
+                    Kind::Diagnostics
+                } else if is_output(&names, topic) {
+                    Kind::Output
+                } else {
+                    Kind::Other
+                };
+                kinds.push((Arc::clone(&m.channel), k));
+                k
+            }
+        };
+        Ok(match kind {
+            Kind::Serial => {
+                let c: SerialChunk = from_cdr(&m.data).map_err(|e| bad(&file, m.topic(), e))?;
+                Recorded::Chunk(Chunk {
+                    stamp: c.header.stamp,
+                    data: c.data,
+                    topic: m.topic().to_string(),
+                    port: c.header.frame_id,
+                })
+            }
+            Kind::Truth => {
+                let q: QuaternionStamped =
+                    from_cdr(&m.data).map_err(|e| bad(&file, m.topic(), e))?;
+                let q = q.quaternion;
+                Recorded::Truth(UnitQuaternion::new_normalize(Quaternion::new(
+                    q.w, q.x, q.y, q.z,
+                )))
+            }
+            Kind::Output => Recorded::Output,
+            Kind::Diagnostics if is_output(&names, m.topic()) && !is_link_report(&m.data) => {
+                Recorded::Output
+            }
+            Kind::Diagnostics | Kind::Other => Recorded::Other,
         })
     })
 }

@@ -16,6 +16,7 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// Longest record the stream accepts, bytes (compressed or not). trifuse's chunks are
 /// 256 KiB before compression; a longer length is damage, refused rather than
@@ -83,7 +84,40 @@ impl BagIndex {
             files: self.files.clone(),
             next: 0,
             current: None,
+            checked: Vec::new(),
             done: false,
+        }
+    }
+}
+
+/// One streamed message: its channel (shared by all its messages, not copied) and its
+/// bytes.
+#[derive(Debug, Clone)]
+pub struct StreamedMessage {
+    pub channel: Arc<mcap::Channel<'static>>,
+    pub log_time_ns: u64,
+    pub publish_time_ns: u64,
+    pub data: Vec<u8>,
+}
+
+impl StreamedMessage {
+    pub fn topic(&self) -> &str {
+        &self.channel.topic
+    }
+
+    /// The schema's name (the ROS type); "" without a schema.
+    pub fn type_name(&self) -> &str {
+        self.channel.schema.as_ref().map_or("", |s| s.name.as_str())
+    }
+
+    /// As the whole-bag reader gives it.
+    pub fn into_stored(self) -> StoredMessage {
+        StoredMessage {
+            topic: self.topic().to_string(),
+            type_name: self.type_name().to_string(),
+            log_time_ns: self.log_time_ns,
+            publish_time_ns: self.publish_time_ns,
+            data: self.data,
         }
     }
 }
@@ -93,6 +127,8 @@ pub struct BagStream {
     files: Vec<PathBuf>,
     next: usize,
     current: Option<(PathBuf, mcap::io::MessageReader<BufReader<File>>)>,
+    /// Channel ids of the current file whose encodings were checked.
+    checked: Vec<bool>,
     done: bool,
 }
 
@@ -114,12 +150,13 @@ impl BagStream {
             options,
         );
         self.current = Some((file, reader));
+        self.checked.clear();
         Ok(true)
     }
 }
 
 impl Iterator for BagStream {
-    type Item = Result<StoredMessage, BagReadError>;
+    type Item = Result<StreamedMessage, BagReadError>;
 
     fn next(&mut self) -> Option<Self::Item> {
         while !self.done {
@@ -145,29 +182,35 @@ impl Iterator for BagStream {
                 }
                 Some(Ok(m)) => {
                     // The summary checked every channel's encodings; a channel that
-                    // only the data section declares is checked here.
-                    let (type_name, encoding) = m
-                        .channel
-                        .schema
-                        .as_ref()
-                        .map_or((String::new(), String::new()), |s| {
-                            (s.name.clone(), s.encoding.clone())
-                        });
-                    if encoding != "ros2msg" || m.channel.message_encoding != "cdr" {
-                        self.done = true;
-                        return Some(Err(BagReadError::UnknownSchema {
-                            file: file.clone(),
-                            topic: m.channel.topic.clone(),
-                            schema: type_name,
-                            encoding: format!(
-                                "schema {encoding}, messages {}",
-                                m.channel.message_encoding
-                            ),
-                        }));
+                    // only the data section declares is checked here, once.
+                    let id = usize::from(m.channel.id);
+                    if !self.checked.get(id).copied().unwrap_or(false) {
+                        let (type_name, encoding) = m
+                            .channel
+                            .schema
+                            .as_ref()
+                            .map_or((String::new(), String::new()), |s| {
+                                (s.name.clone(), s.encoding.clone())
+                            });
+                        if encoding != "ros2msg" || m.channel.message_encoding != "cdr" {
+                            self.done = true;
+                            return Some(Err(BagReadError::UnknownSchema {
+                                file: file.clone(),
+                                topic: m.channel.topic.clone(),
+                                schema: type_name,
+                                encoding: format!(
+                                    "schema {encoding}, messages {}",
+                                    m.channel.message_encoding
+                                ),
+                            }));
+                        }
+                        if self.checked.len() <= id {
+                            self.checked.resize(id + 1, false);
+                        }
+                        self.checked[id] = true;
                     }
-                    return Some(Ok(StoredMessage {
-                        topic: m.channel.topic.clone(),
-                        type_name,
+                    return Some(Ok(StreamedMessage {
+                        channel: m.channel,
                         log_time_ns: m.log_time,
                         publish_time_ns: m.publish_time,
                         data: m.data.into_owned(),
@@ -326,7 +369,8 @@ mod tests {
             let index = BagIndex::open(&bag).unwrap();
             assert_eq!(index.metadata(), whole.metadata().unwrap(), "{name}");
             assert_eq!(index.channels(), whole.channels(false).unwrap(), "{name}");
-            let streamed: Vec<StoredMessage> = index.stream().map(|m| m.unwrap()).collect();
+            let streamed: Vec<StoredMessage> =
+                index.stream().map(|m| m.unwrap().into_stored()).collect();
             assert_eq!(streamed, whole.messages(false).unwrap(), "{name}");
         }
     }

@@ -10,8 +10,8 @@
 
 use crate::app::source::{Event, Source, SourceError};
 use crate::bag::chunks::Chunk;
-use crate::bag::reader::{BagReadError, StoredMessage};
-use crate::bag::stream::BagStream;
+use crate::bag::reader::BagReadError;
+use crate::bag::stream::{BagStream, StreamedMessage};
 use crate::edge::signals;
 use nalgebra::UnitQuaternion;
 use std::cell::RefCell;
@@ -32,7 +32,7 @@ pub enum Recorded {
 }
 
 /// Sorts each message into [`Recorded`]; a message that does not decode is an error.
-pub type Classify = Box<dyn FnMut(&StoredMessage) -> Result<Recorded, BagReadError>>;
+pub type Classify = Box<dyn FnMut(&StreamedMessage) -> Result<Recorded, BagReadError>>;
 
 /// The bag as the replay consumes it (see the module header).
 pub struct BagFeed {
