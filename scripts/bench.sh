@@ -141,7 +141,8 @@ for group, title in [("filter_9d", "9D (gyro + accelerometer + magnetometer)"), 
 print("\n## End to end\n")
 rep = dict(l.split() for l in open(os.path.join(work, "replay.txt")))
 print("Replay of a 120 s bag (98 304 frames) on one core (`taskset -c 0 trifuse replay`), the")
-print("processing loop only (reading the bag before it is not included); best of 3.\n")
+print("processing loop, which since session 10 streams the bag: reading and decompressing it")
+print("are included (until then it was read beforehand and not counted); best of 3.\n")
 print("| replay | frames/s | ns per frame |")
 print("|---|---|---|")
 for k, label in [("no_record", "decode -> fuse -> CDR -> golden comparison"),
@@ -210,7 +211,7 @@ def target(name, measured, ok):
 nr, rz, rn = float(rep["no_record"]), float(rep["record_zstd"]), float(rep["record_none"])
 dec_ns, _, _ = bench("decoder", "wire_bytes")
 target("decoder <= 50 ns per frame (>= 800 MB/s)", f"{dec_ns * 41:.1f} ns, {1e3 / dec_ns:,.0f} MB/s", dec_ns * 41 <= 50)
-target("replay >= 1 000 000 frames/s (decode, fuse, CDR)", f"{nr:,.0f} frames/s", nr >= 1e6)
+target("replay >= 1 000 000 frames/s (read the bag, decode, fuse, CDR, compare)", f"{nr:,.0f} frames/s", nr >= 1e6)
 target("replay >= 1 000 000 frames/s recording uncompressed", f"{rn:,.0f} frames/s", rn >= 1e6)
 target("replay >= 500 000 frames/s recording with the default compression (zstd 1)", f"{rz:,.0f} frames/s", rz >= 5e5)
 target("live CPU per frame <= 1.5x the floor's", f"{ratio:.2f}x", ratio <= 1.5)
