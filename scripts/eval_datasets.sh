@@ -8,8 +8,10 @@
 # Usage: scripts/eval_datasets.sh [DATA] [--no-gaps | --gaps-only]   (about 15 minutes on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-data=${1:-data}
-shift || true
+# DATA is optional: an option in its place is an option (`--no-gaps` alone once read
+# as a folder and evaluated BROAD only).
+data=data
+if [ $# -gt 0 ] && [ "${1#--}" = "$1" ]; then data=$1; shift; fi
 py=${TRIFUSE_PYTHON:-.venv/bin/python}
 if ! "$py" -c 'import numpy, scipy, vqf' 2>/dev/null; then
   [ -x "$py" ] || python3 -m venv .venv
