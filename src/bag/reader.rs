@@ -59,6 +59,26 @@ pub struct StoredMessage {
     pub data: Vec<u8>,
 }
 
+/// The channel's type name, or an error unless its schema is `ros2msg` and its messages
+/// `cdr` (the only channels trifuse reads).
+pub(crate) fn ros2_channel(file: &Path, c: &mcap::Channel<'_>) -> Result<String, BagReadError> {
+    let (type_name, encoding) = c
+        .schema
+        .as_ref()
+        .map_or((String::new(), String::new()), |s| {
+            (s.name.clone(), s.encoding.clone())
+        });
+    if encoding != "ros2msg" || c.message_encoding != "cdr" {
+        return Err(BagReadError::UnknownSchema {
+            file: file.into(),
+            topic: c.topic.clone(),
+            schema: type_name,
+            encoding: format!("schema {encoding}, messages {}", c.message_encoding),
+        });
+    }
+    Ok(type_name)
+}
+
 /// Schema and metadata of one channel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ChannelInfo {
@@ -315,21 +335,7 @@ impl McapFile {
                 Err(_) if lenient => break,
                 Err(e) => return Err(self.corrupt(e)),
             };
-            let (type_name, encoding) = m
-                .channel
-                .schema
-                .as_ref()
-                .map_or((String::new(), String::new()), |s| {
-                    (s.name.clone(), s.encoding.clone())
-                });
-            if encoding != "ros2msg" || m.channel.message_encoding != "cdr" {
-                return Err(BagReadError::UnknownSchema {
-                    file: self.file.clone(),
-                    topic: m.channel.topic.clone(),
-                    schema: type_name,
-                    encoding: format!("schema {encoding}, messages {}", m.channel.message_encoding),
-                });
-            }
+            let type_name = ros2_channel(&self.file, &m.channel)?;
             out.push(StoredMessage {
                 topic: m.channel.topic.clone(),
                 type_name,

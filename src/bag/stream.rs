@@ -10,7 +10,7 @@
 //! whose CRC or records do not check, a record longer than any trifuse writes) is an
 //! error naming the file, after the messages before it.
 
-use super::reader::{mcap_files, BagReadError, ChannelInfo, StoredMessage};
+use super::reader::{mcap_files, ros2_channel, BagReadError, ChannelInfo, StoredMessage};
 use mcap::records::Record;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -185,24 +185,9 @@ impl Iterator for BagStream {
                     // only the data section declares is checked here, once.
                     let id = usize::from(m.channel.id);
                     if !self.checked.get(id).copied().unwrap_or(false) {
-                        let (type_name, encoding) = m
-                            .channel
-                            .schema
-                            .as_ref()
-                            .map_or((String::new(), String::new()), |s| {
-                                (s.name.clone(), s.encoding.clone())
-                            });
-                        if encoding != "ros2msg" || m.channel.message_encoding != "cdr" {
+                        if let Err(e) = ros2_channel(file, &m.channel) {
                             self.done = true;
-                            return Some(Err(BagReadError::UnknownSchema {
-                                file: file.clone(),
-                                topic: m.channel.topic.clone(),
-                                schema: type_name,
-                                encoding: format!(
-                                    "schema {encoding}, messages {}",
-                                    m.channel.message_encoding
-                                ),
-                            }));
+                            return Some(Err(e));
                         }
                         if self.checked.len() <= id {
                             self.checked.resize(id + 1, false);
