@@ -11,7 +11,8 @@
 //!   sample i's force and field), giving `q_b`, `P_b`.
 //! - **Combination**, per sample, in the world frame: `d = Log(q_b q_f^-1)`,
 //!   `K = P_f (P_f + P_b')^-1`, `q = Exp(K d) q_f`, `P = (I - K) P_f`, where `P_b'` is
-//!   `P_b` times [`BACKWARD_VAR_FACTOR`]. Starting the
+//!   `P_b` times [`BACKWARD_VAR_FACTOR`], and both without their tilt-heading
+//!   correlations (tilt and heading combined each on its own, `combine`). Starting the
 //!   backward pass from the forward state keeps the two headings on one reference in 6D
 //!   (where heading is unobservable); the price is that the two are not independent,
 //!   and the formula, which assumes they are, over-weights the backward heading.
@@ -90,13 +91,28 @@ fn combine(f: &Smoothed, b: &Smoothed) -> Smoothed {
     let d = (b.orientation * f.orientation.inverse()).scaled_axis();
     // The backward estimate's whole covariance, taken BACKWARD_VAR_FACTOR times
     // larger (see the constant).
-    let pb = b.covariance_world * BACKWARD_VAR_FACTOR;
-    let sum = f.covariance_world + pb;
+    let mut pb = b.covariance_world * BACKWARD_VAR_FACTOR;
+    let mut pf = f.covariance_world;
+    // Tilt and heading are combined each on its own: the filter keeps them decoupled
+    // (the accelerometer corrects no heading, the magnetometer no tilt), so their
+    // correlations carry no measurement, only linearisation; through them the two
+    // passes' tilt disagreement (an acceleration each saw from its side) leaked into the
+    // heading. Session 10, every dataset better or level: 6D on the robot arm 3.44 /
+    // 2.98 / 3.52 -> 3.19 / 2.86 / 3.19 deg (below the causal filter's 3.29 / 2.96 /
+    // 3.32, which the smoother used to lose to), the phones 8.19 / 9.63 / 12.54 ->
+    // 8.11 / 9.51 / 12.46, 9D within 0.01 to 0.09 deg better.
+    for i in 0..2 {
+        pb[(i, 2)] = 0.0;
+        pb[(2, i)] = 0.0;
+        pf[(i, 2)] = 0.0;
+        pf[(2, i)] = 0.0;
+    }
+    let sum = pf + pb;
     let Some(inv) = sum.try_inverse() else {
         return *f;
     };
-    let k = f.covariance_world * inv;
-    let p = (Matrix3::identity() - k) * f.covariance_world;
+    let k = pf * inv;
+    let p = (Matrix3::identity() - k) * pf;
     Smoothed {
         orientation: UnitQuaternion::from_scaled_axis(k * d) * f.orientation,
         covariance_world: (p + p.transpose()) * 0.5,
