@@ -165,7 +165,7 @@ fn classifier(file: PathBuf, names: TopicNames) -> Classify {
         Serial,
         Truth,
         Output,
-        /// `/diagnostics`: an output unless a link report.
+        /// `/diagnostics`, recorded as an output: one unless a link report.
         Diagnostics,
         Other,
     }
@@ -183,7 +183,7 @@ fn classifier(file: PathBuf, names: TopicNames) -> Classify {
                     Kind::Serial
                 } else if topic == names.of(TopicId::Truth) {
                     Kind::Truth
-                } else if topic == names.of(TopicId::Diagnostics) {
+                } else if topic == names.of(TopicId::Diagnostics) && is_output(&names, topic) {
                     Kind::Diagnostics
                 } else if is_output(&names, topic) {
                     Kind::Output
@@ -213,9 +213,7 @@ fn classifier(file: PathBuf, names: TopicNames) -> Classify {
                 )))
             }
             Kind::Output => Recorded::Output,
-            Kind::Diagnostics if is_output(&names, m.topic()) && !is_link_report(&m.data) => {
-                Recorded::Output
-            }
+            Kind::Diagnostics if !is_link_report(&m.data) => Recorded::Output,
             Kind::Diagnostics | Kind::Other => Recorded::Other,
         })
     })
