@@ -75,6 +75,8 @@ cargo clippy --release --all-targets -- -D warnings
 log "golden vectors are what scripts/gen_golden.py makes"
 python3 scripts/gen_golden.py | diff -u firmware/protocol/golden_v1.txt - \
   || { echo "firmware/protocol/golden_v1.txt is stale: regenerate it" >&2; exit 1; }
+python3 scripts/gen_golden.py v2 | diff -u firmware/protocol/golden_v2.txt - \
+  || { echo "firmware/protocol/golden_v2.txt is stale: regenerate it" >&2; exit 1; }
 log "firmware: build, budget, host tests, firmware in the loop (make -C firmware test)"
 make -C firmware test
 log "cargo test (unit, integration, and interop in private network namespaces)"
