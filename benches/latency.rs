@@ -177,7 +177,7 @@ fn main() {
         if floor.is_some() {
             let n = udp.recv(&mut datagram).ok()?;
             let mut d = Decoder::new();
-            let f = d.push(&datagram[..n]).next()?;
+            let f = d.push(&datagram[..n]).find_map(|e| e.frame())?;
             return Some(Arrival::Counter(f.frame.counter));
         }
         match sub.take() {

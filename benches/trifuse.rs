@@ -21,7 +21,7 @@ use trifuse::core::board::BoardModel;
 use trifuse::core::fusion::{Complementary, ComplementaryParams, Kalman, KalmanParams};
 use trifuse::core::pipeline::{Output, Pipeline, PipelineConfig};
 use trifuse::core::wire::{
-    crc16_bitwise, crc16_ccitt_false, encode_frame, Decoder, Frame, NOMINAL_FRAME_RATE_HZ,
+    crc16_bitwise, crc16_ccitt_false, encode_frame, Decoder, Event, Frame, NOMINAL_FRAME_RATE_HZ,
     WIRE_FRAME_LEN,
 };
 use trifuse::iface::cdr::to_cdr;
@@ -90,8 +90,10 @@ fn decoder(c: &mut Criterion, d: &Data) {
             let mut dec = Decoder::new();
             let mut n = 0u64;
             for c in d.bytes.chunks(READ_BYTES) {
-                for f in dec.push(c) {
-                    n += u64::from(f.frame.counter);
+                for e in dec.push(c) {
+                    if let Event::Frame(f) = e {
+                        n += u64::from(f.frame.counter);
+                    }
                 }
             }
             black_box(n)

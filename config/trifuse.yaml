@@ -74,8 +74,19 @@
     # backoff from 0.1 s doubling to reconnect_max_backoff_s (0.05..60 s).
     reconnect: true
     reconnect_max_backoff_s: 2.0
-    # ADIS16350 gyro range, deg/s (int: 75, 150, 300). Must match the firmware's SENS_AVG.
+    # ADIS16350 gyro range, deg/s (int: 75, 150, 300). A v2 board is set to it (SENS_AVG)
+    # at connect; with a v1 board it is the host's scale and must match the firmware.
     gyro_range_dps: 300
+    # Talk to a protocol v2 board (bool): set the four values below and gyro_range_dps at
+    # connect and after each reconnect; serve ~/self_test and ~/gyro_autonull.
+    device_commands: true
+    # Board sample rate, frames/s (0.8..819.2): the nearest ADIS16350 SMPL_PRD rate,
+    # 1638.4/(N+1) or 52.85/(N+1) (100 gives 102.4).
+    output_rate_hz: 819.2
+    # ADIS16350 FIR taps (int: 1, 2, 4, 8, 16, 32, 64); 4 is the part's default.
+    sensor_filter_taps: 4
+    # Magnetometer rate, Hz (2..30): the nearest of 2.7, 3.3, 13.7, 27.3.
+    mag_rate_hz: 27.3
     # Start-up gyro offset: standstill averaging time, s (double, 0.1..3600). The seed
     # chose 300 s from the Allan deviation; a short window is enough at start-up.
     gyro_offset_window_s: 2.0

@@ -174,7 +174,15 @@ pub fn specs() -> Vec<Spec> {
             description: "keep retrying when the port is missing at start or is lost (unplugged)", runtime: false },
         d("reconnect_max_backoff_s", 0.05, 60.0, 2.0, "longest wait between reconnect attempts, s (starts at 0.1 s, doubling)"),
         Spec { name: "gyro_range_dps", kind: Kind::Int { min: 75, max: 300, allowed: &[75, 150, 300] }, default: Value::Int(300),
-            description: "ADIS16350 gyro range set in SENS_AVG, deg/s: 75, 150 or 300", runtime: false },
+            description: "ADIS16350 gyro range set in SENS_AVG, deg/s: 75, 150 or 300; a v2 board is set to it at connect and on a run-time set (the board's answer decides the set)", runtime: true },
+        Spec { name: "device_commands", kind: Kind::Bool, default: Value::Bool(true),
+            description: "talk to a protocol v2 board: set it to output_rate_hz, gyro_range_dps, sensor_filter_taps and mag_rate_hz at connect and after every reconnect, and serve ~/self_test and ~/gyro_autonull; false: leave the board as it is", runtime: false },
+        d("output_rate_hz", 0.8, 819.2, crate::core::wire::NOMINAL_FRAME_RATE_HZ,
+            "board sample rate, frames/s, set in SMPL_PRD on a v2 board: the nearest of 1638.4/(N+1) and 52.85/(N+1) (100 gives 102.4); firmware/PROTOCOL.md").at_runtime(),
+        Spec { name: "sensor_filter_taps", kind: Kind::Int { min: 1, max: 64, allowed: &[1, 2, 4, 8, 16, 32, 64] }, default: Value::Int(4),
+            description: "ADIS16350 FIR filter taps set in SENS_AVG on a v2 board: 1..64, powers of 2 (4 is the part's default, f-3dB = rate/12; more taps, more delay: (taps+1)/2 samples)", runtime: true },
+        d("mag_rate_hz", 2.0, 30.0, 27.3,
+            "magnetometer sample rate on a v2 board, Hz: the nearest of 2.7, 3.3, 13.7, 27.3 (AD7706 at 50, 60, 250, 500 Hz; slower is less noisy)").at_runtime(),
         d("gyro_offset_window_s", 0.1, 3600.0, standstill_window_s,
             "standstill averaging time for the start-up gyro offset, s (the seed's Allan minimum is 300 s)"),
         d("gyro_offset_max_rms_dps", 0.01, 100.0, crate::core::pipeline::STANDSTILL_MAX_RMS_DPS,
@@ -779,6 +787,23 @@ impl Params {
             },
             calibration_file: path("calibration_file"),
             gyro_offset_max_rms_rad_s: self.f("gyro_offset_max_rms_dps").to_radians(),
+            device: self.device_config(),
+            device_commands: self.bool("device_commands"),
+        }
+    }
+
+    /// The configuration a v2 board is set to: `output_rate_hz`, `gyro_range_dps`,
+    /// `sensor_filter_taps`, `mag_rate_hz` as register values.
+    pub fn device_config(&self) -> crate::core::wire::DeviceConfig {
+        use crate::core::wire as w;
+        let taps = self.int("sensor_filter_taps").max(1) as u64;
+        crate::core::wire::DeviceConfig {
+            smpl_prd: w::smpl_prd_for_rate(self.f("output_rate_hz")),
+            sens_avg: w::sens_avg(
+                u16::try_from(self.int("gyro_range_dps")).unwrap_or(300),
+                taps.trailing_zeros() as u8,
+            ),
+            mag_rate: w::mag_rate_code(self.f("mag_rate_hz")),
         }
     }
 
@@ -863,6 +888,7 @@ impl Params {
             filter: self.filter_config(),
             line_byte_time_s: 10.0 / f64::from(crate::core::wire::BAUD_RATE),
             mag_latency_s: self.f("mag_latency_s"),
+            frame_rate_hz: crate::core::wire::smpl_prd_rate_hz(self.device_config().smpl_prd),
             timestamp_source: if self.str("timestamp_source") == "receive" {
                 TimestampSource::Receive
             } else {
@@ -889,6 +915,10 @@ pub struct Settings {
     /// `gyro_offset_max_rms_dps` in rad/s (also in `pipeline.gyro_offset` while the
     /// offset is measured at standstill; `calibrate gyro` reads it here).
     pub gyro_offset_max_rms_rad_s: f64,
+    /// The registers a v2 board is set to (`Params::device_config`).
+    pub device: crate::core::wire::DeviceConfig,
+    /// `device_commands`: talk to a v2 board.
+    pub device_commands: bool,
 }
 
 /// The serial link: `port`, `baud`, `reconnect`, `reconnect_max_backoff_s`.

@@ -41,7 +41,7 @@ fn virtual_board_through_a_pty_arrives_intact() {
             continue;
         }
         idle = 0;
-        got.extend(d.push(&buf[..n]).map(|x| x.frame));
+        got.extend(d.push(&buf[..n]).filter_map(|x| x.frame()).map(|x| x.frame));
     }
     let (sent, _master) = writer.join().unwrap();
     drop(slave);

@@ -129,7 +129,7 @@ fn temperature_ramp_bag_gives_the_coefficients() {
     let mut d = Decoder::new();
     let mut samples = Vec::new();
     for c in serial_chunks(&reader, &msgs).unwrap() {
-        for f in d.push(&c.data) {
+        for f in d.push(&c.data).filter_map(|e| e.frame()) {
             let s = board.imu(&f.frame);
             samples.push((s.temp_c, s.gyr_rad_s, s.acc_m_s2));
         }

@@ -58,7 +58,7 @@ fn intact_frames_survive_any_damage_between_them() {
         while !rest.is_empty() {
             let k = 1 + (r.next_u64() % 97) as usize;
             let (a, b) = rest.split_at(k.min(rest.len()));
-            got.extend(d.push(a).map(|x| x.frame));
+            got.extend(d.push(a).filter_map(|x| x.frame()).map(|x| x.frame));
             rest = b;
         }
         // Truncated frames followed by a frame can merge; a merged candidate fails the CRC,

@@ -153,7 +153,12 @@ fn firmware_in_simavr_sends_exactly_the_stimulus() {
     let mut d = Decoder::new();
     let got: Vec<Frame> = chunks
         .iter()
-        .flat_map(|c| d.push(&c.data).map(|x| x.frame).collect::<Vec<_>>())
+        .flat_map(|c| {
+            d.push(&c.data)
+                .filter_map(|x| x.frame())
+                .map(|x| x.frame)
+                .collect::<Vec<_>>()
+        })
         .collect();
     let s = d.stats();
     assert_eq!(

@@ -6,7 +6,8 @@
  *   PB3/4/5   SPI MOSI / MISO / SCK (both parts run SPI mode 3)
  *   PD3       <- AD7706 /DRDY
  *   PD4, PD5  -> HMC1043 SET/RESET H-bridge: PD4 pulse = SET, PD5 pulse = RESET
- *   PD1 TXD   -> RS-232 level shifter */
+ *   PD1 TXD   -> RS-232 level shifter
+ *   PD0 RXD   <- RS-232 level shifter (protocol v2 commands) */
 #ifndef TRIFUSE_BOARD_H
 #define TRIFUSE_BOARD_H
 
@@ -33,8 +34,14 @@
 #define UART_UCSRA UCSRA
 #define UART_UCSRB UCSRB
 #define UART_UDRIE UDRIE
+#define UART_UDRE UDRE
 #define UART_TXEN TXEN
+#define UART_RXEN RXEN
+#define UART_RXCIE RXCIE
 #define UART_UDRE_VECT USART_UDRE_vect
+#define UART_RX_VECT USART_RXC_vect
+#define RESET_FLAGS MCUCSR /* PORF, EXTRF, BORF, WDRF */
+#define BOARD_MCU_ID 1     /* reply field `mcu` */
 #define TIMER1_MASK TIMSK
 #define TIMER1_FLAGS TIFR
 #define TIMER1_CAPT_IE TICIE1
@@ -49,8 +56,14 @@ static inline void uart_set_format(void)
 #define UART_UCSRA UCSR0A
 #define UART_UCSRB UCSR0B
 #define UART_UDRIE UDRIE0
+#define UART_UDRE UDRE0
 #define UART_TXEN TXEN0
+#define UART_RXEN RXEN0
+#define UART_RXCIE RXCIE0
 #define UART_UDRE_VECT USART_UDRE_vect
+#define UART_RX_VECT USART_RX_vect
+#define RESET_FLAGS MCUSR /* same bits as the ATmega8's MCUCSR */
+#define BOARD_MCU_ID 2
 #define TIMER1_MASK TIMSK1
 #define TIMER1_FLAGS TIFR1
 #define TIMER1_CAPT_IE ICIE1

@@ -127,6 +127,9 @@ pub fn run<S: Source>(
             standstill_hint: true,
             start_inactive: managed,
         },
+        device: settings
+            .device_commands
+            .then(|| crate::core::device::Device::new(settings.device)),
     }
     .run()?;
     Ok((report, source))

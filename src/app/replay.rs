@@ -11,7 +11,7 @@ use super::sinks::ros::RosSink;
 use super::sinks::truth::{TruthScore, TruthScorer};
 use super::sources::bag::{BagFeed, BagSource, Classify, Recorded};
 use super::stamp_clock::HostClock;
-use crate::bag::chunks::{bad, Chunk};
+use crate::bag::chunks::{bad, is_sent_topic, Chunk};
 use crate::bag::reader::BagReadError;
 use crate::bag::recorder::{recorded_names, Recorder};
 use crate::bag::stream::{BagIndex, StreamedMessage};
@@ -179,7 +179,7 @@ fn classifier(file: PathBuf, names: TopicNames) -> Classify {
             Some((_, k)) => *k,
             None => {
                 let topic = m.topic();
-                let k = if SerialChunk::is(m.type_name()) {
+                let k = if SerialChunk::is(m.type_name()) && !is_sent_topic(topic) {
                     Kind::Serial
                 } else if topic == names.of(TopicId::Truth) {
                     Kind::Truth
@@ -228,7 +228,7 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
     let (params, params_source) = replay_params(&bag_file, &meta, opts.params)?;
     let serial_topic = channels
         .iter()
-        .find(|(_, c)| SerialChunk::is(&c.type_name))
+        .find(|(t, c)| SerialChunk::is(&c.type_name) && !is_sent_topic(t))
         .map(|(t, _)| t.clone())
         .ok_or_else(|| BagReadError::MissingTopic {
             file: bag_file.clone(),
@@ -306,6 +306,8 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
             standstill_hint: false,
             start_inactive: false,
         },
+        // Replay sends nothing: the recorded replies act in the pipeline as they did.
+        device: None,
     }
     .run()
     .map_err(|e| match e {

@@ -20,6 +20,7 @@ pub use super::report::RunReport;
 use super::sink::{Sample, Sink, SinkError};
 use super::source::{Event, Source, SourceError};
 use super::stamp_clock::{host_now_s, StampClock};
+use crate::core::device::Device;
 use crate::core::link::LinkState;
 use crate::core::pipeline::Pipeline;
 use crate::edge::logging::{console, Level};
@@ -49,6 +50,8 @@ pub enum OnSinkFailure {
 
 /// Name of the link status in `/diagnostics`.
 pub const LINK_STATUS_NAME: &str = "trifuse: link";
+/// Name of the board's status (identity, configuration, commands) in `/diagnostics`.
+pub const DEVICE_STATUS_NAME: &str = "trifuse: device";
 
 /// The start-up standstill hint (README "Failure behaviour"): imu/data waits for the
 /// offset rather than publishing an orientation that drifts by an unknown offset.
@@ -71,6 +74,9 @@ pub struct RunLoop<'a> {
     pub endpoints: Vec<Box<dyn Endpoint + 'a>>,
     pub clock: Box<dyn StampClock + 'a>,
     pub options: Options,
+    /// The board's command side: live runs talk to a v2 board; replay has none (the
+    /// recorded replies still take effect in the pipeline).
+    pub device: Option<Device>,
 }
 
 /// A sink the run goes on without, and the status it is reported under.
@@ -137,6 +143,8 @@ struct Turn<'a> {
     waiting_logged: bool,
     moving_logged: bool,
     samples: u64,
+    /// Board restarts the pipeline had counted when the device last looked.
+    restarts_seen: u64,
 }
 
 /// How often the endpoints' requests (services, parameters, lifecycle) are served: a
@@ -162,6 +170,7 @@ impl<'a> RunLoop<'a> {
             waiting_logged: false,
             moving_logged: false,
             samples: 0,
+            restarts_seen: 0,
         };
         let mut buf = Vec::with_capacity(4096);
         let mut notices = Vec::new();
@@ -189,6 +198,12 @@ impl<'a> RunLoop<'a> {
                     break;
                 }
             }
+            if t.switches.active {
+                if let Err(e) = self.send_commands(&mut t) {
+                    result = Err(e);
+                    break;
+                }
+            }
             let event = self.source.next(&mut buf, &mut notices);
             for line in notices.drain(..) {
                 notice(&mut t, &line);
@@ -201,6 +216,9 @@ impl<'a> RunLoop<'a> {
                     }
                 }
                 Ok(Event::Break { stamp }) => {
+                    if let Some(d) = self.device.as_mut() {
+                        d.reconnected();
+                    }
                     let port = self.source.name();
                     let r = t.sinks.each(|s| s.stream_break(port, stamp));
                     self.pipeline.reset_stream();
@@ -239,9 +257,20 @@ impl<'a> RunLoop<'a> {
             params: &mut self.params,
             source: &mut *self.source,
             switches: &mut t.switches,
+            device: self.device.as_mut(),
         };
         for e in &mut self.endpoints {
             e.serve(&mut ctl);
+        }
+        let done = ctl
+            .device
+            .as_deref_mut()
+            .map(Device::take_done)
+            .unwrap_or_default();
+        if !done.is_empty() {
+            for e in &mut self.endpoints {
+                e.device_done(&mut ctl, &done);
+            }
         }
         if let Some(r) = self.pipeline.take_gyro_calibration() {
             for e in &mut self.endpoints {
@@ -250,12 +279,67 @@ impl<'a> RunLoop<'a> {
         }
         if std::mem::take(&mut t.switches.params_changed) {
             t.msg_cfg = self.message_config();
+            let takes = self
+                .device
+                .as_ref()
+                .is_some_and(|d| d.state() != crate::core::device::DeviceState::V1);
+            if !takes {
+                // No v2 board: the range is the host's scale (v1), applied at once.
+                let range = self.params.settings().pipeline.board.gyro_range;
+                self.pipeline.set_gyro_range(range);
+            }
         }
         if std::mem::take(&mut t.switches.stream_break) {
             // The activation's mark in the bag (host time, as a reconnect's).
             let stamp = Time::from_secs_f64(host_now_s());
             let port = self.source.name();
             t.sinks.each(|s| s.stream_break(port, stamp))?;
+        }
+        Ok(())
+    }
+
+    /// The board's replies and the frames' protocol version to the device model, then the
+    /// command it wants sent (a new one, or a retry), to the port and to the sinks (the
+    /// bag records what was sent).
+    fn send_commands(&mut self, t: &mut Turn<'a>) -> Result<(), RunError> {
+        let replies = self.pipeline.take_replies();
+        let Some(d) = self.device.as_mut() else {
+            return Ok(());
+        };
+        let restarts = self.pipeline.stats().restarts;
+        if restarts != t.restarts_seen {
+            // The board restarted (its counter did): ask and set it again.
+            t.restarts_seen = restarts;
+            d.reconnected();
+        }
+        if let Some(v) = self.pipeline.protocol_version() {
+            let before = d.state();
+            d.frame_version(v);
+            if d.state() != before && d.state() == crate::core::device::DeviceState::V1 {
+                let line = d.summary();
+                notice(t, &line);
+                let values = d.report().2;
+                t.sinks.each(|s| s.device(&values))?;
+            }
+        }
+        let before = d.state();
+        for r in &replies {
+            d.on_reply(r);
+        }
+        if d.state() != before {
+            let line = d.summary();
+            notice(t, &line);
+            let values = d.report().2;
+            t.sinks.each(|s| s.device(&values))?;
+        }
+        let now = host_now_s();
+        let Some(bytes) = d.poll(now) else {
+            return Ok(());
+        };
+        if self.source.send(&bytes)? {
+            let stamp = self.clock.now().unwrap_or_else(|| Time::from_secs_f64(now));
+            let port = self.source.name();
+            t.sinks.each(|s| s.sent(port, &bytes, stamp))?;
         }
         Ok(())
     }
@@ -285,6 +369,10 @@ impl<'a> RunLoop<'a> {
             LinkState::NoValidFrames | LinkState::Disconnected => 2,
         };
         let link = diagnostic_array(stamp, level, LINK_STATUS_NAME, &r.message, port, &r.values);
+        let device = self.device.as_ref().map(|d| {
+            let (level, msg, values) = d.report();
+            diagnostic_array(stamp, level, DEVICE_STATUS_NAME, &msg, port, &values)
+        });
         let failed: Vec<DiagnosticArray> = t
             .sinks
             .failed
@@ -293,6 +381,9 @@ impl<'a> RunLoop<'a> {
             .collect();
         t.sinks.each(|s| {
             s.status(&link, host_s, true)?;
+            if let Some(d) = &device {
+                s.status(d, host_s, false)?;
+            }
             for d in &failed {
                 s.status(d, host_s, false)?;
             }

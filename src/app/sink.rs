@@ -53,6 +53,17 @@ pub trait Sink {
     }
 
     /// The byte stream broke at `stamp` (a reconnect, an activation).
+    /// The board's identity and configuration, each time its state changes (the bag keeps
+    /// it as metadata).
+    fn device(&mut self, _values: &[(String, String)]) -> Result<(), SinkError> {
+        Ok(())
+    }
+
+    /// Bytes the host sent to the device (a v2 command), at `stamp`.
+    fn sent(&mut self, _port: &str, _data: &[u8], _stamp: Time) -> Result<(), SinkError> {
+        Ok(())
+    }
+
     fn stream_break(&mut self, port: &str, stamp: Time) -> Result<(), SinkError> {
         self.bytes(port, &[], stamp)
     }

@@ -51,6 +51,12 @@ pub trait Source {
     /// go into `notices`; the loop logs them.
     fn next(&mut self, buf: &mut Vec<u8>, notices: &mut Vec<String>) -> Result<Event, SourceError>;
 
+    /// Sends bytes to the device (a v2 command). `Ok(false)`: this source has no device to
+    /// talk to (a bag) or the port is closed just now; the command's retry covers it.
+    fn send(&mut self, _bytes: &[u8]) -> Result<bool, SourceError> {
+        Ok(false)
+    }
+
     /// The source knows the true orientation of its samples (simulated, or recorded).
     fn has_truth(&self) -> bool {
         false

@@ -26,11 +26,18 @@ pub(crate) fn bad(file: &std::path::Path, topic: &str, e: impl std::fmt::Display
     }
 }
 
+/// Whether a serial-chunk topic holds what the host sent (v2 commands), not the board's
+/// bytes: the catalogue's `trifuse/serial_tx` under any namespace.
+pub fn is_sent_topic(topic: &str) -> bool {
+    use crate::iface::catalogue::{topic as entry, TopicId};
+    topic.ends_with(entry(TopicId::SerialTx).name)
+}
+
 /// The serial chunks of a bag, in order; a bag without any is an error naming the type.
 pub fn serial_chunks(r: &BagReader, msgs: &[StoredMessage]) -> Result<Vec<Chunk>, BagReadError> {
     let chunks: Vec<_> = msgs
         .iter()
-        .filter(|m| SerialChunk::is(&m.type_name))
+        .filter(|m| SerialChunk::is(&m.type_name) && !is_sent_topic(&m.topic))
         .map(|m| {
             let c: SerialChunk = from_cdr(&m.data).map_err(|e| bad(r.path(), &m.topic, e))?;
             Ok(Chunk {

@@ -4,7 +4,7 @@
 use super::chunks::serial_chunks;
 use super::reader::{BagReadError, BagReader};
 use super::recorder::Recorder;
-use crate::core::wire::{Decoder, DecoderStats};
+use crate::core::wire::{Decoder, DecoderStats, Event, Reply};
 use std::path::{Path, PathBuf};
 
 /// One topic of a bag.
@@ -26,6 +26,12 @@ pub struct BagInfo {
     /// Decoder counters over the recorded serial bytes.
     pub decoder: Option<DecoderStats>,
     pub has_params: bool,
+    /// The board as its last reply in the recorded bytes told (a v2 board), and the
+    /// protocol of its data frames.
+    pub device: Option<Reply>,
+    pub protocol: Option<u8>,
+    /// The `trifuse_device` metadata record, when the run wrote one.
+    pub device_record: Option<std::collections::BTreeMap<String, String>>,
 }
 
 pub fn info(bag: &Path) -> Result<BagInfo, BagReadError> {
@@ -46,17 +52,25 @@ pub fn info(bag: &Path) -> Result<BagInfo, BagReadError> {
             })
             .count += 1;
     }
+    let (mut device, mut protocol) = (None, None);
     let decoder = serial_chunks(&reader, &msgs).ok().map(|chunks| {
         let mut d = Decoder::new();
         for c in &chunks {
             if c.data.is_empty() {
                 d.reset_stream(); // a reconnect of the live run
             }
-            d.push(&c.data).for_each(drop);
+            for e in d.push(&c.data) {
+                match e {
+                    Event::Reply(r) => device = Some(r),
+                    Event::Frame(f) => protocol = Some(f.frame.version),
+                }
+            }
         }
         d.stats()
     });
-    let has_params = reader.metadata()?.contains_key(Recorder::SESSION_RECORD);
+    let meta = reader.metadata()?;
+    let has_params = meta.contains_key(Recorder::SESSION_RECORD);
+    let device_record = meta.get(Recorder::DEVICE_RECORD).cloned();
     Ok(BagInfo {
         files: reader.files().map(PathBuf::from).collect(),
         start_ns: start,
@@ -74,5 +88,8 @@ pub fn info(bag: &Path) -> Result<BagInfo, BagReadError> {
             .collect(),
         decoder,
         has_params,
+        device,
+        protocol,
+        device_record,
     })
 }

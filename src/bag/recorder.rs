@@ -111,6 +111,22 @@ impl Recorder {
         self.bag.write_to(ch, &msg, t, t)
     }
 
+    /// Bytes the host sent to the board (a v2 command), at `stamp`.
+    pub fn sent_chunk(&mut self, port: &str, data: &[u8], stamp: Time) -> Result<(), BagError> {
+        let Some(ch) = self.channel(TopicId::SerialTx) else {
+            return Ok(());
+        };
+        let msg = SerialChunk {
+            header: Header {
+                stamp,
+                frame_id: port.into(),
+            },
+            data: data.to_vec(),
+        };
+        let t = stamp.as_nanos();
+        self.bag.write_to(ch, &msg, t, t)
+    }
+
     /// One sample's recorded messages, in catalogue order.
     pub fn messages(&mut self, m: &Messages, receive_s: f64) -> Result<(), BagError> {
         let log = Time::from_secs_f64(receive_s).as_nanos();
@@ -120,6 +136,14 @@ impl Recorder {
             }
         }
         Ok(())
+    }
+
+    /// Metadata record of the board (identity, configuration), written when it is known.
+    pub const DEVICE_RECORD: &'static str = "trifuse_device";
+
+    pub fn device(&mut self, values: &[(String, String)]) -> Result<(), BagError> {
+        self.bag
+            .write_metadata(Self::DEVICE_RECORD, values.iter().cloned().collect())
     }
 
     /// Metadata record holding the calibration file applied (`calibration_yaml`).

@@ -44,5 +44,31 @@ pub fn run(a: Args) -> Result<()> {
             d.frames_ok, d.lost_frames, d.crc_errors, d.framing_errors, d.out_of_order, d.skipped_bytes, d.bytes_in
         );
     }
+    match (&i.device, i.protocol) {
+        (Some(r), _) => {
+            let c = r.config;
+            println!(
+                "board:    protocol {}, firmware {} (build {:08x}), {}, serial {}",
+                r.identity.protocol,
+                r.identity.firmware_version(),
+                r.identity.build_id,
+                r.identity.mcu_name(),
+                r.identity.serial_text()
+            );
+            println!(
+                "          last reply: {:.2} frames/s, +-{} deg/s, {} taps, magnetometer {:.1} Hz",
+                trifuse::core::wire::smpl_prd_rate_hz(c.smpl_prd),
+                trifuse::core::wire::sens_avg_range_dps(c.sens_avg).unwrap_or(0),
+                1u32 << (c.sens_avg & 7),
+                trifuse::core::wire::mag_rate_hz(c.mag_rate)
+            );
+        }
+        (None, Some(v)) => println!("board:    protocol {v} (no reply recorded)"),
+        (None, None) => {}
+    }
+    if let Some(m) = &i.device_record {
+        let line: Vec<String> = m.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        println!("device:   {}", line.join(", "));
+    }
     Ok(())
 }

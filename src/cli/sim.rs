@@ -85,6 +85,7 @@ pub fn run(a: Args) -> Result<()> {
             &mut create(&path)?,
             None,
             faults,
+            None,
             &trifuse::edge::signals::stop_requested,
         )
         .with_context(|| format!("writing {}", path.display()))?;
@@ -103,7 +104,16 @@ pub fn run(a: Args) -> Result<()> {
     // A write that cannot go out at once is dropped (nobody reads): keep the pace.
     serialport::SerialPort::set_timeout(&mut master, Duration::from_millis(1))
         .context("setting the pseudo-terminal's timeout")?;
+    // The host's commands come back on the same terminal: a v2 board answers them.
+    let mut input = master
+        .try_clone_native()
+        .context("opening the pseudo-terminal for the host's commands")?;
+    serialport::SerialPort::set_timeout(&mut input, Duration::ZERO)
+        .context("setting the pseudo-terminal's timeout")?;
     let mut out = Unheard::new(master);
+    let mut device = trifuse::sim::device::DeviceModel::default();
+    let mut read = |b: &mut [u8]| std::io::Read::read(&mut input, b).unwrap_or(0);
+    vb = vb.with_protocol(trifuse::core::wire::PROTOCOL_V2);
     let n = stream_until(
         &mut vb,
         frames,
@@ -111,6 +121,10 @@ pub fn run(a: Args) -> Result<()> {
         &mut out,
         None,
         faults,
+        Some(trifuse::sim::io::Commands {
+            device: &mut device,
+            read: &mut read,
+        }),
         &trifuse::edge::signals::stop_requested,
     )
     .context("writing to the pseudo-terminal")?;

@@ -5,6 +5,7 @@
 pub mod board;
 pub mod calib;
 pub mod clock;
+pub mod device;
 pub mod diagnostics;
 pub mod fusion;
 pub mod lifecycle;

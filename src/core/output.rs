@@ -79,6 +79,8 @@ pub struct PipelineStats {
     pub clock_jumps: u64,
     /// Host clock steps of more than 1 s.
     pub host_clock_jumps: u64,
+    /// Frames a v2 board marked `BUSY` (self-test, auto-null): not fused.
+    pub busy_frames: u64,
 }
 
 /// Severity, as diagnostic_msgs/DiagnosticStatus.

@@ -4,7 +4,10 @@
 use crate::core::board::{BoardModel, ImuSample, MagSample};
 use crate::core::calib::{GyroOffsetEstimator, MagCalibration, OffsetResult, TempCoefficients};
 use crate::core::clock::{ClockMapper, TimestampSource};
-use crate::core::wire::{Decoder, Frame, Order, StatusFlags, NOMINAL_FRAME_RATE_HZ};
+use crate::core::wire::{
+    sens_avg_range_dps, Decoder, Event, Frame, Order, Reply, ReplyResult, StatusFlags,
+    NOMINAL_FRAME_RATE_HZ,
+};
 use nalgebra::Vector3;
 
 /// How the gyro offset is obtained.
@@ -49,6 +52,8 @@ pub struct PipelineConfig {
     pub line_byte_time_s: f64,
     /// Age of a magnetometer sample when its frame arrives, s (the acquisition latency).
     pub mag_latency_s: f64,
+    /// Frames per second the board sends (SMPL_PRD): sizes the standstill windows.
+    pub frame_rate_hz: f64,
 }
 
 impl Default for PipelineConfig {
@@ -68,6 +73,7 @@ impl Default for PipelineConfig {
             timestamp_source: TimestampSource::Device,
             line_byte_time_s: 10.0 / f64::from(crate::core::wire::BAUD_RATE),
             mag_latency_s: MAG_LATENCY_S,
+            frame_rate_hz: NOMINAL_FRAME_RATE_HZ,
         }
     }
 }
@@ -169,7 +175,7 @@ impl TemperatureMean {
     }
 
     /// Adds one reading; the period's mean once it is complete.
-    fn push(&mut self, temp_c: f64, device_s: f64) -> Option<f64> {
+    fn push(&mut self, temp_c: f64, device_s: f64, rate_hz: f64) -> Option<f64> {
         // A clock that went back (a restart) begins a new period.
         if !self.start_s.is_finite() || device_s < self.start_s {
             *self = TemperatureMean {
@@ -181,13 +187,13 @@ impl TemperatureMean {
         self.sum_c += temp_c;
         self.count += 1;
         // The samples so far cover [start, now + one frame); half a frame of slack.
-        let dt = 1.0 / NOMINAL_FRAME_RATE_HZ;
+        let dt = 1.0 / rate_hz;
         (device_s + dt - self.start_s >= TEMPERATURE_PERIOD_S - 0.5 * dt).then(|| {
             let mean = self.sum_c / f64::from(self.count);
             *self = TemperatureMean {
                 sum_c: 0.0,
                 count: 0,
-                start_s: device_s + 1.0 / NOMINAL_FRAME_RATE_HZ,
+                start_s: device_s + dt,
             };
             mean
         })
@@ -223,6 +229,15 @@ pub struct Pipeline {
     recal_result: Option<Result<Vector3<f64>, RecalibrationError>>,
     /// Device time of the last sample, s.
     last_device_s: f64,
+    /// A v2 board's replies since the last [`Self::take_replies`], in stream order.
+    replies: Vec<Reply>,
+    /// Protocol version of the last data frame.
+    version: Option<u8>,
+    /// Standstill for `~/gyro_autonull`, on the variation of the signals (the filters'
+    /// detector and thresholds), whichever filter runs.
+    rest: crate::core::fusion::rest::RestDetector,
+    /// Device time since which the signals have been still, s.
+    still_since_s: Option<f64>,
 }
 
 impl Pipeline {
@@ -234,7 +249,7 @@ impl Pipeline {
             } => (
                 Some(GyroOffsetEstimator::new(
                     window_s,
-                    NOMINAL_FRAME_RATE_HZ,
+                    cfg.frame_rate_hz,
                     max_rms_rad_s,
                 )),
                 None,
@@ -256,6 +271,10 @@ impl Pipeline {
             recal: None,
             recal_result: None,
             last_device_s: 0.0,
+            replies: Vec::new(),
+            version: None,
+            rest: Default::default(),
+            still_since_s: None,
             cfg,
         }
     }
@@ -288,7 +307,7 @@ impl Pipeline {
         // the bytes behind it in this read: its receive time is corrected by that, so a
         // burst of frames in one read does not collapse onto one stamp.
         let byte_s = self.cfg.line_byte_time_s;
-        let mut frames: [Option<(crate::core::wire::Decoded, usize)>; 64] = [None; 64];
+        let mut frames: [Option<(Event, usize)>; 64] = [None; 64];
         let mut rest = bytes;
         while !rest.is_empty() {
             // Feed in slices that cannot complete more than 64 frames.
@@ -303,8 +322,15 @@ impl Pipeline {
             }
             drop(it);
             for slot in frames.iter_mut().take(n) {
-                let Some((d, behind)) = slot.take() else {
+                let Some((event, behind)) = slot.take() else {
                     continue;
+                };
+                let d = match event {
+                    Event::Frame(d) => d,
+                    Event::Reply(r) => {
+                        self.on_reply(r);
+                        continue;
+                    }
                 };
                 let recv = receive_s - behind as f64 * byte_s;
                 match d.order {
@@ -319,11 +345,53 @@ impl Pipeline {
                     }
                     _ => {}
                 }
+                self.version = Some(d.frame.version);
+                if d.frame.status.has(StatusFlags::BUSY) {
+                    // A self-test or auto-null: not measurements; the filter sees a gap.
+                    self.stats.busy_frames += 1;
+                    continue;
+                }
                 if let Some(o) = self.process(d.seq, &d.frame, recv) {
                     out(&o);
                 }
             }
         }
+    }
+
+    /// A reply takes effect before the frames behind it: the range it reports scales them.
+    fn on_reply(&mut self, r: Reply) {
+        if r.result == ReplyResult::Ack || r.result == ReplyResult::Busy {
+            if let Some(range) = sens_avg_range_dps(r.config.sens_avg)
+                .and_then(|d| crate::core::board::GyroRange::from_dps(i64::from(d)))
+            {
+                self.cfg.board.gyro_range = range;
+            }
+            // Standstill windows are sized by the rate in force.
+            self.cfg.frame_rate_hz = crate::core::wire::smpl_prd_rate_hz(r.config.smpl_prd);
+        }
+        self.replies.push(r);
+    }
+
+    /// Protocol version of the last data frame (1, or 2 for a board that takes commands).
+    pub fn protocol_version(&self) -> Option<u8> {
+        self.version
+    }
+
+    /// The gyro range that scales the frames from now on (a v1 board's run-time set).
+    pub fn set_gyro_range(&mut self, range: crate::core::board::GyroRange) {
+        self.cfg.board.gyro_range = range;
+    }
+
+    /// The board has stood still for the rest time (`fusion::rest::REST_TIME_S`).
+    pub fn at_rest(&self) -> bool {
+        self.still_since_s
+            .is_some_and(|t| self.last_device_s - t >= crate::core::fusion::rest::REST_TIME_S)
+    }
+
+    /// The replies decoded since the last call, in stream order (for the device
+    /// commander, which matches them to its commands).
+    pub fn take_replies(&mut self) -> Vec<Reply> {
+        std::mem::take(&mut self.replies)
     }
 
     /// One in-order frame. `None` when the sample is implausible after scaling (not
@@ -334,6 +402,16 @@ impl Pipeline {
         let time = self.clock.map(frame.sample_clock, advanced, receive_s);
         self.last_device_s = time.device_s;
         let (raw, gyr, acc) = self.corrected_imu(frame)?;
+        {
+            use crate::core::fusion::rest::{REST_ACC_M_S2, REST_GYR_RAD_S};
+            let (g, a) = self.rest.push(&gyr, &acc, 1.0 / self.cfg.frame_rate_hz);
+            let still = g < REST_GYR_RAD_S.powi(2) && a < REST_ACC_M_S2.powi(2);
+            self.still_since_s = match (still, self.still_since_s) {
+                (true, Some(t)) => Some(t),
+                (true, None) => Some(time.device_s),
+                (false, _) => None,
+            };
+        }
         let mag = self.new_mag(frame);
         self.startup_offset(&gyr, &acc, mag.as_ref());
         self.recalibration(&gyr, time.device_s);
@@ -348,7 +426,9 @@ impl Pipeline {
             Phase::Calibrating
         };
         let orientation = self.fuse(phase, &time, &imu, mag.as_ref());
-        let temperature_c = self.temperature.push(raw.temp_c, time.device_s);
+        let temperature_c =
+            self.temperature
+                .push(raw.temp_c, time.device_s, self.cfg.frame_rate_hz);
         let mut out = Output {
             seq,
             time,
@@ -514,7 +594,7 @@ impl Pipeline {
         let (window_s, max_rms) = self.recal_window();
         let start = self.last_device_s;
         self.recal = Some(Recalibration {
-            estimator: GyroOffsetEstimator::new(window_s, NOMINAL_FRAME_RATE_HZ, max_rms),
+            estimator: GyroOffsetEstimator::new(window_s, self.cfg.frame_rate_hz, max_rms),
             deadline_s: start + window_s + RECAL_TIMEOUT_S,
         });
         self.recal_result = None;

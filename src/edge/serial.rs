@@ -1,6 +1,6 @@
 //! Serial port edge: open the board's port raw, 8N1, and read whatever arrives.
 
-use std::io::Read;
+use std::io::{Read, Write};
 use std::path::PathBuf;
 use std::time::Duration;
 use thiserror::Error;
@@ -11,6 +11,11 @@ pub enum SerialError {
     Open { port: PathBuf, reason: String },
     #[error("serial port {port}: read failed: {source}")]
     Read {
+        port: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("serial port {port}: write failed: {source}")]
+    Write {
         port: PathBuf,
         source: std::io::Error,
     },
@@ -56,6 +61,17 @@ impl SerialPort {
                 source,
             }),
         }
+    }
+
+    /// Sends `bytes` (a command: a few bytes, which the driver's buffer takes at once).
+    pub fn write_all(&mut self, bytes: &[u8]) -> Result<(), SerialError> {
+        self.port
+            .write_all(bytes)
+            .and_then(|()| self.port.flush())
+            .map_err(|source| SerialError::Write {
+                port: self.path.clone(),
+                source,
+            })
     }
 
     pub fn path(&self) -> &std::path::Path {

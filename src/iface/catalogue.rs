@@ -35,10 +35,12 @@ pub enum TopicId {
     Truth,
     /// The board's pose for tf2.
     Tf,
+    /// The bytes the host sent to the board (v2 commands): a bag shows what was asked.
+    SerialTx,
 }
 
 /// The number of topics: [`TopicId`] as `usize` indexes arrays of this length.
-pub const TOPICS: usize = 8;
+pub const TOPICS: usize = 9;
 
 /// A message type by its names and schema.
 #[derive(Clone, Copy)]
@@ -99,6 +101,8 @@ pub enum Origin {
     Bytes,
     /// The source's ground truth, one per sample, when it knows it.
     Truth,
+    /// The bytes the host sent to the device.
+    Sent,
 }
 
 /// One entry of the catalogue.
@@ -190,6 +194,15 @@ pub const CATALOGUE: [Topic; TOPICS] = [
         published: Publish::OnRequest,
         recorded: false,
         origin: Origin::Sample,
+    },
+    Topic {
+        id: TopicId::SerialTx,
+        name: "trifuse/serial_tx",
+        msg: MsgType::of::<SerialChunk>(),
+        qos: QosIntent::Internal,
+        published: Publish::No,
+        recorded: true,
+        origin: Origin::Sent,
     },
 ];
 
@@ -328,7 +341,7 @@ impl Messages {
             TopicId::Temperature => self.temperature.as_ref().map(MsgRef::Temperature),
             TopicId::Diagnostics => self.diagnostics.as_ref().map(MsgRef::Diagnostics),
             TopicId::Tf => self.tf.as_ref().map(MsgRef::Tf),
-            TopicId::Serial | TopicId::Truth => None,
+            TopicId::Serial | TopicId::Truth | TopicId::SerialTx => None,
         }
     }
 

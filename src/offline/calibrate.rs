@@ -25,15 +25,37 @@ pub enum CalibrateError {
 /// One raw sample: (temperature degC, gyro rad/s, accel m/s^2), body frame.
 pub type RawSample = (f64, Vector3<f64>, Vector3<f64>);
 
+/// A data frame, or `None` after taking the range a v2 board's reply reports (as the
+/// pipeline does, so frames after a range change are scaled by the new range).
+fn follow_range(
+    board: &mut crate::core::board::BoardModel,
+    e: crate::core::wire::Event,
+) -> Option<crate::core::wire::Decoded> {
+    match e {
+        crate::core::wire::Event::Frame(d) => Some(d),
+        crate::core::wire::Event::Reply(r) => {
+            if let Some(g) = crate::core::wire::sens_avg_range_dps(r.config.sens_avg)
+                .and_then(|d| crate::core::board::GyroRange::from_dps(i64::from(d)))
+            {
+                board.gyro_range = g;
+            }
+            None
+        }
+    }
+}
+
 /// Raw samples of a bag (every frame, before any calibration).
 pub fn samples(bag: &Path, params: &Params) -> Result<Vec<RawSample>, CalibrateError> {
     let reader = BagReader::open(bag)?;
     let msgs = reader.messages(false)?;
-    let board = params.pipeline_config().board;
+    let mut board = params.pipeline_config().board;
     let mut d = Decoder::new();
     let mut out = Vec::new();
     for c in serial_chunks(&reader, &msgs)? {
-        for f in d.push(&c.data) {
+        for e in d.push(&c.data) {
+            let Some(f) = follow_range(&mut board, e) else {
+                continue;
+            };
             let s = board.imu(&f.frame);
             out.push((s.temp_c, s.gyr_rad_s, s.acc_m_s2));
         }
@@ -49,12 +71,15 @@ pub fn magnetometer(
     use crate::core::wire::StatusFlags;
     let reader = BagReader::open(bag)?;
     let msgs = reader.messages(false)?;
-    let board = params.pipeline_config().board;
+    let mut board = params.pipeline_config().board;
     let mut d = Decoder::new();
     let mut last = None;
     let mut samples = Vec::new();
     for c in serial_chunks(&reader, &msgs)? {
-        for f in d.push(&c.data) {
+        for e in d.push(&c.data) {
+            let Some(f) = follow_range(&mut board, e) else {
+                continue;
+            };
             let fr = &f.frame;
             if fr.status.has(StatusFlags::MAG_VALID) && last != Some(fr.mag_counter) {
                 last = Some(fr.mag_counter);

@@ -148,7 +148,7 @@ impl BagTopics {
         let serial = topic(TopicId::Serial);
         let serial_topic = channels
             .iter()
-            .find(|(_, c)| serial.msg.is(&c.type_name))
+            .find(|(t, c)| serial.msg.is(&c.type_name) && !crate::bag::chunks::is_sent_topic(t))
             .map_or("", |(t, _)| t.as_str());
         let names = recorded_names(meta, serial_topic);
         let find = |id: TopicId| {

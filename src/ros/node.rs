@@ -63,6 +63,27 @@ pub enum Service {
     CalibrateGyro,
     /// `~/reset`: restart the orientation filter.
     Reset,
+    /// `~/self_test`: the ADIS16350's internal self-test on a v2 board.
+    SelfTest,
+    /// `~/gyro_autonull`: the ADIS16350's gyro auto-null on a v2 board, at standstill.
+    GyroAutonull,
+}
+
+/// A parameter set waiting for the board's answer (a device parameter on a v2 board).
+struct PendingSet {
+    request: crate::core::device::RequestId,
+    reply: PendingReply,
+    /// The parameters as they will be once the board said yes, and the names changed.
+    trial: crate::params::Params,
+    changed: Vec<String>,
+}
+
+enum PendingReply {
+    Set(ros2_client::RmwRequestId, ps::SetParametersResponse),
+    Atomically(
+        ros2_client::RmwRequestId,
+        ps::SetParametersAtomicallyResponse,
+    ),
 }
 
 use super::param_services as ps;
@@ -275,7 +296,11 @@ pub struct RosNode {
     publishers: [Option<AnyPublisher>; TOPICS],
     calibrate_gyro: Server<TriggerRequest, TriggerResponse>,
     reset: Server<TriggerRequest, TriggerResponse>,
+    self_test: Server<TriggerRequest, TriggerResponse>,
+    gyro_autonull: Server<TriggerRequest, TriggerResponse>,
     params: ParamServers,
+    /// Sets of device parameters waiting for the board.
+    pending_sets: std::cell::RefCell<Vec<PendingSet>>,
     /// `/parameter_events`, after each accepted remote set.
     parameter_events: Publisher<ps::ParameterEvent>,
     lifecycle: Option<super::lifecycle_services::LifecycleServers>,
@@ -499,6 +524,17 @@ fn parameter_events_publisher(node: &mut Node) -> Result<Publisher<ps::Parameter
     )
 }
 
+/// Copies the named parameters from `from` (a set's trial) into `to`: other sets may
+/// have changed other parameters meanwhile.
+fn apply_names(to: &mut crate::params::Params, from: &crate::params::Params, names: &[String]) {
+    for n in names {
+        if let Some(v) = from.get(n) {
+            // Checked when the trial was made.
+            let _ = to.set(n, &v.clone());
+        }
+    }
+}
+
 /// `/clock` (use_sim_time): best effort keeps last 1 and matches reliable and
 /// best-effort publishers.
 fn clock_subscription(node: &mut Node) -> Result<ros2_client::Subscription<Clock>, RosError> {
@@ -518,6 +554,8 @@ impl RosNode {
         let trigger = ("std_srvs", "Trigger");
         let calibrate_gyro = server(&mut node, cfg, &node_path, "calibrate_gyro", trigger, q)?;
         let reset = server(&mut node, cfg, &node_path, "reset", trigger, q)?;
+        let self_test = server(&mut node, cfg, &node_path, "self_test", trigger, q)?;
+        let gyro_autonull = server(&mut node, cfg, &node_path, "gyro_autonull", trigger, q)?;
         let params = param_servers(&mut node, cfg, &node_path, q)?;
         let parameter_events = parameter_events_publisher(&mut node)?;
         let lifecycle = cfg
@@ -534,7 +572,10 @@ impl RosNode {
             parameter_events,
             calibrate_gyro,
             reset,
+            self_test,
+            gyro_autonull,
             params,
+            pending_sets: std::cell::RefCell::new(Vec::new()),
             lifecycle,
             clock,
             graph,
@@ -549,6 +590,8 @@ impl RosNode {
         for (service, server) in [
             (Service::CalibrateGyro, &self.calibrate_gyro),
             (Service::Reset, &self.reset),
+            (Service::SelfTest, &self.self_test),
+            (Service::GyroAutonull, &self.gyro_autonull),
         ] {
             while let Ok(Some((id, _))) = server.receive_request() {
                 calls.push(ServiceCall { service, id });
@@ -583,8 +626,17 @@ impl RosNode {
     }
 
     /// Answers the parameter services from `params` (remote sets are validated and
-    /// applied there). Returns the names that changed, with their new values.
-    pub fn serve_parameters(&self, params: &mut crate::params::Params) -> Vec<(String, String)> {
+    /// applied there). A set that changes what a v2 board is set to goes to `device`
+    /// first: given an id, the answer waits for the board ([`Self::complete_sets`]);
+    /// given `None` (no v2 board), the set applies at once. Returns the names that
+    /// changed, with their new values.
+    pub fn serve_parameters(
+        &self,
+        params: &mut crate::params::Params,
+        device: &mut dyn FnMut(
+            crate::core::wire::DeviceConfig,
+        ) -> Option<crate::core::device::RequestId>,
+    ) -> Vec<(String, String)> {
         let s = &self.params;
         let mut changed = Vec::new();
         // A failed send means the client left; nothing to do about it.
@@ -601,15 +653,113 @@ impl RosNode {
             let _ = s.describe.send_response(id, ps::describe_many(&r));
         }
         while let Ok(Some((id, r))) = s.set.receive_request() {
-            let (resp, c) = ps::set(params, &r);
+            let mut trial = params.clone();
+            let (resp, c) = ps::set(&mut trial, &r);
+            if let Some(request) = self.defer(params, &trial, device) {
+                self.pending_sets.borrow_mut().push(PendingSet {
+                    request,
+                    reply: PendingReply::Set(id, resp),
+                    trial,
+                    changed: c,
+                });
+                continue;
+            }
+            *params = trial;
             changed.extend(c);
             let _ = s.set.send_response(id, resp);
         }
         while let Ok(Some((id, r))) = s.set_atomically.receive_request() {
-            let (resp, c) = ps::set_atomically(params, &r);
+            let mut trial = params.clone();
+            let (resp, c) = ps::set_atomically(&mut trial, &r);
+            if let Some(request) = self.defer(params, &trial, device) {
+                self.pending_sets.borrow_mut().push(PendingSet {
+                    request,
+                    reply: PendingReply::Atomically(id, resp),
+                    trial,
+                    changed: c,
+                });
+                continue;
+            }
+            *params = trial;
             changed.extend(c);
             let _ = s.set_atomically.send_response(id, resp);
         }
+        self.changed_values(params, changed)
+    }
+
+    /// The board's request for a set that changes its configuration, if it takes one.
+    fn defer(
+        &self,
+        params: &crate::params::Params,
+        trial: &crate::params::Params,
+        device: &mut dyn FnMut(
+            crate::core::wire::DeviceConfig,
+        ) -> Option<crate::core::device::RequestId>,
+    ) -> Option<crate::core::device::RequestId> {
+        let want = trial.device_config();
+        (want != params.device_config())
+            .then(|| device(want))
+            .flatten()
+    }
+
+    /// Sets that waited for the board: applied and answered on its yes; refused with its
+    /// reason otherwise (the whole request: the board's state did not change). Returns
+    /// the names that changed, with their new values.
+    pub fn complete_sets(
+        &self,
+        params: &mut crate::params::Params,
+        done: &[(crate::core::device::RequestId, crate::core::device::Outcome)],
+    ) -> Vec<(String, String)> {
+        use crate::core::device::Outcome;
+        let mut changed = Vec::new();
+        let mut pending = self.pending_sets.borrow_mut();
+        for (id, outcome) in done {
+            let Some(at) = pending.iter().position(|p| p.request == *id) else {
+                continue;
+            };
+            let p = pending.remove(at);
+            let refused = |why: &str| ps::SetParametersResult {
+                successful: false,
+                reason: format!("the board refused the configuration: {why}"),
+            };
+            match (outcome, p.reply) {
+                (Outcome::Done(_), PendingReply::Set(rid, resp)) => {
+                    apply_names(params, &p.trial, &p.changed);
+                    changed.extend(p.changed);
+                    let _ = self.params.set.send_response(rid, resp);
+                }
+                (Outcome::Done(_), PendingReply::Atomically(rid, resp)) => {
+                    apply_names(params, &p.trial, &p.changed);
+                    changed.extend(p.changed);
+                    let _ = self.params.set_atomically.send_response(rid, resp);
+                }
+                (Outcome::Failed(why), PendingReply::Set(rid, resp)) => {
+                    let results = resp.results.iter().map(|_| refused(why)).collect();
+                    let _ = self
+                        .params
+                        .set
+                        .send_response(rid, ps::SetParametersResponse { results });
+                }
+                (Outcome::Failed(why), PendingReply::Atomically(rid, _)) => {
+                    let _ = self.params.set_atomically.send_response(
+                        rid,
+                        ps::SetParametersAtomicallyResponse {
+                            result: refused(why),
+                        },
+                    );
+                }
+            }
+        }
+        drop(pending);
+        self.changed_values(params, changed)
+    }
+
+    /// Publishes the parameter event of `changed` and lists them with their values.
+    fn changed_values(
+        &self,
+        params: &crate::params::Params,
+        changed: Vec<String>,
+    ) -> Vec<(String, String)> {
         if !changed.is_empty() {
             self.publish_parameter_event(params, &changed);
         }
@@ -651,6 +801,8 @@ impl RosNode {
         let server = match call.service {
             Service::CalibrateGyro => &self.calibrate_gyro,
             Service::Reset => &self.reset,
+            Service::SelfTest => &self.self_test,
+            Service::GyroAutonull => &self.gyro_autonull,
         };
         server
             .send_response(call.id, TriggerResponse { success, message })

@@ -417,7 +417,7 @@ mod tests {
                 param("orientation_stddev", Value::Double(-1.0)),
                 param("frame_id", Value::Int(5)),
                 param("no_such_thing", Value::Bool(true)),
-                param("gyro_range_dps", Value::Int(150)),
+                param("gyro_offset_window_s", Value::Double(3.0)),
                 param("world_frame", Value::Str("nwu".into())),
             ],
         };

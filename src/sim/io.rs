@@ -70,6 +70,13 @@ impl LinkFaults {
     }
 }
 
+/// A v2 board's other direction: its command handling and where the host's bytes come
+/// from (a non-blocking read: 0 when nothing is waiting).
+pub struct Commands<'a> {
+    pub device: &'a mut crate::sim::device::DeviceModel,
+    pub read: &'a mut dyn FnMut(&mut [u8]) -> usize,
+}
+
 /// Writes `frames` frames. `speed` 1.0 = real time, 0 = as fast as the sink takes them.
 /// Returns the number of frames written.
 pub fn stream(
@@ -80,11 +87,13 @@ pub fn stream(
     truth: Option<&Sender<TruthSample>>,
     faults: Option<LinkFaults>,
 ) -> std::io::Result<u64> {
-    stream_until(board, frames, speed, out, truth, faults, &|| false)
+    stream_until(board, frames, speed, out, truth, faults, None, &|| false)
 }
 
 /// [`stream`] that ends early once `stop` says so (the caller's signal handling: the
-/// simulator knows none).
+/// simulator knows none), and with `commands`, a board that answers the host's commands
+/// (each reply follows the frame after which the board handled it).
+#[allow(clippy::too_many_arguments)]
 pub fn stream_until(
     board: &mut VirtualBoard,
     frames: u64,
@@ -92,6 +101,7 @@ pub fn stream_until(
     out: &mut impl Write,
     truth: Option<&Sender<TruthSample>>,
     faults: Option<LinkFaults>,
+    mut commands: Option<Commands<'_>>,
     stop: &dyn Fn() -> bool,
 ) -> std::io::Result<u64> {
     let mut rng = Rng::new(faults.map_or(0, |f| f.seed));
@@ -100,10 +110,27 @@ pub fn stream_until(
     let batch = 4u64;
     let mut buf = Vec::with_capacity(batch as usize * crate::core::wire::WIRE_FRAME_LEN);
     let mut sent = 0;
-    while sent < frames && !stop() {
+    let mut rx = [0u8; 256];
+    // Pacing follows board time, so a rate change keeps real time.
+    let t0_s = board.next_t_s();
+    let mut due_s = 0.0;
+    // `frames` at the board's starting rate is a duration: a board the host sets to
+    // another rate sends for as long.
+    let end_s = board.next_t_s() + (frames as f64 - 0.5) / board.frame_rate_hz();
+    while board.next_t_s() < end_s && !stop() {
         buf.clear();
-        let n = batch.min(frames - sent);
-        for _ in 0..n {
+        let mut n = 0;
+        if let Some(c) = commands.as_mut() {
+            loop {
+                let got = (c.read)(&mut rx);
+                if got == 0 {
+                    break;
+                }
+                c.device.receive(&rx[..got]);
+            }
+        }
+        while n < batch && board.next_t_s() < end_s {
+            n += 1;
             let sf = board.next_frame();
             if let Some(tx) = truth {
                 // The scorer may have gone; the stream goes on regardless.
@@ -123,15 +150,21 @@ pub fn stream_until(
                 ),
                 None => buf.extend_from_slice(&wire),
             }
+            if let Some(c) = commands.as_mut() {
+                if let Some(reply) = c.device.step(sf.t_s, board) {
+                    buf.extend_from_slice(&reply);
+                }
+            }
         }
         if speed > 0.0 {
-            let due = Duration::from_secs_f64(sent as f64 / board.frame_rate_hz() / speed);
+            let due = Duration::from_secs_f64(due_s / speed);
             if let Some(wait) = due.checked_sub(start.elapsed()) {
                 std::thread::sleep(wait);
             }
         }
         out.write_all(&buf)?;
         sent += n;
+        due_s = board.next_t_s() - t0_s;
     }
     out.flush()?;
     Ok(sent)

@@ -2,6 +2,7 @@
 //! sensor errors of [`SensorModel`], and the true orientation for each frame.
 //! Pure: the edges decide where the bytes go (pseudo-terminal, file, pipeline).
 
+pub mod device;
 pub mod io;
 
 pub mod scenario;
@@ -46,6 +47,19 @@ pub struct VirtualBoard {
     mag_counter: u8,
     mag: Option<MagPhases>,
     frame_rate_hz: f64,
+    /// Protocol version of the frames: 1, or 2 for a board that takes commands.
+    protocol: u8,
+    /// Extra status bits (v2: reset cause, BUSY), set by the device model.
+    status_extra: u8,
+    /// Time and frame index where the current rate began (a rate change rebases them,
+    /// so a constant rate gives exactly `k / rate`).
+    rate_base: (f64, u64),
+    /// Frames per magnetometer sample at the current rates.
+    frames_per_mag: u64,
+    /// Gyro offset nulled by an auto-null, rad/s (sensor axes).
+    nulled_rad_s: Vector3<f64>,
+    /// Frame index at the last restart: the counter counts from there.
+    counter_base: u64,
 }
 
 impl VirtualBoard {
@@ -64,6 +78,12 @@ impl VirtualBoard {
             mag_counter: 0,
             mag: None,
             frame_rate_hz: NOMINAL_FRAME_RATE_HZ,
+            protocol: crate::core::wire::PROTOCOL_VERSION,
+            status_extra: 0,
+            rate_base: (0.0, 0),
+            frames_per_mag: FRAMES_PER_MAG,
+            nulled_rad_s: Vector3::zeros(),
+            counter_base: 0,
         }
     }
 
@@ -71,6 +91,51 @@ impl VirtualBoard {
     pub fn with_frame_rate(mut self, hz: f64) -> Self {
         self.frame_rate_hz = hz;
         self
+    }
+
+    /// A board speaking `protocol` (2: it takes commands, `sim::device`).
+    pub fn with_protocol(mut self, protocol: u8) -> Self {
+        self.protocol = protocol;
+        self
+    }
+
+    /// Time of the next frame, s since start.
+    pub fn next_t_s(&self) -> f64 {
+        // `k * (1 / rate)`, as before rate changes existed, so streams stay bit-identical.
+        self.rate_base.0 + (self.index - self.rate_base.1) as f64 * (1.0 / self.frame_rate_hz)
+    }
+
+    /// A new sample rate from the next frame on (SMPL_PRD); `mag_adc_hz` is the AD7706
+    /// update rate. The magnetometer keeps the firmware's cadence: one sample per six
+    /// conversions with settling, and at most one conversion per frame.
+    pub fn set_rates(&mut self, frame_rate_hz: f64, mag_adc_hz: f64) {
+        self.rate_base = (self.next_t_s(), self.index);
+        self.frame_rate_hz = frame_rate_hz;
+        let mag_hz = mag_adc_hz
+            * crate::core::wire::MAG_ADC_RATES_HZ[3].recip()
+            * (NOMINAL_FRAME_RATE_HZ / FRAMES_PER_MAG as f64);
+        self.frames_per_mag = ((frame_rate_hz / mag_hz).round() as u64).max(6);
+    }
+
+    /// The gyro range the words are scaled to (SENS_AVG), from the next frame on.
+    pub fn set_gyro_range(&mut self, range: adis16350::GyroRange) {
+        self.board.gyro_range = range;
+    }
+
+    /// Status bits a v2 board adds (reset cause, BUSY).
+    pub fn set_status_extra(&mut self, bits: u8) {
+        self.status_extra = bits;
+    }
+
+    /// Auto-null: the gyro's current constant error (bias and walk) is removed from now on.
+    pub fn autonull(&mut self) {
+        self.nulled_rad_s = self.model.gyr_bias_rad_s + self.gyr_walk;
+    }
+
+    /// A restart of the board: the frame counter starts again at 0; time and the frame
+    /// index (which the truth follows) go on.
+    pub fn restart_counter(&mut self) {
+        self.counter_base = self.index;
     }
 
     pub fn frame_rate_hz(&self) -> f64 {
@@ -123,7 +188,7 @@ impl VirtualBoard {
     pub fn next_frame(&mut self) -> SimFrame {
         let dt = 1.0 / self.frame_rate_hz;
         let k = self.index;
-        let t = k as f64 * dt;
+        let t = self.next_t_s();
         let st = self.trajectory.state(t);
         let m = self.model.clone();
         let dtemp = st.temp_c - 25.0;
@@ -133,9 +198,7 @@ impl VirtualBoard {
 
         let walk = self.noise3(m.gyr_bias_walk_rad_s_sqrt_s * dt.sqrt());
         self.gyr_walk += walk;
-        let gyr = to_imu * st.gyr_rad_s
-            + m.gyr_bias_rad_s
-            + self.gyr_walk
+        let gyr = to_imu * st.gyr_rad_s + m.gyr_bias_rad_s + self.gyr_walk - self.nulled_rad_s
             + m.gyr_temp_coeff_rad_s_per_c * dtemp
             + self.noise3(m.gyr_noise_rad_s);
         let f_world = st.lin_acc_world_m_s2 - GRAVITY_WORLD;
@@ -144,7 +207,7 @@ impl VirtualBoard {
             + m.acc_temp_coeff_m_s2_per_c * dtemp
             + self.noise3(m.acc_noise_m_s2);
 
-        if k % FRAMES_PER_MAG == FRAMES_PER_MAG - 1 {
+        if k % self.frames_per_mag == self.frames_per_mag - 1 {
             let then = (t - MAG_LATENCY_FRAMES as f64 * dt).max(0.0);
             self.mag = Some(self.mag_codes_at(then, st.temp_c));
             self.mag_counter = self.mag_counter.wrapping_add(1);
@@ -158,8 +221,9 @@ impl VirtualBoard {
         let range = self.board.gyro_range;
         let ticks = t * f64::from(SAMPLE_CLOCK_HZ) * (1.0 + m.clock_ppm * 1e-6);
         let frame = Frame {
-            status: StatusFlags(status),
-            counter: k as u16,
+            version: self.protocol,
+            status: StatusFlags(status | self.status_extra),
+            counter: (k - self.counter_base) as u16,
             sample_clock: (ticks.round() as u64 & 0xFFFF_FFFF) as u32,
             gyro_words: [0, 1, 2].map(|i| adis16350::gyro_word(gyr[i], range)),
             accel_words: [0, 1, 2].map(|i| adis16350::accel_word(acc[i])),

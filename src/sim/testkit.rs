@@ -34,6 +34,7 @@ fn random_frame(r: &mut Rng, counter: u16) -> Frame {
         }
     };
     Frame {
+        version: 1,
         status: StatusFlags((r.next_u64() as u8) & StatusFlags::DEFINED),
         counter,
         sample_clock: u32::from(counter)
@@ -207,7 +208,7 @@ fn feed(r: &mut Rng, stream: &[u8]) -> Fed {
     while !rest.is_empty() {
         let k = 1 + (r.next_u64() % 200) as usize;
         let (a, b) = rest.split_at(k.min(rest.len()));
-        got.extend(d.push(a).map(|x| x.frame));
+        got.extend(d.push(a).filter_map(|x| x.frame()).map(|x| x.frame));
         t += 0.002;
         p.push_bytes(a, t, &mut |o| {
             if !output_finite(o) && bad_output.is_none() {

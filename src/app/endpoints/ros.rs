@@ -7,6 +7,7 @@
 //! byte-exact.
 
 use crate::app::endpoint::{Control, Endpoint};
+use crate::core::device::{Outcome, Request, RequestId};
 use crate::core::lifecycle::{Lifecycle, Work};
 use crate::core::pipeline::RecalibrationError;
 use crate::edge::logging::{console, Level};
@@ -21,6 +22,8 @@ pub struct RosEndpoint {
     lifecycle: Option<Lifecycle>,
     /// `~/calibrate_gyro` calls waiting for the measurement to end.
     calibrate_calls: Vec<ServiceCall>,
+    /// `~/self_test` and `~/gyro_autonull` calls waiting for the board.
+    device_calls: Vec<(RequestId, ServiceCall)>,
 }
 
 /// A line on the console and in `/rosout` (`warn`: WARN, else INFO).
@@ -57,12 +60,13 @@ impl RosEndpoint {
             node,
             lifecycle: managed.then(Lifecycle::default),
             calibrate_calls: Vec::new(),
+            device_calls: Vec::new(),
         }
     }
 
     fn parameters(&mut self, ctl: &mut Control<'_>) {
         let node = &self.node;
-        for (name, value) in ctl.set_params(|p| node.serve_parameters(p)) {
+        for (name, value) in ctl.set_params_via_device(|p, ask| node.serve_parameters(p, ask)) {
             say(node, false, &format!("parameter {name} set to {value}"));
         }
     }
@@ -75,6 +79,7 @@ impl RosEndpoint {
                     say(&self.node, false, "~/reset: filter restarted");
                     self.node.respond(call, true, "filter restarted".into());
                 }
+                Service::SelfTest | Service::GyroAutonull => self.device_call(ctl, call),
                 Service::CalibrateGyro => {
                     if ctl.calibrate_gyro() {
                         console(
@@ -84,6 +89,27 @@ impl RosEndpoint {
                     }
                     self.calibrate_calls.push(call);
                 }
+            }
+        }
+    }
+
+    /// `~/self_test` and `~/gyro_autonull`: to the board; answered when it has answered.
+    fn device_call(&mut self, ctl: &mut Control<'_>, call: ServiceCall) {
+        let (req, name) = match call.service {
+            Service::SelfTest => (Request::SelfTest, "~/self_test"),
+            _ => (Request::GyroAutonull, "~/gyro_autonull"),
+        };
+        if call.service == Service::GyroAutonull && !ctl.at_rest() {
+            let msg = "refused: the board is not standing still (auto-null needs standstill; hold it still for 1 s)";
+            say(&self.node, true, &format!("{name}: {msg}"));
+            self.node.respond(call, false, msg.into());
+            return;
+        }
+        match ctl.device_request(req) {
+            Some(id) => self.device_calls.push((id, call)),
+            None => {
+                let msg = "no board to ask: this run does not talk to the device";
+                self.node.respond(call, false, msg.into());
             }
         }
     }
@@ -133,6 +159,46 @@ impl Endpoint for RosEndpoint {
         say(&self.node, !ok, &format!("~/calibrate_gyro: {msg}"));
         for call in self.calibrate_calls.drain(..) {
             self.node.respond(call, ok, msg.clone());
+        }
+    }
+
+    fn device_done(&mut self, ctl: &mut Control<'_>, done: &[(RequestId, Outcome)]) {
+        let node = &self.node;
+        for (name, value) in ctl.set_params(|p| node.complete_sets(p, done)) {
+            say(
+                node,
+                false,
+                &format!("parameter {name} set to {value} (the board agreed)"),
+            );
+        }
+        for (id, outcome) in done {
+            let Some(at) = self.device_calls.iter().position(|(i, _)| i == id) else {
+                continue;
+            };
+            let (_, call) = self.device_calls.remove(at);
+            let service = call.service;
+            let (ok, msg) = match (outcome, service) {
+                (Outcome::Done(r), Service::SelfTest) => {
+                    let failed = r.detail & crate::core::device::DIAG_SELF_TEST_FAILED != 0;
+                    (
+                        !failed,
+                        format!(
+                            "self-test {} (DIAG_STAT {:#06x})",
+                            if failed { "FAILED" } else { "passed" },
+                            r.detail
+                        ),
+                    )
+                }
+                (Outcome::Done(_), _) => (true, "gyro auto-null done".to_string()),
+                (Outcome::Failed(why), _) => (false, why.clone()),
+            };
+            let name = if service == Service::SelfTest {
+                "~/self_test"
+            } else {
+                "~/gyro_autonull"
+            };
+            say(node, !ok, &format!("{name}: {msg}"));
+            node.respond(call, ok, msg);
         }
     }
 

@@ -35,6 +35,14 @@ impl Sink for RecorderSink {
         self.rec.serial_chunk(port, data, stamp).map_err(bag_error)
     }
 
+    fn device(&mut self, values: &[(String, String)]) -> Result<(), SinkError> {
+        self.rec.device(values).map_err(bag_error)
+    }
+
+    fn sent(&mut self, port: &str, data: &[u8], stamp: Time) -> Result<(), SinkError> {
+        self.rec.sent_chunk(port, data, stamp).map_err(bag_error)
+    }
+
     fn sample(&mut self, s: &Sample<'_>) -> Result<(), SinkError> {
         self.rec
             .messages(s.messages, s.receive_s)

@@ -71,11 +71,17 @@ impl PtySource {
                 .map_err(SourceError::Pty)?;
         }
         let name = serialport::SerialPort::name(&slave).ok_or(SourceError::PtyName)?;
+        // The node's commands come back on the same terminal: the board answers them.
+        let mut input = master.try_clone_native().map_err(SourceError::Pty)?;
+        serialport::SerialPort::set_timeout(&mut input, Duration::ZERO)
+            .map_err(SourceError::Pty)?;
         let (tx, truth_rx) = std::sync::mpsc::channel();
         let done = Arc::new(AtomicBool::new(false));
         let board_done = done.clone();
         let board = std::thread::spawn(move || {
-            let mut vb = make_board();
+            let mut vb = make_board().with_protocol(crate::core::wire::PROTOCOL_V2);
+            let mut device = crate::sim::device::DeviceModel::default();
+            let mut read = |b: &mut [u8]| std::io::Read::read(&mut input, b).unwrap_or(0);
             let r = crate::sim::io::stream_until(
                 &mut vb,
                 plan.frames,
@@ -83,6 +89,10 @@ impl PtySource {
                 &mut master,
                 Some(&tx),
                 plan.faults,
+                Some(crate::sim::io::Commands {
+                    device: &mut device,
+                    read: &mut read,
+                }),
                 &crate::edge::signals::stop_requested,
             );
             board_done.store(true, Ordering::SeqCst);
@@ -118,6 +128,10 @@ impl Source for PtySource {
 
     fn next(&mut self, buf: &mut Vec<u8>, notices: &mut Vec<String>) -> Result<Event, SourceError> {
         self.port.next(buf, notices)
+    }
+
+    fn send(&mut self, bytes: &[u8]) -> Result<bool, SourceError> {
+        self.port.send(bytes)
     }
 
     fn has_truth(&self) -> bool {

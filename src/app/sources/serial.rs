@@ -170,6 +170,18 @@ impl Source for SerialSource {
         Ok(Event::Bytes { stamp: None })
     }
 
+    fn send(&mut self, bytes: &[u8]) -> Result<bool, SourceError> {
+        let Some(p) = self.port.as_mut() else {
+            return Ok(false);
+        };
+        match p.write_all(bytes) {
+            Ok(()) => Ok(true),
+            // The next read finds the link lost and reconnects; the command is retried.
+            Err(_) if self.reconnect => Ok(false),
+            Err(e) => Err(e.into()),
+        }
+    }
+
     fn open(&mut self) -> Result<String, SourceError> {
         let p = SerialPort::open(&self.name, self.baud)?;
         self.port = Some(p);

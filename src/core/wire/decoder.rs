@@ -12,9 +12,15 @@
 //! copy plus a walk over its code bytes, and the CRC runs eight bytes at a time.
 
 use super::cobs::cobs_decode_zero_free;
-use super::{parse_payload, Frame, FrameError, PAYLOAD_LEN, WIRE_FRAME_LEN};
+use super::{
+    parse_payload, parse_reply_payload, Frame, FrameError, Reply, PAYLOAD_LEN, REPLY_PAYLOAD_LEN,
+    REPLY_WIRE_LEN, WIRE_FRAME_LEN,
+};
 
 const BLOCK_LEN: usize = WIRE_FRAME_LEN - 1;
+/// A v2 reply's COBS block: tried when the data candidate fails or is too short, so the
+/// data path costs nothing more.
+const REPLY_BLOCK_LEN: usize = REPLY_WIRE_LEN - 1;
 
 /// Counters of what the decoder saw; all monotonic since construction.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -35,6 +41,8 @@ pub struct DecoderStats {
     pub out_of_order: u64,
     /// Bytes that were not part of a valid frame (delimiters of bad candidates included).
     pub skipped_bytes: u64,
+    /// v2 replies (ACK/NACK) that passed every check.
+    pub replies: u64,
 }
 
 /// Where a frame stands in the counter sequence.
@@ -57,6 +65,24 @@ pub struct Decoded {
     /// Frame counter unwrapped to 64 bits (monotonic across wraps and restarts).
     pub seq: u64,
     pub order: Order,
+}
+
+/// What the stream carried, in stream order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Event {
+    Frame(Decoded),
+    /// A v2 board's answer to a command. It takes effect between the frames around it.
+    Reply(Reply),
+}
+
+impl Event {
+    /// The data frame, if this is one.
+    pub fn frame(self) -> Option<Decoded> {
+        match self {
+            Event::Frame(d) => Some(d),
+            Event::Reply(_) => None,
+        }
+    }
 }
 
 /// Streaming decoder. Allocation-free; feed it any split of the byte stream.
@@ -135,45 +161,71 @@ impl Decoder {
         }
     }
 
+    /// The last `N` bytes before a delimiter: from `seg` alone or with the carried tail
+    /// (`run >= N` means the tail holds the rest).
+    #[inline]
+    fn candidate<const N: usize>(&self, seg: &[u8], carried: usize) -> [u8; N] {
+        match seg.len().checked_sub(N) {
+            Some(from) => seg[from..].try_into().expect("N bytes"),
+            None => {
+                let need = N - seg.len();
+                let mut j = [0u8; N];
+                j[..need].copy_from_slice(&self.tail[carried - need..carried]);
+                j[need..].copy_from_slice(seg);
+                j
+            }
+        }
+    }
+
+    /// The last bytes before a delimiter as a reply, when they are one.
+    #[cold]
+    fn try_reply(&mut self, seg: &[u8], carried: usize, run: usize) -> Option<Event> {
+        if run < REPLY_BLOCK_LEN {
+            return None;
+        }
+        let block: [u8; REPLY_BLOCK_LEN] = self.candidate(seg, carried);
+        let mut payload = [0u8; REPLY_PAYLOAD_LEN];
+        cobs_decode_zero_free(&block, &mut payload).ok()?;
+        let reply = parse_reply_payload(&payload).ok()?;
+        self.stats.replies += 1;
+        self.stats.skipped_bytes += (run - REPLY_BLOCK_LEN) as u64;
+        Some(Event::Reply(reply))
+    }
+
     /// A delimiter after `seg` (the bytes of this push since the previous one).
     #[inline]
-    fn on_delimiter(&mut self, seg: &[u8]) -> Option<Decoded> {
+    fn on_delimiter(&mut self, seg: &[u8]) -> Option<Event> {
         let run = self.run.saturating_add(seg.len());
         let carried = self.tail_len;
         self.run = 0;
         self.tail_len = 0;
         if run < BLOCK_LEN {
+            if let Some(r) = self.try_reply(seg, carried, run) {
+                return Some(r);
+            }
             if run > 0 {
                 self.stats.framing_errors += 1;
             }
             self.stats.skipped_bytes += run as u64 + 1;
             return None;
         }
-        self.stats.skipped_bytes += (run - BLOCK_LEN) as u64;
-        let joined: [u8; BLOCK_LEN];
-        let block: &[u8; BLOCK_LEN] = match seg.len().checked_sub(BLOCK_LEN) {
-            Some(from) => seg[from..].try_into().expect("BLOCK_LEN bytes"),
-            None => {
-                // Straddles pushes: `run >= BLOCK_LEN` means the tail holds the rest.
-                let need = BLOCK_LEN - seg.len();
-                let mut j = [0u8; BLOCK_LEN];
-                j[..need].copy_from_slice(&self.tail[carried - need..carried]);
-                j[need..].copy_from_slice(seg);
-                joined = j;
-                &joined
-            }
-        };
+        let block: [u8; BLOCK_LEN] = self.candidate(seg, carried);
         let mut payload = [0u8; PAYLOAD_LEN];
-        let parsed = match cobs_decode_zero_free(block, &mut payload) {
+        let parsed = match cobs_decode_zero_free(&block, &mut payload) {
             Ok(()) => parse_payload(&payload),
             Err(_) => Err(FrameError::Length(0)),
         };
         match parsed {
             Ok(frame) => {
+                self.stats.skipped_bytes += (run - BLOCK_LEN) as u64;
                 self.stats.frames_ok += 1;
-                Some(self.track_counter(frame))
+                Some(Event::Frame(self.track_counter(frame)))
             }
             Err(e) => {
+                if let Some(r) = self.try_reply(seg, carried, run) {
+                    return Some(r);
+                }
+                self.stats.skipped_bytes += (run - BLOCK_LEN) as u64;
                 match e {
                     FrameError::Crc { .. } => self.stats.crc_errors += 1,
                     FrameError::Version(_) => self.stats.version_errors += 1,
@@ -247,12 +299,12 @@ impl Frames<'_> {
 }
 
 impl Iterator for Frames<'_> {
-    type Item = Decoded;
+    type Item = Event;
 
     // Inlined into the caller's loop whatever the codegen-unit split: as a call the
     // decoder measured 47.5 ns per frame in one build and 59-62 ns in another.
     #[inline]
-    fn next(&mut self) -> Option<Decoded> {
+    fn next(&mut self) -> Option<Event> {
         while !self.input.is_empty() {
             let d = &mut *self.decoder;
             match memchr::memchr(0, self.input) {
@@ -309,7 +361,12 @@ mod tests {
             let mut d = Decoder::new();
             let got: Vec<Frame> = bytes
                 .chunks(split)
-                .flat_map(|c| d.push(c).map(|x| x.frame).collect::<Vec<_>>())
+                .flat_map(|c| {
+                    d.push(c)
+                        .filter_map(Event::frame)
+                        .map(|x| x.frame)
+                        .collect::<Vec<_>>()
+                })
                 .collect();
             assert_eq!(got, (0..50).map(frame).collect::<Vec<_>>());
             let s = d.stats();
@@ -325,7 +382,7 @@ mod tests {
         let mut bytes = vec![0x55u8; 100];
         bytes.extend(stream(0..3));
         let mut d = Decoder::new();
-        let got: Vec<Decoded> = d.push(&bytes).collect();
+        let got: Vec<Decoded> = d.push(&bytes).filter_map(Event::frame).collect();
         assert_eq!(got.len(), 3);
         assert_eq!(d.stats().skipped_bytes, 100);
     }
@@ -335,12 +392,17 @@ mod tests {
         // 3 and 4 lost, 5 duplicated, 6 replayed late, then the counter wraps cleanly.
         let bytes = stream([1, 2, 5, 5, 6, 7, 6, 8, 1008, 1009]);
         let mut d = Decoder::new();
-        assert_eq!(d.push(&bytes).count(), 10);
+        assert_eq!(d.push(&bytes).filter_map(Event::frame).count(), 10);
         let s = d.stats();
         assert_eq!(s.out_of_order, 2);
         assert_eq!(s.lost_frames, 2 + 999);
         let mut d = Decoder::new();
-        assert_eq!(d.push(&stream([0xFFFE, 0xFFFF, 0, 1])).count(), 4);
+        assert_eq!(
+            d.push(&stream([0xFFFE, 0xFFFF, 0, 1]))
+                .filter_map(Event::frame)
+                .count(),
+            4
+        );
         assert_eq!((d.stats().lost_frames, d.stats().out_of_order), (0, 0));
     }
 
@@ -348,12 +410,16 @@ mod tests {
     fn board_restart_reanchors_counter() {
         let bytes = stream([10000, 10001, 0, 1, 2, 3]);
         let mut d = Decoder::new();
-        assert_eq!(d.push(&bytes).count(), 6);
+        assert_eq!(d.push(&bytes).filter_map(Event::frame).count(), 6);
         let s = d.stats();
         // Frame 0 looks backwards once; 1 continues it, so the decoder follows the restart.
         assert_eq!((s.out_of_order, s.lost_frames), (1, 0));
         let mut d = Decoder::new();
-        let seqs: Vec<(u64, Order)> = d.push(&bytes).map(|x| (x.seq, x.order)).collect();
+        let seqs: Vec<(u64, Order)> = d
+            .push(&bytes)
+            .filter_map(Event::frame)
+            .map(|x| (x.seq, x.order))
+            .collect();
         assert_eq!(seqs[2].1, Order::Stale);
         assert_eq!(seqs[3], (10002, Order::Restart));
         assert_eq!(seqs[5], (10004, Order::InSequence));
@@ -418,7 +484,11 @@ mod tests {
             while at < bytes.len() {
                 let n = 1 + (r.next_u64() % 100) as usize;
                 let end = (at + n).min(bytes.len());
-                got.extend(d.push(&bytes[at..end]).map(|x| x.frame));
+                got.extend(
+                    d.push(&bytes[at..end])
+                        .filter_map(Event::frame)
+                        .map(|x| x.frame),
+                );
                 at = end;
             }
             d.reset_stream();
@@ -442,10 +512,43 @@ mod tests {
         let mut bytes = stream(0..5);
         bytes[41 * 2 + 10] ^= 0x40;
         let mut d = Decoder::new();
-        let got: Vec<u16> = d.push(&bytes).map(|f| f.frame.counter).collect();
+        let got: Vec<u16> = d
+            .push(&bytes)
+            .filter_map(Event::frame)
+            .map(|f| f.frame.counter)
+            .collect();
         assert_eq!(got, vec![0, 1, 3, 4]);
         let s = d.stats();
         assert_eq!(s.crc_errors + s.framing_errors, 1);
         assert_eq!(s.lost_frames, 1);
+    }
+
+    #[test]
+    fn replies_come_out_between_the_frames_around_them_in_any_split() {
+        use crate::core::wire::{encode_reply, DeviceConfig, DeviceIdentity, ReplyResult};
+        let reply = Reply {
+            seq: 3,
+            command: 2,
+            result: ReplyResult::Ack,
+            config: DeviceConfig::default(),
+            flags: 0,
+            identity: DeviceIdentity::default(),
+            detail: 0,
+        };
+        let mut bytes = stream([0, 1]);
+        bytes.extend_from_slice(&[0x55; 17]); // garbage before the reply
+        bytes.extend_from_slice(&encode_reply(&reply));
+        bytes.extend(stream([2]));
+        for split in 1..bytes.len() {
+            let mut d = Decoder::new();
+            let mut got: Vec<Event> = d.push(&bytes[..split]).collect();
+            got.extend(d.push(&bytes[split..]));
+            assert_eq!(got.len(), 4, "split {split}");
+            assert_eq!(got[2], Event::Reply(reply), "split {split}");
+            assert_eq!(got[3].frame().map(|f| f.frame.counter), Some(2));
+            assert_eq!(d.stats().replies, 1);
+            assert_eq!(d.stats().frames_ok, 3);
+            assert_eq!(d.stats().lost_frames, 0);
+        }
     }
 }

@@ -1,7 +1,11 @@
-//! The v1 frame: field layout, encoding (board side) and payload parsing (host side).
-//! Byte offsets are normative and listed in `firmware/PROTOCOL.md`.
+//! The data frame (v1's layout, kept by v2): field layout, encoding (board side) and
+//! payload parsing (host side). Byte offsets are normative and listed in
+//! `firmware/PROTOCOL.md`.
 
-use super::{cobs_encode, crc16_ccitt_false, PAYLOAD_LEN, PROTOCOL_VERSION, WIRE_FRAME_LEN};
+use super::command::ResetCause;
+use super::{
+    cobs_encode, crc16_ccitt_false, PAYLOAD_LEN, PROTOCOL_V2, PROTOCOL_VERSION, WIRE_FRAME_LEN,
+};
 use thiserror::Error;
 
 /// Firmware status bits (payload byte 1).
@@ -21,10 +25,22 @@ impl StatusFlags {
     pub const ADIS_ALARM: u8 = 1 << 4;
     /// Bits that v1 defines; the rest must be zero.
     pub const DEFINED: u8 = 0x1F;
+    /// v2, bits 5-6: why the board last started ([`ResetCause`]), held until a `GET_INFO`.
+    pub const RESET_CAUSE_MASK: u8 = 0x60;
+    pub const RESET_CAUSE_SHIFT: u8 = 5;
+    /// v2: a self-test or auto-null runs; the sensor words are not measurements.
+    pub const BUSY: u8 = 1 << 7;
+    /// Bits that v2 defines.
+    pub const DEFINED_V2: u8 = 0xFF;
 
     /// True when every bit of `mask` is set.
     pub fn has(self, mask: u8) -> bool {
         self.0 & mask == mask
+    }
+
+    /// The reset cause a v2 board reports (power-on for a v1 board).
+    pub fn reset_cause(self) -> ResetCause {
+        ResetCause::from_bits((self.0 & Self::RESET_CAUSE_MASK) >> Self::RESET_CAUSE_SHIFT)
     }
 }
 
@@ -38,8 +54,10 @@ pub struct MagPhases {
 }
 
 /// One decoded frame, raw as the board sent it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Frame {
+    /// Protocol version of the frame: 1, or 2 from a board that takes commands.
+    pub version: u8,
     /// Firmware status bits.
     pub status: StatusFlags,
     /// Frame counter, +1 per sample period (wraps at 2^16); gaps mean lost frames.
@@ -60,12 +78,29 @@ pub struct Frame {
     pub mag: MagPhases,
 }
 
+impl Default for Frame {
+    fn default() -> Self {
+        Frame {
+            version: PROTOCOL_VERSION,
+            status: StatusFlags::default(),
+            counter: 0,
+            sample_clock: 0,
+            gyro_words: [0; 3],
+            accel_words: [0; 3],
+            temp_word: 0,
+            diag_stat: 0,
+            mag_counter: 0,
+            mag: MagPhases::default(),
+        }
+    }
+}
+
 /// Why a candidate payload is not a frame.
 #[derive(Debug, Error, PartialEq, Eq, Clone, Copy)]
 pub enum FrameError {
     #[error("payload is {0} bytes, v1 frames are {PAYLOAD_LEN}")]
     Length(usize),
-    #[error("protocol version {0}, this host speaks {PROTOCOL_VERSION}")]
+    #[error("protocol version {0}, this host speaks {PROTOCOL_VERSION} and {PROTOCOL_V2}")]
     Version(u8),
     #[error("CRC mismatch: frame says {sent:04X}, computed {computed:04X}")]
     Crc { sent: u16, computed: u16 },
@@ -82,7 +117,7 @@ impl Frame {
     /// The 39-byte payload, CRC included.
     pub fn to_payload(&self) -> [u8; PAYLOAD_LEN] {
         let mut p = [0u8; PAYLOAD_LEN];
-        p[0] = PROTOCOL_VERSION;
+        p[0] = self.version;
         p[1] = self.status.0;
         put_u16(&mut p, 2, self.counter);
         p[4..8].copy_from_slice(&self.sample_clock.to_le_bytes());
@@ -126,11 +161,12 @@ pub fn parse_payload(p: &[u8]) -> Result<Frame, FrameError> {
         return Err(FrameError::Crc { sent, computed });
     }
     // Version is checked after the CRC so a corrupted byte counts as a CRC error.
-    if p[0] != PROTOCOL_VERSION {
+    if p[0] != PROTOCOL_VERSION && p[0] != PROTOCOL_V2 {
         return Err(FrameError::Version(p[0]));
     }
     let w = |at| get_u16(p, at);
     Ok(Frame {
+        version: p[0],
         status: StatusFlags(p[1]),
         counter: w(2),
         sample_clock: u32::from_le_bytes([p[4], p[5], p[6], p[7]]),
@@ -153,6 +189,7 @@ mod tests {
 
     fn sample() -> Frame {
         Frame {
+            version: 1,
             status: StatusFlags(StatusFlags::ADIS_READY | StatusFlags::MAG_VALID),
             counter: 0xFFFE,
             sample_clock: 0xDEAD_BEEF,
