@@ -177,6 +177,74 @@ fn parameters_and_triggers(distro: &str) {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A real rclpy node sets the board's parameters through the node, which answers once
+/// the (v2 virtual) board has: 75 and 300 deg/s are taken and reach the board, 200 is
+/// refused with the reason, 100 frames/s becomes SMPL_PRD 0x000F; ~/self_test passes
+/// and ~/gyro_autonull runs at standstill.
+fn board_parameters_and_services(distro: &str) {
+    use trifuse::core::wire::{cobs_decode, parse_command_payload, CommandCode};
+    let dir = common::tmp_dir(&format!("rclpy_device_{distro}"));
+    let demo = common::standstill_demo(&dir, 30, None);
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let r = peer(distro, &["device".as_ref(), "/trifuse".as_ref()]);
+    // SIGINT: the demo finishes its bag (the commands sent are read from it).
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(demo.id() as i32, libc::SIGINT) };
+    let log = demo
+        .wait_with_output()
+        .map(|o| String::from_utf8_lossy(&o.stderr).into_owned())
+        .unwrap_or_default();
+    let set = |i: usize| {
+        (
+            r["set"][i][2].as_bool().unwrap(),
+            r["set"][i][3].as_str().unwrap().to_string(),
+        )
+    };
+    assert_eq!(set(0), (true, String::new()), "{r:?}");
+    assert_eq!(set(1), (true, String::new()), "{r:?}");
+    assert!(!set(2).0 && set(2).1.contains("not one of"), "{:?}", set(2));
+    assert_eq!(set(3), (true, String::new()), "{r:?}");
+    assert_eq!(r["after"][0].as_i64(), Some(300), "{r:?}");
+    assert_eq!(r["after"][1].as_f64(), Some(100.0), "{r:?}");
+    assert!(
+        log.contains("parameter gyro_range_dps set to 75 (the board agreed)"),
+        "{log}"
+    );
+    assert_eq!(r["self_test"][0].as_bool(), Some(true), "{r:?}");
+    assert!(r["self_test"][1].as_str().unwrap().contains("passed"));
+    assert_eq!(r["gyro_autonull"][0].as_bool(), Some(true), "{r:?}");
+    // What reached the board, in the bag: the connect-time GET_INFO, then the sets and
+    // the two commands, in order.
+    let bag = dir.join("demo.mcap");
+    let sent: Vec<(u8, u16)> = trifuse::bag::reader::BagReader::open(&bag)
+        .expect("the demo's bag")
+        .messages(false)
+        .expect("a complete bag")
+        .iter()
+        .filter(|m| m.topic == "/trifuse/serial_tx")
+        .filter_map(|m| {
+            let c: trifuse::iface::msgs::SerialChunk =
+                trifuse::iface::cdr::from_cdr(&m.data).ok()?;
+            let mut p = [0u8; 16];
+            let n = cobs_decode(&c.data[..c.data.len() - 1], &mut p).ok()?;
+            let c = parse_command_payload(&p[..n]).ok()?;
+            Some((c.code, c.arg))
+        })
+        .collect();
+    let codes: Vec<(u8, u16)> = sent.into_iter().filter(|(c, _)| *c != 1).collect();
+    assert_eq!(
+        codes,
+        vec![
+            (CommandCode::SetRangeFilter as u8, 0x0102),
+            (CommandCode::SetRangeFilter as u8, 0x0402),
+            (CommandCode::SetRate as u8, 0x000F),
+            (CommandCode::SelfTest as u8, 0),
+            (CommandCode::GyroAutonull as u8, 0),
+        ]
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// rcl's YAML parser and trifuse's loader agree on the shipped parameter file: the same
 /// names, each typed, with the same types and values.
 fn rcl_reads_the_parameter_file(distro: &str) {
@@ -376,6 +444,7 @@ for_both_distros! {
     rclpy_kilted_subscribes_field_for_field_and_sees_the_graph => subscriptions("kilted");
     rclpy_jazzy_parameters_and_triggers => parameters_and_triggers("jazzy");
     rclpy_kilted_parameters_and_triggers => parameters_and_triggers("kilted");
+    rclpy_jazzy_sets_the_board_and_calls_its_services => board_parameters_and_services("jazzy");
     rcl_jazzy_reads_the_parameter_file => rcl_reads_the_parameter_file("jazzy");
     rcl_kilted_reads_the_parameter_file => rcl_reads_the_parameter_file("kilted");
     rclpy_jazzy_drives_the_lifecycle => lifecycle("jazzy");

@@ -12,7 +12,7 @@
 use crate::core::wire::{
     encode_command, sens_avg_range_dps, smpl_prd_rate_hz, Command, CommandCode, DeviceConfig,
     DeviceIdentity, Reply, ReplyResult, ResetCause, COMMAND_TIMEOUT_S, COMMAND_TRIES,
-    COMMAND_WIRE_LEN, FLAG_CONFIG_DEFAULT, PROTOCOL_V2,
+    COMMAND_WIRE_LEN, FLAG_CONFIG_DEFAULT, LONG_COMMAND_TIMEOUT_S, PROTOCOL_V2,
 };
 use std::collections::VecDeque;
 
@@ -326,7 +326,13 @@ impl Device {
     /// queued command once nothing is in flight.
     pub fn poll(&mut self, now_s: f64) -> Option<[u8; COMMAND_WIRE_LEN]> {
         if let Some(f) = self.in_flight.as_mut() {
-            if now_s - f.sent_s < COMMAND_TIMEOUT_S {
+            let long = [CommandCode::SelfTest as u8, CommandCode::GyroAutonull as u8];
+            let timeout = if long.contains(&f.cmd.code) {
+                LONG_COMMAND_TIMEOUT_S
+            } else {
+                COMMAND_TIMEOUT_S
+            };
+            if now_s - f.sent_s < timeout {
                 return None;
             }
             if f.tries >= COMMAND_TRIES {

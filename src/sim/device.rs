@@ -252,6 +252,10 @@ impl DeviceModel {
         }
         let cmd = self.queue.pop_front()?;
         self.next_allowed_s = t_s + COMMAND_MIN_INTERVAL_S;
+        if self.running.is_some_and(|r| r.cmd == cmd) {
+            // A retry of the command being run: its reply follows when it ends.
+            return None;
+        }
         if cmd.code == CommandCode::GetInfo as u8 {
             let r = self.reply(&cmd, ReplyResult::Ack, self.reset_cause.bits().into());
             self.reset_cause = ResetCause::PowerOn;

@@ -14,6 +14,10 @@ usage:
       the parameter services (list, get, describe, set: valid, out of range, unknown,
       read-only, wrong type) and the std_srvs/Trigger services ~/reset and
       ~/calibrate_gyro of NODE (e.g. /trifuse); prints one JSON object.
+  rclpy_peer.py device NODE
+      the board's side through the node (a protocol v2 board): sets gyro_range_dps to
+      75, 300 and 200 and output_rate_hz to 100 (each answered once the board has),
+      reads them back, and calls ~/self_test and ~/gyro_autonull; prints one JSON object.
   rclpy_peer.py yaml FILE
       rcl's own YAML parser on FILE (rclpy.init --params-file): prints one JSON object,
       name -> [type, value], of what a node named trifuse would be given.
@@ -192,6 +196,29 @@ def services(target):
     print(json.dumps(out))
 
 
+def device(target):
+    from rcl_interfaces.srv import GetParameters, SetParameters
+    from std_srvs.srv import Trigger
+    node = Node("rclpy_device_client")
+    out = {"set": []}
+    for name, kind, value in [("gyro_range_dps", Parameter.Type.INTEGER, 75),
+                              ("gyro_range_dps", Parameter.Type.INTEGER, 300),
+                              ("gyro_range_dps", Parameter.Type.INTEGER, 200),
+                              ("output_rate_hz", Parameter.Type.DOUBLE, 100.0)]:
+        t0 = time.time()
+        r = call(node, SetParameters, f"{target}/set_parameters",
+                 SetParameters.Request(parameters=[Parameter(name, kind, value).to_parameter_msg()]))
+        out["set"].append([name, value, r.results[0].successful, r.results[0].reason,
+                           round(time.time() - t0, 3)])
+    r = call(node, GetParameters, f"{target}/get_parameters",
+             GetParameters.Request(names=["gyro_range_dps", "output_rate_hz"]))
+    out["after"] = [Parameter.from_parameter_msg(_param("x", v)).value for v in r.values]
+    for s in ("self_test", "gyro_autonull"):
+        r = call(node, Trigger, f"{target}/{s}", Trigger.Request(), timeout=20.0)
+        out[s] = [r.success, r.message]
+    print(json.dumps(out))
+
+
 def _param(name, value_msg):
     from rcl_interfaces.msg import Parameter as ParameterMsg
     return ParameterMsg(name=name, value=value_msg)
@@ -312,6 +339,8 @@ def main():
         sub(sys.argv[2], float(sys.argv[3]), sys.argv[4])
     elif mode == "services":
         services(sys.argv[2])
+    elif mode == "device":
+        device(sys.argv[2])
     elif mode == "yaml":
         yaml(sys.argv[2])
     elif mode == "lifecycle":

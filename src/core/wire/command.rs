@@ -24,6 +24,9 @@ pub const REPLY_WIRE_LEN: usize = REPLY_PAYLOAD_LEN + 2;
 pub const COMMAND_MIN_INTERVAL_S: f64 = 0.010;
 /// The host retries a command without reply after this time, s.
 pub const COMMAND_TIMEOUT_S: f64 = 0.050;
+/// The retry time-out of `SELF_TEST` and `GYRO_AUTONULL`, which the board answers when
+/// they end (at most 100 ms of self-test), s.
+pub const LONG_COMMAND_TIMEOUT_S: f64 = 0.200;
 /// Tries per command, the first included.
 pub const COMMAND_TRIES: u8 = 6;
 

@@ -19,8 +19,8 @@ pub use command::{
     smpl_prd_for_rate, smpl_prd_rate_hz, smpl_prd_valid, Command, CommandCode, CommandError,
     DeviceConfig, DeviceIdentity, Reply, ReplyResult, ResetCause, COMMAND_KIND,
     COMMAND_MIN_INTERVAL_S, COMMAND_PAYLOAD_LEN, COMMAND_TIMEOUT_S, COMMAND_TRIES,
-    COMMAND_WIRE_LEN, FLAG_CONFIG_DEFAULT, FLAG_SERIAL_UNSET, MAG_ADC_RATES_HZ, MCU_VIRTUAL,
-    REPLY_KIND, REPLY_PAYLOAD_LEN, REPLY_WIRE_LEN,
+    COMMAND_WIRE_LEN, FLAG_CONFIG_DEFAULT, FLAG_SERIAL_UNSET, LONG_COMMAND_TIMEOUT_S,
+    MAG_ADC_RATES_HZ, MCU_VIRTUAL, REPLY_KIND, REPLY_PAYLOAD_LEN, REPLY_WIRE_LEN,
 };
 pub use crc::{crc16_bitwise, crc16_ccitt_false};
 pub use decoder::{Decoded, Decoder, DecoderStats, Event, Order};
