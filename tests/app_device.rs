@@ -196,7 +196,8 @@ fn a_v1_board_is_left_alone_and_reported() {
 /// the first copy of every command: every command is retried and answered once, the
 /// board ends in the configuration asked for, a run-time range change (300 -> 75 deg/s)
 /// changes the words' scale without a jump in the orientation, a refused value leaves
-/// the board as it was, and the self-test answers.
+/// the board as it was, the self-test answers, and after a RESET the host asks the
+/// board again and learns why it restarted.
 #[test]
 fn commands_over_a_lossy_link_and_a_range_change_in_flight() {
     let mut board = VirtualBoard::new(
@@ -213,7 +214,8 @@ fn commands_over_a_lossy_link_and_a_range_change_in_flight() {
     let mut outputs = Vec::new();
     let (mut configure, mut refused, mut self_test) = (None, None, None);
     let mut outcomes = Vec::new();
-    let frames = 12 * 819;
+    let frames = 13 * 819;
+    let mut reset = None;
     for k in 0..frames {
         let sf = board.next_frame();
         let t = sf.t_s;
@@ -246,6 +248,9 @@ fn commands_over_a_lossy_link_and_a_range_change_in_flight() {
         if k == 10 * 819 {
             self_test = Some(host.request(Request::SelfTest));
         }
+        if k == 11 * 819 {
+            reset = Some(host.request(Request::Reset));
+        }
         outcomes.extend(host.take_done());
         if let Some(cmd) = host.poll(t) {
             // The first copy of each command is lost on the way.
@@ -256,7 +261,7 @@ fn commands_over_a_lossy_link_and_a_range_change_in_flight() {
             }
         }
     }
-    assert_eq!(host.state(), DeviceState::Configured);
+    assert_eq!(host.state(), DeviceState::Configured, "{:?}", host.report());
     assert!(host.retries >= 3, "every command was retried");
     let done = |id| {
         outcomes
@@ -267,6 +272,13 @@ fn commands_over_a_lossy_link_and_a_range_change_in_flight() {
     assert!(matches!(done(configure), Some(Outcome::Done(_))));
     assert!(matches!(done(refused), Some(Outcome::Failed(w)) if w.contains("refused")));
     assert!(matches!(done(self_test), Some(Outcome::Done(r)) if r.detail == 0));
+    // RESET: the board restarts its counter; the host asks it again and learns why.
+    assert!(matches!(done(reset), Some(Outcome::Done(_))));
+    assert_eq!(pipeline.stats().restarts, 1);
+    assert_eq!(
+        host.reset_cause(),
+        Some(trifuse::core::wire::ResetCause::External)
+    );
     assert_eq!(
         host.config().map(|c| (c.smpl_prd, c.sens_avg)),
         Some((0x0001, 0x0102)),

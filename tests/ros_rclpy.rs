@@ -232,6 +232,18 @@ fn board_parameters_and_services(distro: &str) {
         })
         .collect();
     let codes: Vec<(u8, u16)> = sent.into_iter().filter(|(c, _)| *c != 1).collect();
+    // Replay is byte-exact across the run-time range and rate changes: the board's
+    // replies in the recorded bytes rescale the frames behind them.
+    let replay = std::process::Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args(["replay", "--verify"])
+        .arg(&bag)
+        .output()
+        .unwrap();
+    assert!(
+        replay.status.success(),
+        "{}",
+        String::from_utf8_lossy(&replay.stderr)
+    );
     assert_eq!(
         codes,
         vec![

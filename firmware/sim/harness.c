@@ -42,8 +42,8 @@
  * temp, diag, mag SET xyz, mag RESET xyz. SIGTERM/SIGINT end the run early (the summary
  * is still printed). Prints "frames N" (0x00 delimiters sent), "samples N" (data-ready
  * pulses), "bytes N" (sent), "rx_bytes N" (received), "cycles N", "resets N" with one
- * "reset K at_ms T mcusr 0xNN cause C" line each, "stall_to_reset_ms X" (with -S),
- * "stack_peak_bytes N" (with -e) and model counters. */
+ * "reset K at_ms T mcusr 0xNN cause C" line each, "dr_last_ms T" (the last data-ready), "stall_to_reset_ms X" (with -S),
+ * "stack_peak_bytes N" (with -e: the largest over all starts) and model counters. */
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
@@ -98,7 +98,7 @@ static unsigned char adis_cmd;
 static unsigned short adis_pending;
 static unsigned char adis_regs[64]; /* byte-addressed register file */
 static int dr_enabled;
-static avr_cycle_count_t dr_t0, dr_next;
+static avr_cycle_count_t dr_t0, dr_next, dr_last;
 static int dr_have_t0, dr_high;
 static int fail_self_test;
 static int st_running;
@@ -409,6 +409,7 @@ static avr_cycle_count_t dr_tick(avr_t *a, avr_cycle_count_t when, void *p)
         if (line < n_stim) {
             sample_idx = line;
             samples++;
+            dr_last = when;
             dr_high = 1;
             avr_raise_irq(pin_dr, 1);
             avr_cycle_timer_register(a, 100, dr_low, NULL);
@@ -468,6 +469,18 @@ static int eeprom_io(const char *path, int save)
 #define MAX_RESETS 64
 static void (*core_reset)(avr_t *);
 static long resets;
+static unsigned bss_end;
+static unsigned stack_peak;
+
+/* Stack peak: the firmware paints RAM from the end of .noinit upward with 0xC5 at each
+ * start, so it is measured before every reset and at the end, and the largest kept. */
+static void measure_stack(void)
+{
+    if (!bss_end) return;
+    unsigned a = bss_end;
+    while (a <= avr->ramend && avr->data[a] == 0xC5) a++;
+    if (avr->ramend + 1 - a > stack_peak) stack_peak = avr->ramend + 1 - a;
+}
 static avr_cycle_count_t reset_at[MAX_RESETS];
 static int reset_mcusr[MAX_RESETS];
 
@@ -483,6 +496,7 @@ static avr_cycle_count_t reset_cause_read(avr_t *a, avr_cycle_count_t when, void
 static void on_reset(avr_t *a)
 {
     if (core_reset) core_reset(a);
+    measure_stack(); /* SRAM is intact: avr_reset() clears only the I/O registers */
     if (resets < MAX_RESETS) reset_at[resets] = a->cycle;
     resets++;
     avr_cycle_timer_register(a, 1, reset_cause_read, NULL);
@@ -520,7 +534,6 @@ int main(int argc, char **argv)
 {
     const char *fw = NULL, *stimulus = NULL, *link = NULL, *eeprom_file = NULL;
     double seconds = 10;
-    unsigned bss_end = 0;
     int opt;
     while ((opt = getopt(argc, argv, "f:s:t:l:e:E:FS:")) != -1) {
         switch (opt) {
@@ -611,15 +624,11 @@ int main(int argc, char **argv)
     if (state == cpu_Crashed) { fprintf(stderr, "harness: firmware crashed at pc 0x%04x\n", avr->pc); return 1; }
     if (eeprom_file && eeprom_io(eeprom_file, 1)) return 1;
 
-    /* Stack peak: the firmware paints RAM from the end of .noinit upward with 0xC5 at start. */
-    if (bss_end) {
-        unsigned a = bss_end;
-        while (a <= avr->ramend && avr->data[a] == 0xC5) a++;
-        printf("stack_peak_bytes %u\n", avr->ramend + 1 - a);
-    }
+    measure_stack();
+    if (bss_end) printf("stack_peak_bytes %u\n", stack_peak);
     printf("samples %ld\nframes %ld\nbytes %ld\nrx_bytes %ld\ncycles %llu\n", samples, frames_out, bytes_out,
            rx_bytes, (unsigned long long)avr->cycle);
-    printf("resets %ld\n", resets);
+    printf("dr_last_ms %.3f\nresets %ld\n", dr_last * 1000.0 / F_CPU, resets);
     for (long i = 0; i < resets && i < MAX_RESETS; i++) {
         int m = reset_mcusr[i];
         printf("reset %ld at_ms %.3f mcusr 0x%02x cause %s\n", i + 1, reset_at[i] * 1000.0 / F_CPU, m,

@@ -213,7 +213,10 @@ static uint8_t spi_byte(uint8_t out)
  * <= 1 MHz once SMPL_PRD[6:0] > 9 (board.md section 1); we slow down for time base 1 too. */
 static void spi_set_slow(uint8_t slow) { SPSR = slow ? 0 : (1 << SPI2X); }
 
-static uint8_t rate_needs_slow_spi(uint16_t smpl_prd) { return (smpl_prd & 0x80) || (smpl_prd & 0x7F) > 9; }
+static uint8_t rate_needs_slow_spi(uint16_t smpl_prd)
+{
+    return (smpl_prd & 0x80) || (smpl_prd & 0x7F) > 9;
+}
 
 /* One sample period: 1638.4/(N+1) or 52.85/(N+1) SPS (board.md section 1). */
 static uint32_t sample_period_ticks(uint16_t smpl_prd)
@@ -234,7 +237,10 @@ static uint16_t adis_frame(uint16_t out)
 }
 
 /* One byte per write frame: 0x80 | address, data. */
-static void adis_write_byte(uint8_t addr, uint8_t value) { adis_frame((uint16_t)(((0x80 | addr) << 8) | value)); }
+static void adis_write_byte(uint8_t addr, uint8_t value)
+{
+    adis_frame((uint16_t)(((0x80 | addr) << 8) | value));
+}
 
 static void adis_write(uint8_t addr, uint16_t value)
 {
@@ -381,11 +387,9 @@ static uint16_t kept_arg;
 static struct cmd_rx crx;
 static uint32_t last_cmd; /* ticks when the last command was taken */
 
-#define BUSY_SELF_TEST 1
-#define BUSY_AUTONULL 2
-static uint8_t busy;
+static uint8_t busy;       /* the running long command (SELF_TEST, GYRO_AUTONULL) or 0 */
 static uint32_t busy_start;
-static uint8_t st_seq;     /* the running SELF_TEST's seq: its reply comes when it ends */
+static uint8_t run_seq;    /* its seq: the reply comes when it ends */
 static uint16_t st_diag;   /* DIAG_STAT bits seen during the self-test */
 static uint32_t deadline;  /* the watchdog is fed in the wait loop only before this */
 
@@ -435,9 +439,11 @@ static void apply_rate_timing(void)
     dr_timeout = 2 * sample_period_ticks(cfg.smpl_prd) + DR_MARGIN_TICKS;
 }
 
-static void start_busy(uint8_t what, uint32_t now)
+/* SELF_TEST and GYRO_AUTONULL are answered when they end (PROTOCOL.md, Rules). */
+static void start_busy(uint8_t cmd, uint8_t seq, uint32_t now)
 {
-    busy = what;
+    busy = cmd;
+    run_seq = seq;
     busy_start = now;
     /* The part may pause data ready while it tests or nulls: wait for it longer. */
     deadline = now + TICKS_100MS + dr_timeout;
@@ -473,8 +479,8 @@ static void execute(const struct command *c, uint32_t now)
         reply_flush();
         return;
     }
-    if (busy == BUSY_SELF_TEST && cmd == CMD_SELF_TEST && c->seq == st_seq && c->arg == 0)
-        return; /* a retry of the running self-test: its reply comes when it ends */
+    if (busy && c->kind == CMD_KIND && cmd == busy && c->seq == run_seq && c->arg == 0)
+        return; /* a repeat of the running command: its reply comes when it ends */
     if (c->kind != CMD_KIND || cmd == 0 || cmd > CMD_RESET) {
         reply_send(c->seq, cmd, RESULT_UNKNOWN_COMMAND, 0);
         return;
@@ -498,28 +504,30 @@ static void execute(const struct command *c, uint32_t now)
         detail = reset_cause;
         reply_clears_cause = 1;
         break;
-    case CMD_SET_RATE:
+    case CMD_SET_RATE: {
         /* Written at the current SPI clock, which suits the rate in force; then the
-         * clock that suits the new one. */
+         * clock that suits the new one. The next data ready may still follow the old
+         * period [U: when the part switches], so the longer deadline holds once. */
+        uint32_t old_timeout = dr_timeout;
         adis_write(ADIS_SMPL_PRD, c->arg);
         cfg.smpl_prd = c->arg;
         apply_rate_timing();
-        deadline = now + dr_timeout;
+        deadline = now + (old_timeout > dr_timeout ? old_timeout : dr_timeout);
         break;
+    }
     case CMD_SET_RANGE_FILTER:
         adis_write(ADIS_SENS_AVG, c->arg);
         cfg.sens_avg = c->arg;
         break;
     case CMD_SELF_TEST:
         adis_write_byte(ADIS_MSC_CTRL + 1, (uint8_t)((ADIS_MSC_DR | ADIS_MSC_SELF_TEST) >> 8));
-        st_seq = c->seq;
         st_diag = 0;
-        start_busy(BUSY_SELF_TEST, now);
+        start_busy(cmd, c->seq, now);
         return;
     case CMD_GYRO_AUTONULL:
         adis_write_byte(ADIS_GLOB_CMD, ADIS_GLOB_AUTONULL);
-        start_busy(BUSY_AUTONULL, now);
-        break;
+        start_busy(cmd, c->seq, now);
+        return;
     case CMD_SET_MAG_RATE:
         cfg.mag_rate = (uint8_t)c->arg;
         mag_select(mag.axis, now); /* restart the conversion at the new rate */
@@ -535,15 +543,18 @@ static void execute(const struct command *c, uint32_t now)
 
 static void busy_step(uint32_t now)
 {
-    if (busy == BUSY_AUTONULL) {
-        if (now - busy_start >= TICKS_50MS) busy = 0; /* [U] duration, PROTOCOL.md */
-        return;
+    uint16_t detail = 0;
+    if (busy == CMD_GYRO_AUTONULL) {
+        if (now - busy_start < TICKS_50MS) return; /* [U] duration, PROTOCOL.md */
+    } else {
+        if ((adis_read(ADIS_MSC_CTRL) & ADIS_MSC_SELF_TEST) && now - busy_start < TICKS_100MS) return;
+        st_diag |= adis_read(ADIS_DIAG_STAT);
+        detail = st_diag;
     }
-    if ((adis_read(ADIS_MSC_CTRL) & ADIS_MSC_SELF_TEST) && now - busy_start < TICKS_100MS) return;
-    st_diag |= adis_read(ADIS_DIAG_STAT);
+    uint8_t cmd = busy;
     busy = 0;
     kept_arg = 0;
-    reply_send(st_seq, CMD_SELF_TEST, RESULT_ACK, st_diag);
+    reply_send(run_seq, cmd, RESULT_ACK, detail);
 }
 
 /* After a data frame was queued (or, at slow rates, while waiting for one): the pending
@@ -682,7 +693,7 @@ int main(void)
         f.temp = words[6];
         alarm |= f.temp & ADIS_WORD_EA ? 1 : 0;
         f.diag_stat = alarm ? words[7] : 0;
-        if (busy == BUSY_SELF_TEST) st_diag |= words[7];
+        if (busy == CMD_SELF_TEST) st_diag |= words[7];
 
         uint8_t m = mag_step(f.sample_clock);
         if (m == 1) {

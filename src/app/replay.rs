@@ -91,12 +91,14 @@ fn is_output(names: &TopicNames, topic: &str) -> bool {
         .is_some_and(|t| t.recorded && t.origin == Origin::Sample)
 }
 
-/// The link reports describe the live port, not the data: replay does not make them.
+/// The link reports and the board's status describe the live port and the commands, not
+/// the data: replay does not make them.
 fn is_link_report(data: &[u8]) -> bool {
     from_cdr::<DiagnosticArray>(data).is_ok_and(|d| {
-        d.status
-            .first()
-            .is_some_and(|s| s.name == super::run_loop::LINK_STATUS_NAME)
+        d.status.first().is_some_and(|s| {
+            s.name == super::run_loop::LINK_STATUS_NAME
+                || s.name == super::run_loop::DEVICE_STATUS_NAME
+        })
     })
 }
 

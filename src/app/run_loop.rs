@@ -382,7 +382,7 @@ impl<'a> RunLoop<'a> {
         t.sinks.each(|s| {
             s.status(&link, host_s, true)?;
             if let Some(d) = &device {
-                s.status(d, host_s, false)?;
+                s.status(d, host_s, true)?;
             }
             for d in &failed {
                 s.status(d, host_s, false)?;

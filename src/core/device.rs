@@ -90,6 +90,8 @@ pub struct Device {
     pub nacks: u64,
     /// Self-test results: (passed, DIAG_STAT).
     pub last_self_test: Option<(bool, u16)>,
+    /// The target before each configuration request still open.
+    previous_targets: Vec<(RequestId, DeviceConfig)>,
 }
 
 /// DIAG_STAT bit 5: the self-test failed [F] (ADIS1636x convention).
@@ -114,6 +116,7 @@ impl Device {
             retries: 0,
             nacks: 0,
             last_self_test: None,
+            previous_targets: Vec::new(),
         }
     }
 
@@ -194,15 +197,13 @@ impl Device {
                 DeviceState::V1 => "the board speaks protocol v1, which takes no commands",
                 _ => "no board is connected",
             };
-            if let Request::Configure(c) = req {
-                // Applied at the next connect of a v2 board.
-                self.target = c;
-            }
             self.done.push((id, Outcome::Failed(why.to_string())));
             return id;
         }
         match req {
             Request::Configure(c) => {
+                // Restored if the board refuses it (`fail_request`).
+                self.previous_targets.push((id, self.target));
                 self.target = c;
                 let before = self.queue.len();
                 self.queue_differences(c, Some(id));
@@ -283,11 +284,7 @@ impl Device {
                 r.result.describe()
             );
             match f.request {
-                Some(id) => {
-                    // The rest of this request is dropped; the board kept its state.
-                    self.queue.retain(|q| q.2 != Some(id));
-                    self.done.push((id, Outcome::Failed(why)));
-                }
+                Some(id) => self.fail_request(id, why),
                 None => {
                     self.queue.retain(|q| q.2.is_some());
                     self.state = DeviceState::Failed;
@@ -311,6 +308,7 @@ impl Device {
         }
         if let Some(id) = f.request {
             if !self.queue.iter().any(|q| q.2 == Some(id)) {
+                self.previous_targets.retain(|(i, _)| *i != id);
                 self.done.push((id, Outcome::Done(*r)));
             }
         }
@@ -320,6 +318,19 @@ impl Device {
         {
             self.state = DeviceState::Configured;
         }
+    }
+
+    /// A request that cannot be completed: the rest of it is dropped, and a refused
+    /// configuration gives way to the one before it, to which the registers it already
+    /// changed are set back (so the parameters and the board agree again).
+    fn fail_request(&mut self, id: RequestId, why: String) {
+        self.queue.retain(|q| q.2 != Some(id));
+        if let Some(at) = self.previous_targets.iter().position(|(i, _)| *i == id) {
+            let (_, before) = self.previous_targets.remove(at);
+            self.target = before;
+            self.queue_differences(before, None);
+        }
+        self.done.push((id, Outcome::Failed(why)));
     }
 
     /// The next bytes to send at host time `now_s`: a retry that is due, or the next
@@ -345,10 +356,7 @@ impl Device {
                     COMMAND_TIMEOUT_S * 1e3
                 );
                 match f.request {
-                    Some(id) => {
-                        self.queue.retain(|q| q.2 != Some(id));
-                        self.done.push((id, Outcome::Failed(why)));
-                    }
+                    Some(id) => self.fail_request(id, why),
                     None => {
                         self.queue.retain(|q| q.2.is_some());
                         self.state = DeviceState::Failed;

@@ -39,7 +39,10 @@ pub struct DeviceModel {
     queue: VecDeque<Command>,
     config: DeviceConfig,
     identity: DeviceIdentity,
+    /// Why this start happened (GET_INFO's detail, always).
     reset_cause: ResetCause,
+    /// The status bits still report it (until a GET_INFO has been answered).
+    cause_in_status: bool,
     last: Option<(Command, Reply)>,
     next_allowed_s: f64,
     running: Option<Running>,
@@ -71,6 +74,7 @@ impl DeviceModel {
                 serial: 1,
             },
             reset_cause,
+            cause_in_status: true,
             last: None,
             next_allowed_s: 0.0,
             running: None,
@@ -150,11 +154,17 @@ impl DeviceModel {
         } else {
             0
         };
-        board.set_status_extra((self.reset_cause.bits() << StatusFlags::RESET_CAUSE_SHIFT) | busy);
+        let cause = if self.cause_in_status {
+            self.reset_cause.bits()
+        } else {
+            0
+        };
+        board.set_status_extra((cause << StatusFlags::RESET_CAUSE_SHIFT) | busy);
         let bytes = out.map(|r| encode_reply(&r));
         if bytes.is_some() && self.restart_after_reply {
             self.restart_after_reply = false;
             self.reset_cause = ResetCause::External;
+            self.cause_in_status = true;
             self.running = None;
             self.queue.clear();
             // `last` stays (the firmware keeps it in .noinit RAM): a retried RESET
@@ -199,7 +209,7 @@ impl DeviceModel {
         let result = match code {
             CommandCode::GetInfo => {
                 let r = self.reply(&cmd, ReplyResult::Ack, self.reset_cause.bits().into());
-                self.reset_cause = ResetCause::PowerOn;
+                self.cause_in_status = false;
                 self.last = Some((cmd, r));
                 return Some(r);
             }
@@ -258,7 +268,7 @@ impl DeviceModel {
         }
         if cmd.code == CommandCode::GetInfo as u8 {
             let r = self.reply(&cmd, ReplyResult::Ack, self.reset_cause.bits().into());
-            self.reset_cause = ResetCause::PowerOn;
+            self.cause_in_status = false;
             return Some(r);
         }
         Some(self.reply(&cmd, ReplyResult::Busy, 0))
