@@ -294,3 +294,306 @@ fn firmware_in_simavr_sends_exactly_the_stimulus() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `trifuse sim --stimulus` for `scenario`, `seconds` long, into `dir`.
+fn stimulus_file(dir: &Path, scenario: &str, seconds: f64) -> PathBuf {
+    let stimulus = dir.join(format!("{scenario}.txt"));
+    let st = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args(["sim", "--scenario", scenario, "--seed", &SEED.to_string()])
+        .args(["--duration", &seconds.to_string(), "--stimulus"])
+        .arg(&stimulus)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    stimulus
+}
+
+/// The harness on the 328P build with `stimulus`, its UART at `link`, for `seconds` of
+/// simulated time; its report.
+fn harness(stimulus: &Path, seconds: f64, link: &Path) -> String {
+    let elf = firmware_dir().join("build/trifuse-atmega328p.elf");
+    let out = Command::new(firmware_dir().join("build/harness"))
+        .arg("-f")
+        .arg(&elf)
+        .arg("-s")
+        .arg(stimulus)
+        .args(["-t", &seconds.to_string(), "-e"])
+        .arg(format!("{:x}", symbol(&elf, "_end")))
+        .arg("-l")
+        .arg(link)
+        .output()
+        .unwrap();
+    let report = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "harness: {report}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    report
+}
+
+/// The commands a bag records as sent: (code, arg) in order.
+fn sent_commands(bag: &Path) -> Vec<(u8, u16)> {
+    use trifuse::core::wire::{cobs_decode, parse_command_payload};
+    BagReader::open(bag)
+        .unwrap()
+        .messages(false)
+        .unwrap()
+        .iter()
+        .filter(|m| m.topic == "/trifuse/serial_tx")
+        .map(|m| {
+            let c: trifuse::iface::msgs::SerialChunk =
+                trifuse::iface::cdr::from_cdr(&m.data).unwrap();
+            let mut p = [0u8; 16];
+            let n = cobs_decode(&c.data[..c.data.len() - 1], &mut p).unwrap();
+            let c = parse_command_payload(&p[..n]).unwrap();
+            (c.code, c.arg)
+        })
+        .collect()
+}
+
+/// Protocol v2 between the node and the real firmware: `trifuse run -p
+/// gyro_range_dps:=75 -p output_rate_hz:=100` asks the board what it is, sets it to
+/// SMPL_PRD 0x000F and SENS_AVG 0x0102; the board then sends 102.4 frames/s with the
+/// 75 deg/s scale (its words are 4x the stimulus's ±300 deg/s words, as the host scales
+/// them), and the orientation fused from its frames is as good as at full rate.
+#[test]
+#[ignore = "needs the AVR toolchain and simavr: make -C firmware test (scripts/test.sh) runs it"]
+fn firmware_in_simavr_is_set_by_the_node_from_its_parameters() {
+    use trifuse::core::board::adis16350::data14;
+    use trifuse::core::wire::{CommandCode, Event, Reply};
+    make(&["all", "harness"]);
+    let dir = common::tmp_dir("fil-v2");
+    let seconds = 8.0;
+    let stimulus = stimulus_file(&dir, "seed_tilt", seconds);
+    let stim_gyro: Vec<[u16; 3]> = std::fs::read_to_string(&stimulus)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let v: Vec<u16> = l.split(' ').map(|x| x.parse().unwrap()).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect();
+    let link = dir.join("board");
+    let bag = dir.join("v2.mcap");
+    let log = dir.join("node.txt");
+    let mut node = common::KillOnDrop(
+        Command::new(env!("CARGO_BIN_EXE_trifuse"))
+            .args(["run", "--no-publish", "--port"])
+            .arg(&link)
+            .arg("--record")
+            .arg(&bag)
+            .args([
+                "--ros-args",
+                "-p",
+                "gyro_range_dps:=75",
+                "-p",
+                "output_rate_hz:=100",
+            ])
+            .stderr(std::fs::File::create(&log).unwrap())
+            .spawn()
+            .unwrap(),
+    );
+    harness(&stimulus, seconds, &link);
+    std::thread::sleep(Duration::from_millis(500));
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(node.id() as i32, libc::SIGINT) };
+    assert!(node.0.wait().unwrap().success());
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        text.contains("board configured")
+            && text.contains("mcu ATmega328P")
+            && text.contains("firmware 2.0"),
+        "{text}"
+    );
+    let sent = sent_commands(&bag);
+    assert_eq!(
+        &sent[..3],
+        &[
+            (CommandCode::GetInfo as u8, 0),
+            (CommandCode::SetRate as u8, 0x000F),
+            (CommandCode::SetRangeFilter as u8, 0x0102),
+        ],
+        "{sent:?}"
+    );
+    // The frames and replies as the firmware sent them.
+    let reader = BagReader::open(&bag).unwrap();
+    let msgs = reader.messages(false).unwrap();
+    let chunks = trifuse::bag::chunks::serial_chunks(&reader, &msgs).unwrap();
+    let mut d = Decoder::new();
+    let mut events = Vec::new();
+    for c in &chunks {
+        events.extend(d.push(&c.data));
+    }
+    let s = d.stats();
+    assert_eq!((s.crc_errors, s.lost_frames), (0, 0), "{s:?}");
+    let range_ack = events
+        .iter()
+        .position(|e| {
+            matches!(e, Event::Reply(Reply { command, config, .. })
+                if *command == CommandCode::SetRangeFilter as u8 && config.sens_avg == 0x0102)
+        })
+        .expect("SET_RANGE_FILTER acknowledged");
+    let frames: Vec<Frame> = events
+        .iter()
+        .filter_map(|e| e.frame())
+        .map(|f| f.frame)
+        .collect();
+    let first_clock = frames[0].sample_clock;
+    let after: Vec<Frame> = events[range_ack..]
+        .iter()
+        .filter_map(|e| e.frame())
+        .map(|f| f.frame)
+        .collect();
+    assert!(
+        after.len() > 500,
+        "{} frames after the range change",
+        after.len()
+    );
+    // 102.4 frames/s: 18000 sample-clock ticks apart (+-1 for the capture).
+    for w in after.windows(2) {
+        let step = w[1].sample_clock.wrapping_sub(w[0].sample_clock);
+        assert!((17_999..=18_001).contains(&step), "step {step}");
+    }
+    // Each word is 4x the stimulus word of its moment (saturated at the 14-bit rails).
+    let mut compared = 0;
+    for f in &after {
+        let line = (f.sample_clock.wrapping_sub(first_clock) as f64 / 2250.0).round() as usize;
+        let Some(st) = stim_gyro.get(line) else {
+            continue;
+        };
+        for a in 0..3 {
+            let want = (4 * data14(st[a])).clamp(-8192, 8191);
+            let got = data14(f.gyro_words[a]);
+            assert!(
+                (got - want).abs() <= 4,
+                "line {line} axis {a}: {got} vs {want}"
+            );
+        }
+        compared += 1;
+    }
+    assert!(compared > 500, "{compared} frames compared");
+    // The orientation from these frames (the reply switches the host to 75 deg/s).
+    let truth: Vec<_> = board()
+        .take(VirtualBoard::frames_for(seconds) as usize)
+        .map(|s| s.truth)
+        .collect();
+    let mut p = Pipeline::new(PipelineConfig::default());
+    let mut rmse = Rmse::default();
+    for c in &chunks {
+        p.push_bytes(&c.data, c.stamp.as_secs_f64(), &mut |o| {
+            let line = (o.frame.sample_clock.wrapping_sub(first_clock) as f64 / 2250.0).round();
+            if let (Some(q), Some(t)) = (o.orientation, truth.get(line as usize)) {
+                rmse.push(errors(&q, t));
+            }
+        });
+    }
+    let deg = rmse.degrees().unwrap().0;
+    eprintln!(
+        "firmware v2 set by the node: {} frames at 102.4 frames/s after the set, words 4x the stimulus, RMSE {deg:.3} deg",
+        after.len()
+    );
+    assert!(
+        deg < 1.5,
+        "orientation RMSE {deg} deg at 102.4 frames/s and +-75 deg/s"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Run-time sets from a real ROS 2 node reach the real firmware: rclpy (Jazzy wheels,
+/// rmw_fastrtps_cpp) sets gyro_range_dps to 75 and then 300 (each answered once the
+/// firmware acknowledged it), 200 is refused with the reason, output_rate_hz 100 sets
+/// SMPL_PRD 0x000F; ~/self_test passes on the firmware and ~/gyro_autonull runs at
+/// standstill. In a private network namespace.
+#[test]
+#[ignore = "needs the AVR toolchain, simavr, the rclpy venv and unshare: make -C firmware test (scripts/test.sh) runs it"]
+fn firmware_in_simavr_takes_run_time_sets_from_rclpy() {
+    use trifuse::core::wire::CommandCode;
+    if !common::enter_private_netns("firmware_in_simavr_takes_run_time_sets_from_rclpy") {
+        return;
+    }
+    make(&["all", "harness"]);
+    let dir = common::tmp_dir("fil-rclpy");
+    let seconds = 20.0;
+    let stimulus = stimulus_file(&dir, "standstill", seconds);
+    let link = dir.join("board");
+    let bag = dir.join("rclpy.mcap");
+    let log = dir.join("node.txt");
+    let mut node = common::KillOnDrop(
+        Command::new(env!("CARGO_BIN_EXE_trifuse"))
+            .args(["run", "--port"])
+            .arg(&link)
+            .arg("--record")
+            .arg(&bag)
+            .stderr(std::fs::File::create(&log).unwrap())
+            .spawn()
+            .unwrap(),
+    );
+    let (stim, lnk) = (stimulus.clone(), link.clone());
+    let board = std::thread::spawn(move || harness(&stim, seconds, &lnk));
+    // The board is configured (its start-up, then GET_INFO) before the client asks.
+    let wait = Instant::now();
+    while !std::fs::read_to_string(&log)
+        .unwrap_or_default()
+        .contains("board configured")
+        && wait.elapsed() < Duration::from_secs(20)
+    {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let python = std::env::var("TRIFUSE_RCLPY_JAZZY")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| {
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".venv-jazzy/bin/python")
+        });
+    let out = Command::new(python)
+        .arg(common::peers_dir().join("rclpy_peer.py"))
+        .args(["device", "/trifuse"])
+        .current_dir(common::peers_dir())
+        .output()
+        .expect("run rclpy_peer.py device");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "rclpy_peer.py: {stdout}{}\nnode: {}",
+        String::from_utf8_lossy(&out.stderr),
+        std::fs::read_to_string(&log).unwrap_or_default()
+    );
+    let report = board.join().unwrap();
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(node.id() as i32, libc::SIGINT) };
+    assert!(node.0.wait().unwrap().success());
+    let r: serde_yaml::Value = serde_yaml::from_str(&stdout).unwrap();
+    let set = |i: usize| {
+        (
+            r["set"][i][2].as_bool().unwrap(),
+            r["set"][i][3].as_str().unwrap().to_string(),
+        )
+    };
+    assert_eq!(set(0), (true, String::new()), "{r:?}");
+    assert_eq!(set(1), (true, String::new()), "{r:?}");
+    assert!(!set(2).0 && set(2).1.contains("not one of"), "{:?}", set(2));
+    assert_eq!(set(3), (true, String::new()), "{r:?}");
+    assert_eq!(r["self_test"][0].as_bool(), Some(true), "{r:?}");
+    assert!(
+        r["self_test"][1].as_str().unwrap().contains("passed"),
+        "{r:?}"
+    );
+    assert_eq!(r["gyro_autonull"][0].as_bool(), Some(true), "{r:?}");
+    let sent: Vec<(u8, u16)> = sent_commands(&bag)
+        .into_iter()
+        .filter(|(c, _)| *c != CommandCode::GetInfo as u8)
+        .collect();
+    assert_eq!(
+        sent,
+        vec![
+            (CommandCode::SetRangeFilter as u8, 0x0102),
+            (CommandCode::SetRangeFilter as u8, 0x0402),
+            (CommandCode::SetRate as u8, 0x000F),
+            (CommandCode::SelfTest as u8, 0),
+            (CommandCode::GyroAutonull as u8, 0),
+        ],
+        "harness: {report}"
+    );
+    eprintln!("firmware in the loop with rclpy: {stdout}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

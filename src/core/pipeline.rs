@@ -366,8 +366,26 @@ impl Pipeline {
             {
                 self.cfg.board.gyro_range = range;
             }
-            // Standstill windows are sized by the rate in force.
-            self.cfg.frame_rate_hz = crate::core::wire::smpl_prd_rate_hz(r.config.smpl_prd);
+            // Standstill windows are sized by the rate in force: a window under way
+            // starts again at the new rate.
+            let rate = crate::core::wire::smpl_prd_rate_hz(r.config.smpl_prd);
+            if rate != self.cfg.frame_rate_hz {
+                self.cfg.frame_rate_hz = rate;
+                if self.gyro_offset.is_none() && self.offset_est.is_some() {
+                    if let GyroOffsetMode::Standstill {
+                        window_s,
+                        max_rms_rad_s,
+                    } = self.cfg.gyro_offset
+                    {
+                        self.offset_est =
+                            Some(GyroOffsetEstimator::new(window_s, rate, max_rms_rad_s));
+                        self.startup = StartupAttitude::default();
+                    }
+                }
+                if self.recal.is_some() {
+                    self.start_gyro_calibration();
+                }
+            }
         }
         self.replies.push(r);
     }
