@@ -314,3 +314,72 @@ fn commands_over_a_lossy_link_and_a_range_change_in_flight() {
         "orientation RMSE {before:.2} deg before the change, {after:.2} after"
     );
 }
+
+/// After a reconnect (the board's port gone and back, here a fresh v2 board) the node
+/// asks the board again and sets it again.
+#[test]
+fn a_reconnected_board_is_asked_and_set_again() {
+    let dir = common::tmp_dir("device-reconnect");
+    let link = dir.join("board");
+    let bag = dir.join("reconnect.mcap");
+    let log = dir.join("stderr.txt");
+    let point = |target: &str| {
+        let tmp = link.with_extension("new");
+        let _ = std::fs::remove_file(&tmp);
+        std::os::unix::fs::symlink(target, &tmp).unwrap();
+        std::fs::rename(&tmp, &link).unwrap();
+    };
+    let exe = std::path::Path::new(env!("CARGO_BIN_EXE_trifuse"));
+    let (mut sim1, pty1) = common::start_sim_pty(exe, &["--duration", "3"]);
+    point(&pty1);
+    let mut node = common::KillOnDrop(
+        Command::new(exe)
+            .args(["run", "--no-publish", "--port"])
+            .arg(&link)
+            .arg("--record")
+            .arg(&bag)
+            .args(["--ros-args", "-p", "gyro_range_dps:=150"])
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(&log).unwrap())
+            .spawn()
+            .unwrap(),
+    );
+    let wait_for = |what: &str, n: usize| {
+        let start = std::time::Instant::now();
+        while std::fs::read_to_string(&log)
+            .unwrap_or_default()
+            .matches(what)
+            .count()
+            < n
+            && start.elapsed() < Duration::from_secs(10)
+        {
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    };
+    wait_for("board configured", 1);
+    sim1.wait().unwrap(); // its 3 s are over: the port goes away
+    wait_for("link lost", 1);
+    let (mut sim2, pty2) = common::start_sim_pty(exe, &["--duration", "3"]);
+    point(&pty2);
+    wait_for("board configured", 2);
+    sim2.wait().unwrap();
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(node.id() as i32, libc::SIGINT) };
+    assert!(node.0.wait().unwrap().success());
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert_eq!(text.matches("board configured").count(), 2, "{text}");
+    let sent: Vec<(u8, u16)> = chunks(&bag, "/trifuse/serial_tx")
+        .iter()
+        .map(|w| {
+            let mut p = [0u8; 16];
+            let n = cobs_decode(&w[..w.len() - 1], &mut p).unwrap();
+            let c = parse_command_payload(&p[..n]).unwrap();
+            (c.code, c.arg)
+        })
+        .collect();
+    let once = [
+        (CommandCode::GetInfo as u8, 0),
+        (CommandCode::SetRangeFilter as u8, 0x0202),
+    ];
+    assert_eq!(sent, [once, once].concat(), "{text}");
+}

@@ -510,3 +510,45 @@ fn lost_frames_are_bridged_not_restarted() {
         "1 s gap bridged {long}, restarted {restarted} deg"
     );
 }
+
+/// The standstill that `~/gyro_autonull` asks for: a board standing still is at rest
+/// once it has been for the rest time (1 s), noisy gyro and all; a turning one (true
+/// rate above 10 deg/s for 0.1 s) never is.
+#[test]
+fn standstill_is_seen_only_when_the_board_stands_still() {
+    let run = |name: &str, seconds: f64| {
+        let mut vb = VirtualBoard::new(
+            scenario::by_name(name).unwrap(),
+            SensorModel::default(),
+            BoardModel::default(),
+            4,
+        );
+        let mut p = Pipeline::new(PipelineConfig::default());
+        let mut seen = Vec::new();
+        for _ in 0..VirtualBoard::frames_for(seconds) {
+            let sf = vb.next_frame();
+            p.push_bytes(&encode_frame(&sf.frame), sf.t_s, &mut |_| {});
+            let turning = [0.0, 0.05, 0.1].iter().all(|back| {
+                let t = (sf.t_s - back).max(0.0);
+                vb.trajectory().state(t).gyr_rad_s.norm() > 10f64.to_radians()
+            });
+            seen.push((p.at_rest(), turning));
+        }
+        seen
+    };
+    let still = run("standstill", 3.0);
+    let first = still
+        .iter()
+        .position(|r| r.0)
+        .expect("at rest at some point");
+    let t = first as f64 / NOMINAL_FRAME_RATE_HZ;
+    assert!((1.0..1.3).contains(&t), "at rest after {t} s");
+    assert!(still[first..].iter().all(|r| r.0), "stays at rest");
+    let moving = run("fast_rotation", 10.0);
+    let turning = moving.iter().filter(|r| r.1).count();
+    assert!(turning > 2000, "the scenario turns ({turning} frames)");
+    assert!(
+        moving.iter().all(|(rest, turning)| !(*rest && *turning)),
+        "a turning board was taken as standing still"
+    );
+}

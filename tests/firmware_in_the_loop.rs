@@ -462,9 +462,9 @@ fn firmware_in_simavr_is_set_by_the_node_from_its_parameters() {
         let Some(st) = stim_gyro.get(line) else {
             continue;
         };
-        for a in 0..3 {
-            let want = (4 * data14(st[a])).clamp(-8192, 8191);
-            let got = data14(f.gyro_words[a]);
+        for (a, (&w, &sw)) in f.gyro_words.iter().zip(st).enumerate() {
+            let want = (4 * data14(sw)).clamp(-8192, 8191);
+            let got = data14(w);
             assert!(
                 (got - want).abs() <= 4,
                 "line {line} axis {a}: {got} vs {want}"

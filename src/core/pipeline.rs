@@ -587,6 +587,8 @@ impl Pipeline {
     /// After a reconnect: drop the partial frame; counters and filter state stay.
     pub fn reset_stream(&mut self) {
         self.decoder.reset_stream();
+        // The protocol is learnt again from the next frame (another board may answer).
+        self.version = None;
     }
 
     /// Restart the filter (the gyro offset is kept).

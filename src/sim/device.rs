@@ -142,6 +142,7 @@ impl DeviceModel {
         {
             board.set_gyro_range(r);
         }
+        board.set_filter_taps((self.config.sens_avg & 7) as u8);
     }
 
     /// After the frame at board time `t_s` was sent: finishes a running command or takes

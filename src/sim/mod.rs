@@ -20,6 +20,10 @@ use nalgebra::{UnitQuaternion, Vector3};
 // The board's magnetometer cadence and latency (facts of the board, `board::hmc1043`).
 pub use crate::core::board::hmc1043::{FRAMES_PER_MAG, MAG_LATENCY_FRAMES};
 
+/// The ADIS16350's default SENS_AVG taps code (4 taps) [U]: the sensor model's noise is
+/// specified with it.
+pub const DEFAULT_TAPS_CODE: u8 = 2;
+
 /// Gravity vector in ENU, m/s^2.
 const GRAVITY_WORLD: Vector3<f64> = Vector3::new(0.0, 0.0, -adis16350::STANDARD_GRAVITY_M_S2);
 
@@ -60,6 +64,11 @@ pub struct VirtualBoard {
     nulled_rad_s: Vector3<f64>,
     /// Frame index at the last restart: the counter counts from there.
     counter_base: u64,
+    /// SENS_AVG taps code (2^code taps); the sensor model's noise is that of the part's
+    /// default, 4 taps (code 2).
+    taps_code: u8,
+    /// The last samples, for the longer filters (more than 4 taps).
+    history: std::collections::VecDeque<(Vector3<f64>, Vector3<f64>)>,
 }
 
 impl VirtualBoard {
@@ -84,6 +93,8 @@ impl VirtualBoard {
             frames_per_mag: FRAMES_PER_MAG,
             nulled_rad_s: Vector3::zeros(),
             counter_base: 0,
+            taps_code: DEFAULT_TAPS_CODE,
+            history: std::collections::VecDeque::new(),
         }
     }
 
@@ -120,6 +131,43 @@ impl VirtualBoard {
     /// The gyro range the words are scaled to (SENS_AVG), from the next frame on.
     pub fn set_gyro_range(&mut self, range: adis16350::GyroRange) {
         self.board.gyro_range = range;
+    }
+
+    /// The ADIS16350's FIR length from the next frame on (SENS_AVG bits 2:0; 2^code taps).
+    pub fn set_filter_taps(&mut self, code: u8) {
+        self.taps_code = code.min(6);
+        self.history.clear();
+    }
+
+    /// Noise relative to the default filter's: fewer taps average less (white noise:
+    /// sqrt of the tap ratio); more taps are the moving average of [`Self::average`].
+    fn noise_scale(&self) -> f64 {
+        if self.taps_code < DEFAULT_TAPS_CODE {
+            f64::from(1u32 << (DEFAULT_TAPS_CODE - self.taps_code)).sqrt()
+        } else {
+            1.0
+        }
+    }
+
+    /// With more taps than the default: the mean of the last 2^(code - 2) samples (the
+    /// longer filter's lower noise and its delay of (n - 1) / 2 samples).
+    fn average(&mut self, gyr: Vector3<f64>, acc: Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        if self.taps_code <= DEFAULT_TAPS_CODE {
+            return (gyr, acc);
+        }
+        let n = 1usize << (self.taps_code - DEFAULT_TAPS_CODE);
+        self.history.push_back((gyr, acc));
+        while self.history.len() > n {
+            self.history.pop_front();
+        }
+        let k = self.history.len() as f64;
+        let (g, a) = self
+            .history
+            .iter()
+            .fold((Vector3::zeros(), Vector3::zeros()), |(g, a), (x, y)| {
+                (g + x, a + y)
+            });
+        (g / k, a / k)
     }
 
     /// Status bits a v2 board adds (reset cause, BUSY).
@@ -200,12 +248,13 @@ impl VirtualBoard {
         self.gyr_walk += walk;
         let gyr = to_imu * st.gyr_rad_s + m.gyr_bias_rad_s + self.gyr_walk - self.nulled_rad_s
             + m.gyr_temp_coeff_rad_s_per_c * dtemp
-            + self.noise3(m.gyr_noise_rad_s);
+            + self.noise3(m.gyr_noise_rad_s * self.noise_scale());
         let f_world = st.lin_acc_world_m_s2 - GRAVITY_WORLD;
         let acc = to_imu * (q.inverse() * f_world)
             + m.acc_bias_m_s2
             + m.acc_temp_coeff_m_s2_per_c * dtemp
-            + self.noise3(m.acc_noise_m_s2);
+            + self.noise3(m.acc_noise_m_s2 * self.noise_scale());
+        let (gyr, acc) = self.average(gyr, acc);
 
         if k % self.frames_per_mag == self.frames_per_mag - 1 {
             let then = (t - MAG_LATENCY_FRAMES as f64 * dt).max(0.0);
@@ -279,6 +328,31 @@ mod tests {
         assert_eq!(
             frames[1].frame.sample_clock - frames[0].frame.sample_clock,
             2250
+        );
+    }
+
+    /// SENS_AVG's taps: fewer taps are noisier, more are smoother, the default is the
+    /// sensor model as specified.
+    #[test]
+    fn the_filter_taps_set_the_noise() {
+        let spread = |code: u8| {
+            let mut b = VirtualBoard::new(
+                scenario::by_name("standstill").unwrap(),
+                SensorModel::default(),
+                BoardModel::default(),
+                9,
+            );
+            b.set_filter_taps(code);
+            let x: Vec<f64> = (0..4000)
+                .map(|_| f64::from(adis16350::data14(b.next_frame().frame.gyro_words[0])))
+                .collect();
+            let mean = x.iter().sum::<f64>() / x.len() as f64;
+            (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
+        };
+        let (two, four, sixty_four) = (spread(1), spread(DEFAULT_TAPS_CODE), spread(6));
+        assert!(
+            two > 1.3 * four && sixty_four < 0.4 * four,
+            "{two} {four} {sixty_four}"
         );
     }
 }
