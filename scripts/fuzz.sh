@@ -32,7 +32,10 @@ trap 'rm -rf "$tmp"' EXIT
 python3 - "$tmp" <<'PY'
 import pathlib, sys
 out = pathlib.Path(sys.argv[1])
-wires = [bytes.fromhex(l[5:]) for l in open("firmware/protocol/golden_v1.txt") if l.startswith("wire ")]
+# v1 and v2 (data frames, replies; commands too: the board side's bytes in a host stream
+# must be refused like any garbage).
+wires = [bytes.fromhex(l[5:]) for f in ("golden_v1.txt", "golden_v2.txt")
+         for l in open(f"firmware/protocol/{f}") if l.startswith("wire ")]
 for i, w in enumerate(wires):
     (out / f"golden{i}.bin").write_bytes(bytes([7]) + w)
 (out / "golden-all.bin").write_bytes(bytes([2]) + b"".join(wires))

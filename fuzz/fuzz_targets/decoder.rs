@@ -1,10 +1,11 @@
 //! The wire decoder and the frame-to-output pipeline on arbitrary bytes.
 //! Checks: no panic; the frames do not depend on how the stream is split (the first
-//! byte picks a split length); the counters add up; every output is finite.
+//! byte picks a split length); the counters add up (frames and v2 replies); every output
+//! is finite, whatever the replies in the stream set the range and rate to.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 use trifuse::core::pipeline::{Pipeline, PipelineConfig};
-use trifuse::core::wire::Decoder;
+use trifuse::core::wire::{Decoder, Event};
 
 fuzz_target!(|data: &[u8]| {
     let Some((&split, stream)) = data.split_first() else {
@@ -18,7 +19,9 @@ fuzz_target!(|data: &[u8]| {
     }
     assert_eq!(whole, parts, "frames depend on the split");
     let s = d.stats();
-    assert_eq!(s.frames_ok, parts.len() as u64);
+    let frames = parts.iter().filter(|e| matches!(e, Event::Frame(_))).count();
+    assert_eq!(s.frames_ok, frames as u64);
+    assert_eq!(s.replies, (parts.len() - frames) as u64);
     assert_eq!(s.bytes_in, stream.len() as u64);
     assert!(s.skipped_bytes <= s.bytes_in);
 
