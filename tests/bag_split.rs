@@ -118,7 +118,12 @@ fn a_size_split_bag_holds_the_same_messages_and_replays_byte_exact() {
         let summary = mcap::Summary::read(&std::fs::read(&path).unwrap())
             .unwrap()
             .expect("a summary");
-        assert_eq!(summary.channels.len(), 7, "{f}: every channel declared");
+        // Every recorded catalogue topic (the demo knows its truth).
+        let recorded = trifuse::iface::catalogue::CATALOGUE
+            .iter()
+            .filter(|t| t.recorded)
+            .count();
+        assert_eq!(summary.channels.len(), recorded, "{f}: every channel declared");
         assert!(r.metadata().unwrap().contains_key("trifuse"), "{f}");
         assert_eq!(
             m["files"][k]["message_count"].as_u64().unwrap(),

@@ -6,7 +6,7 @@
 // Calls, in order, and prints one JSON line each:
 //   get frame_id, gyro_range_dps       -> {"call":"get","values":[[type, value], ...]}
 //   set frame_id = "fast_imu"          -> {"call":"set","results":[[ok, "reason"]]}
-//   set gyro_range_dps = 150 (int)     -> {"call":"set", ...}   (read-only: refused)
+//   set baud = 115200 (int)            -> {"call":"set", ...}   (read-only: refused)
 //   get frame_id                       -> {"call":"get", ...}
 #include "fastdds_rpc.hpp"
 
@@ -103,13 +103,13 @@ int main(int argc, char** argv) {
     Value frame;
     frame.type = 4;
     frame.s = "fast_imu";
-    Value range;
-    range.type = 2;
-    range.i = 150;
+    Value baud;
+    baud.type = 2;
+    baud.i = 115200;
     std::vector<std::string> lines = {
         get(g, {"frame_id", "gyro_range_dps"}, timeout),
         set(s, "frame_id", frame, timeout),
-        set(s, "gyro_range_dps", range, timeout),
+        set(s, "baud", baud, timeout),
         get(g, {"frame_id"}, timeout),
     };
     int rc = 0;

@@ -242,7 +242,7 @@ def main():
                        for x in d]
     sets = [Parameter("frame_id", value(4, string_value="base_imu")),
             Parameter("orientation_stddev", value(3, double_value=-1.0)),
-            Parameter("gyro_range_dps", value(2, integer_value=150)),
+            Parameter("baud", value(2, integer_value=115200)),
             Parameter("no_such_parameter", value(1, bool_value=True)),
             Parameter("mounting_rpy_deg", value(7, integer_array_value=[0, 0, 0]))]
     out["set"] = [[r.successful, r.reason] for r in st.call(parameters=sets).results]
