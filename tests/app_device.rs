@@ -91,7 +91,7 @@ fn a_v2_board_is_set_from_the_parameters_and_replays_byte_exact() {
     for c in chunks(&bag, "/trifuse/serial") {
         for e in d.push(&c) {
             if let Event::Reply(r) = e {
-                last = Some(r);
+                last = Some(*r);
             }
         }
     }

@@ -123,7 +123,11 @@ fn a_size_split_bag_holds_the_same_messages_and_replays_byte_exact() {
             .iter()
             .filter(|t| t.recorded)
             .count();
-        assert_eq!(summary.channels.len(), recorded, "{f}: every channel declared");
+        assert_eq!(
+            summary.channels.len(),
+            recorded,
+            "{f}: every channel declared"
+        );
         assert!(r.metadata().unwrap().contains_key("trifuse"), "{f}");
         assert_eq!(
             m["files"][k]["message_count"].as_u64().unwrap(),

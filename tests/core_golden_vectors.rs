@@ -97,7 +97,7 @@ fn golden_vectors_decode_to_their_fields() {
         let mut d = Decoder::new();
         let got: Vec<Frame> = d
             .push(&v.wire)
-            .filter_map(Event::frame)
+            .filter_map(|e| e.frame())
             .map(|x| x.frame)
             .collect();
         assert_eq!(frame_from(&v.fields).version, 1, "vector {}", v.name);
@@ -188,7 +188,7 @@ fn v2_golden_vectors_both_directions() {
                 let r = reply_from(v);
                 assert_eq!(encode_reply(&r).to_vec(), v.wire, "vector {}", v.name);
                 let got: Vec<Event> = Decoder::new().push(&v.wire).collect();
-                assert_eq!(got, vec![Event::Reply(r)], "vector {}", v.name);
+                assert_eq!(got, vec![Event::Reply(Box::new(r))], "vector {}", v.name);
                 assert_eq!(v.fields.len(), 14, "vector {} lists every field", v.name);
             }
             "data" => {
@@ -197,7 +197,7 @@ fn v2_golden_vectors_both_directions() {
                 assert_eq!(encode_frame(&f).to_vec(), v.wire, "vector {}", v.name);
                 let got: Vec<Frame> = Decoder::new()
                     .push(&v.wire)
-                    .filter_map(Event::frame)
+                    .filter_map(|e| e.frame())
                     .map(|x| x.frame)
                     .collect();
                 assert_eq!(got, vec![f], "vector {}", v.name);

@@ -361,7 +361,7 @@ fn sent_commands(bag: &Path) -> Vec<(u8, u16)> {
 #[ignore = "needs the AVR toolchain and simavr: make -C firmware test (scripts/test.sh) runs it"]
 fn firmware_in_simavr_is_set_by_the_node_from_its_parameters() {
     use trifuse::core::board::adis16350::data14;
-    use trifuse::core::wire::{CommandCode, Event, Reply};
+    use trifuse::core::wire::{CommandCode, Event};
     make(&["all", "harness"]);
     let dir = common::tmp_dir("fil-v2");
     let seconds = 8.0;
@@ -430,8 +430,8 @@ fn firmware_in_simavr_is_set_by_the_node_from_its_parameters() {
     let range_ack = events
         .iter()
         .position(|e| {
-            matches!(e, Event::Reply(Reply { command, config, .. })
-                if *command == CommandCode::SetRangeFilter as u8 && config.sens_avg == 0x0102)
+            matches!(e, Event::Reply(r)
+                if r.command == CommandCode::SetRangeFilter as u8 && r.config.sens_avg == 0x0102)
         })
         .expect("SET_RANGE_FILTER acknowledged");
     let frames: Vec<Frame> = events

@@ -61,7 +61,7 @@ pub fn info(bag: &Path) -> Result<BagInfo, BagReadError> {
             }
             for e in d.push(&c.data) {
                 match e {
-                    Event::Reply(r) => device = Some(r),
+                    Event::Reply(r) => device = Some(*r),
                     Event::Frame(f) => protocol = Some(f.frame.version),
                 }
             }

@@ -307,7 +307,7 @@ impl Pipeline {
         // the bytes behind it in this read: its receive time is corrected by that, so a
         // burst of frames in one read does not collapse onto one stamp.
         let byte_s = self.cfg.line_byte_time_s;
-        let mut frames: [Option<(Event, usize)>; 64] = [None; 64];
+        let mut frames: [Option<(Event, usize)>; 64] = std::array::from_fn(|_| None);
         let mut rest = bytes;
         while !rest.is_empty() {
             // Feed in slices that cannot complete more than 64 frames.
@@ -328,7 +328,7 @@ impl Pipeline {
                 let d = match event {
                     Event::Frame(d) => d,
                     Event::Reply(r) => {
-                        self.on_reply(r);
+                        self.on_reply(*r);
                         continue;
                     }
                 };
