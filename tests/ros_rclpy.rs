@@ -257,6 +257,67 @@ fn board_parameters_and_services(distro: &str) {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A board that refuses: a virtual board with a worn-out EEPROM NACKs every SET. rclpy's
+/// set of gyro_range_dps 75 and output_rate_hz 100 is refused with the board's reason,
+/// the parameters keep their values, and the commands that are no SET still work.
+fn a_board_refusal_reaches_the_client(distro: &str) {
+    let dir = common::tmp_dir(&format!("rclpy_refusal_{distro}"));
+    let exe = std::path::Path::new(env!("CARGO_BIN_EXE_trifuse"));
+    let (mut sim, pty) = common::start_sim_pty(
+        exe,
+        &[
+            "--scenario",
+            "standstill",
+            "--duration",
+            "30",
+            "--eeprom-fault",
+        ],
+    );
+    let log = dir.join("node.txt");
+    let mut node = common::KillOnDrop(
+        Command::new(exe)
+            .args(["run", "--port", &pty])
+            .stderr(std::fs::File::create(&log).unwrap())
+            .spawn()
+            .unwrap(),
+    );
+    let start = std::time::Instant::now();
+    while !std::fs::read_to_string(&log)
+        .unwrap_or_default()
+        .contains("board configured")
+        && start.elapsed() < std::time::Duration::from_secs(10)
+    {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let r = peer(distro, &["device".as_ref(), "/trifuse".as_ref()]);
+    // SAFETY: kill(2) on our own children.
+    unsafe { libc::kill(node.id() as i32, libc::SIGINT) };
+    let _ = node.0.wait();
+    let _ = sim.kill();
+    let _ = sim.wait();
+    let text = std::fs::read_to_string(&log).unwrap_or_default();
+    let set = |i: usize| {
+        (
+            r["set"][i][2].as_bool().unwrap(),
+            r["set"][i][3].as_str().unwrap().to_string(),
+        )
+    };
+    let stored = "the board could not store its configuration";
+    assert!(
+        !set(0).0 && set(0).1.contains(stored),
+        "{:?}
+{text}",
+        set(0)
+    );
+    assert_eq!(set(1), (true, String::new()), "300 is what the board has");
+    assert!(!set(2).0 && set(2).1.contains("not one of"), "{:?}", set(2));
+    assert!(!set(3).0 && set(3).1.contains(stored), "{:?}", set(3));
+    assert_eq!(r["after"][0].as_i64(), Some(300), "{r:?}");
+    assert_eq!(r["after"][1].as_f64(), Some(819.2), "{r:?}");
+    assert_eq!(r["self_test"][0].as_bool(), Some(true), "{r:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// rcl's YAML parser and trifuse's loader agree on the shipped parameter file: the same
 /// names, each typed, with the same types and values.
 fn rcl_reads_the_parameter_file(distro: &str) {
@@ -457,6 +518,7 @@ for_both_distros! {
     rclpy_jazzy_parameters_and_triggers => parameters_and_triggers("jazzy");
     rclpy_kilted_parameters_and_triggers => parameters_and_triggers("kilted");
     rclpy_jazzy_sets_the_board_and_calls_its_services => board_parameters_and_services("jazzy");
+    rclpy_kilted_hears_a_board_refusal => a_board_refusal_reaches_the_client("kilted");
     rcl_jazzy_reads_the_parameter_file => rcl_reads_the_parameter_file("jazzy");
     rcl_kilted_reads_the_parameter_file => rcl_reads_the_parameter_file("kilted");
     rclpy_jazzy_drives_the_lifecycle => lifecycle("jazzy");

@@ -35,6 +35,10 @@ pub struct Args {
     /// Corrupt the link: bit errors, dropped bytes, noise bursts, outages.
     #[arg(long)]
     corrupt: bool,
+    /// The board's EEPROM is worn out: it refuses every SET_* command with NACK EEPROM,
+    /// as the firmware does once a byte no longer reads back (`--pty` only)
+    #[arg(long)]
+    eeprom_fault: bool,
     /// Write the firmware-in-the-loop stimulus instead: one line per sample with the
     /// ADIS16350 words (gyro xyz, accel xyz, temp, diag) and the SET and RESET codes.
     #[arg(long, conflicts_with_all = ["pty", "out"])]
@@ -112,6 +116,7 @@ pub fn run(a: Args) -> Result<()> {
         .context("setting the pseudo-terminal's timeout")?;
     let mut out = Unheard::new(master);
     let mut device = trifuse::sim::device::DeviceModel::default();
+    device.eeprom_fault = a.eeprom_fault;
     let mut read = |b: &mut [u8]| std::io::Read::read(&mut input, b).unwrap_or(0);
     vb = vb.with_protocol(trifuse::core::wire::PROTOCOL_V2);
     let n = stream_until(

@@ -50,6 +50,9 @@ pub struct DeviceModel {
     restart_after_reply: bool,
     /// Whether the next self-test fails (an injected fault).
     pub self_test_fails: bool,
+    /// A worn-out EEPROM (an injected fault): every `SET_*` is refused with NACK
+    /// `EEPROM` and changes nothing, as the firmware does once a byte no longer reads back.
+    pub eeprom_fault: bool,
     /// Commands lost because the receive ring was full.
     pub rx_overflows: u64,
 }
@@ -80,6 +83,7 @@ impl DeviceModel {
             running: None,
             restart_after_reply: false,
             self_test_fails: false,
+            eeprom_fault: false,
             rx_overflows: 0,
         }
     }
@@ -213,6 +217,11 @@ impl DeviceModel {
                 self.cause_in_status = false;
                 self.last = Some((cmd, r));
                 return Some(r);
+            }
+            CommandCode::SetRate | CommandCode::SetRangeFilter | CommandCode::SetMagRate
+                if self.eeprom_fault =>
+            {
+                ReplyResult::Eeprom
             }
             CommandCode::SetRate if smpl_prd_valid(cmd.arg) => {
                 self.config.smpl_prd = cmd.arg;
