@@ -11,9 +11,7 @@ use trifuse::bag::reader::BagReader;
 use trifuse::core::board::BoardModel;
 use trifuse::core::device::{Device, DeviceState, Outcome, Request};
 use trifuse::core::pipeline::{Pipeline, PipelineConfig};
-use trifuse::core::wire::{
-    cobs_decode, parse_command_payload, CommandCode, Decoder, DeviceConfig, Event, PROTOCOL_V2,
-};
+use trifuse::core::wire::{CommandCode, Decoder, DeviceConfig, Event, PROTOCOL_V2};
 use trifuse::iface::cdr::from_cdr;
 use trifuse::iface::msgs::SerialChunk;
 use trifuse::sim::device::DeviceModel;
@@ -67,15 +65,7 @@ fn a_v2_board_is_set_from_the_parameters_and_replays_byte_exact() {
         "{stderr}"
     );
     // What the host sent, in order: GET_INFO, then each register that differed.
-    let sent: Vec<(u8, u16)> = chunks(&bag, "/trifuse/serial_tx")
-        .iter()
-        .map(|w| {
-            let mut p = [0u8; 16];
-            let n = cobs_decode(&w[..w.len() - 1], &mut p).unwrap();
-            let c = parse_command_payload(&p[..n]).unwrap();
-            (c.code, c.arg)
-        })
-        .collect();
+    let sent = common::sent_commands(&bag);
     assert_eq!(
         sent,
         vec![
@@ -368,15 +358,7 @@ fn a_reconnected_board_is_asked_and_set_again() {
     assert!(node.0.wait().unwrap().success());
     let text = std::fs::read_to_string(&log).unwrap();
     assert_eq!(text.matches("board configured").count(), 2, "{text}");
-    let sent: Vec<(u8, u16)> = chunks(&bag, "/trifuse/serial_tx")
-        .iter()
-        .map(|w| {
-            let mut p = [0u8; 16];
-            let n = cobs_decode(&w[..w.len() - 1], &mut p).unwrap();
-            let c = parse_command_payload(&p[..n]).unwrap();
-            (c.code, c.arg)
-        })
-        .collect();
+    let sent = common::sent_commands(&bag);
     let once = [
         (CommandCode::GetInfo as u8, 0),
         (CommandCode::SetRangeFilter as u8, 0x0202),

@@ -552,3 +552,41 @@ fn standstill_is_seen_only_when_the_board_stands_still() {
         "a turning board was taken as standing still"
     );
 }
+
+/// A read full of board replies (the shortest frames) and data frames, in one push, at
+/// any split: every reply reaches `take_replies`, every frame an output, no panic.
+#[test]
+fn a_read_of_many_replies_is_taken_whole() {
+    use trifuse::core::wire::{encode_reply, DeviceConfig, DeviceIdentity, Reply, ReplyResult};
+    let reply = |seq| Reply {
+        seq,
+        command: 1,
+        result: ReplyResult::Ack,
+        config: DeviceConfig::default(),
+        flags: 0,
+        identity: DeviceIdentity::default(),
+        detail: 0,
+    };
+    let mut vb = VirtualBoard::new(
+        scenario::by_name("standstill").unwrap(),
+        SensorModel::default(),
+        BoardModel::default(),
+        2,
+    );
+    let mut bytes = Vec::new();
+    for k in 0..400u16 {
+        bytes.extend_from_slice(&encode_reply(&reply(k as u8)));
+        if k % 4 == 0 {
+            bytes.extend_from_slice(&encode_frame(&vb.next_frame().frame));
+        }
+    }
+    for split in [bytes.len(), 4096, 1000, 29] {
+        let mut p = Pipeline::new(PipelineConfig::default());
+        let mut outputs = 0;
+        for (i, c) in bytes.chunks(split).enumerate() {
+            p.push_bytes(c, 1.0 + i as f64 * 0.01, &mut |_| outputs += 1);
+        }
+        assert_eq!(p.take_replies().len(), 400, "split {split}");
+        assert_eq!(outputs, 100, "split {split}");
+    }
+}

@@ -332,26 +332,6 @@ fn harness(stimulus: &Path, seconds: f64, link: &Path) -> String {
     report
 }
 
-/// The commands a bag records as sent: (code, arg) in order.
-fn sent_commands(bag: &Path) -> Vec<(u8, u16)> {
-    use trifuse::core::wire::{cobs_decode, parse_command_payload};
-    BagReader::open(bag)
-        .unwrap()
-        .messages(false)
-        .unwrap()
-        .iter()
-        .filter(|m| m.topic == "/trifuse/serial_tx")
-        .map(|m| {
-            let c: trifuse::iface::msgs::SerialChunk =
-                trifuse::iface::cdr::from_cdr(&m.data).unwrap();
-            let mut p = [0u8; 16];
-            let n = cobs_decode(&c.data[..c.data.len() - 1], &mut p).unwrap();
-            let c = parse_command_payload(&p[..n]).unwrap();
-            (c.code, c.arg)
-        })
-        .collect()
-}
-
 /// Protocol v2 between the node and the real firmware: `trifuse run -p
 /// gyro_range_dps:=75 -p output_rate_hz:=100` asks the board what it is, sets it to
 /// SMPL_PRD 0x000F and SENS_AVG 0x0102; the board then sends 102.4 frames/s with the
@@ -406,7 +386,7 @@ fn firmware_in_simavr_is_set_by_the_node_from_its_parameters() {
             && text.contains("firmware 2.0"),
         "{text}"
     );
-    let sent = sent_commands(&bag);
+    let sent = common::sent_commands(&bag);
     assert_eq!(
         &sent[..3],
         &[
@@ -532,14 +512,7 @@ fn firmware_in_simavr_takes_run_time_sets_from_rclpy() {
     let (stim, lnk) = (stimulus.clone(), link.clone());
     let board = std::thread::spawn(move || harness(&stim, seconds, &lnk));
     // The board is configured (its start-up, then GET_INFO) before the client asks.
-    let wait = Instant::now();
-    while !std::fs::read_to_string(&log)
-        .unwrap_or_default()
-        .contains("board configured")
-        && wait.elapsed() < Duration::from_secs(20)
-    {
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    common::wait_for_text(&log, "board configured", 1, Duration::from_secs(20));
     let python = std::env::var("TRIFUSE_RCLPY_JAZZY")
         .map(PathBuf::from)
         .unwrap_or_else(|_| {
@@ -579,7 +552,7 @@ fn firmware_in_simavr_takes_run_time_sets_from_rclpy() {
         "{r:?}"
     );
     assert_eq!(r["gyro_autonull"][0].as_bool(), Some(true), "{r:?}");
-    let sent: Vec<(u8, u16)> = sent_commands(&bag)
+    let sent: Vec<(u8, u16)> = common::sent_commands(&bag)
         .into_iter()
         .filter(|(c, _)| *c != CommandCode::GetInfo as u8)
         .collect();

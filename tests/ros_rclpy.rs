@@ -182,7 +182,7 @@ fn parameters_and_triggers(distro: &str) {
 /// refused with the reason, 100 frames/s becomes SMPL_PRD 0x000F; ~/self_test passes
 /// and ~/gyro_autonull runs at standstill.
 fn board_parameters_and_services(distro: &str) {
-    use trifuse::core::wire::{cobs_decode, parse_command_payload, CommandCode};
+    use trifuse::core::wire::CommandCode;
     let dir = common::tmp_dir(&format!("rclpy_device_{distro}"));
     let demo = common::standstill_demo(&dir, 30, None);
     std::thread::sleep(std::time::Duration::from_millis(500));
@@ -216,21 +216,7 @@ fn board_parameters_and_services(distro: &str) {
     // What reached the board, in the bag: the connect-time GET_INFO, then the sets and
     // the two commands, in order.
     let bag = dir.join("demo.mcap");
-    let sent: Vec<(u8, u16)> = trifuse::bag::reader::BagReader::open(&bag)
-        .expect("the demo's bag")
-        .messages(false)
-        .expect("a complete bag")
-        .iter()
-        .filter(|m| m.topic == "/trifuse/serial_tx")
-        .filter_map(|m| {
-            let c: trifuse::iface::msgs::SerialChunk =
-                trifuse::iface::cdr::from_cdr(&m.data).ok()?;
-            let mut p = [0u8; 16];
-            let n = cobs_decode(&c.data[..c.data.len() - 1], &mut p).ok()?;
-            let c = parse_command_payload(&p[..n]).ok()?;
-            Some((c.code, c.arg))
-        })
-        .collect();
+    let sent = common::sent_commands(&bag);
     let codes: Vec<(u8, u16)> = sent.into_iter().filter(|(c, _)| *c != 1).collect();
     // Replay is byte-exact across the run-time range and rate changes: the board's
     // replies in the recorded bytes rescale the frames behind them.
@@ -281,14 +267,12 @@ fn a_board_refusal_reaches_the_client(distro: &str) {
             .spawn()
             .unwrap(),
     );
-    let start = std::time::Instant::now();
-    while !std::fs::read_to_string(&log)
-        .unwrap_or_default()
-        .contains("board configured")
-        && start.elapsed() < std::time::Duration::from_secs(10)
-    {
-        std::thread::sleep(std::time::Duration::from_millis(100));
-    }
+    common::wait_for_text(
+        &log,
+        "board configured",
+        1,
+        std::time::Duration::from_secs(10),
+    );
     let r = peer(distro, &["device".as_ref(), "/trifuse".as_ref()]);
     // SAFETY: kill(2) on our own children.
     unsafe { libc::kill(node.id() as i32, libc::SIGINT) };

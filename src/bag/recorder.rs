@@ -97,7 +97,12 @@ impl Recorder {
 
     /// `stamp` is the receive time exactly as the pipeline was given it (`as_secs_f64`).
     pub fn serial_chunk(&mut self, port: &str, data: &[u8], stamp: Time) -> Result<(), BagError> {
-        let Some(ch) = self.channel(TopicId::Serial) else {
+        self.chunk(TopicId::Serial, port, data, stamp)
+    }
+
+    /// Bytes on one of the serial topics, stamped `stamp` (log and header).
+    fn chunk(&mut self, id: TopicId, port: &str, data: &[u8], stamp: Time) -> Result<(), BagError> {
+        let Some(ch) = self.channel(id) else {
             return Ok(());
         };
         let msg = SerialChunk {
@@ -113,18 +118,7 @@ impl Recorder {
 
     /// Bytes the host sent to the board (a v2 command), at `stamp`.
     pub fn sent_chunk(&mut self, port: &str, data: &[u8], stamp: Time) -> Result<(), BagError> {
-        let Some(ch) = self.channel(TopicId::SerialTx) else {
-            return Ok(());
-        };
-        let msg = SerialChunk {
-            header: Header {
-                stamp,
-                frame_id: port.into(),
-            },
-            data: data.to_vec(),
-        };
-        let t = stamp.as_nanos();
-        self.bag.write_to(ch, &msg, t, t)
+        self.chunk(TopicId::SerialTx, port, data, stamp)
     }
 
     /// One sample's recorded messages, in catalogue order.

@@ -310,8 +310,10 @@ impl Pipeline {
         let mut frames: [Option<(Event, usize)>; 64] = std::array::from_fn(|_| None);
         let mut rest = bytes;
         while !rest.is_empty() {
-            // Feed in slices that cannot complete more than 64 frames.
-            let take = rest.len().min(64 * crate::core::wire::WIRE_FRAME_LEN);
+            // Feed in slices that cannot complete more than 64 events: the first may
+            // end with the slice's first byte (its start carried from before), each other
+            // takes at least a reply's wire length.
+            let take = rest.len().min(63 * crate::core::wire::REPLY_WIRE_LEN + 1);
             let (now, later) = rest.split_at(take);
             rest = later;
             let mut n = 0;
