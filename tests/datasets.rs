@@ -53,10 +53,7 @@ fn eval(files: &[PathBuf], six_d: bool, params: Option<&str>) -> Vec<(String, f6
     // One file per call: the tests of this binary run in parallel in one process.
     static CALLS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
     let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let tmp = std::env::temp_dir().join(format!(
-        "trifuse-ds-{}-{call}.yaml",
-        std::process::id()
-    ));
+    let tmp = std::env::temp_dir().join(format!("trifuse-ds-{}-{call}.yaml", std::process::id()));
     if let Some(text) = params {
         std::fs::write(&tmp, text).unwrap();
         c.arg("--params-file").arg(&tmp);
