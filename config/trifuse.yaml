@@ -21,6 +21,8 @@
     # (string): enhanced = what rmw_fastrtps clients speak (ROS 2's default RMW);
     # cyclone = what rmw_cyclonedds clients speak. Set it to the RMW of your clients.
     service_mapping: enhanced
+    # Middleware: auto (RMW_IMPLEMENTATION=rmw_zenoh_cpp selects zenoh), dds, zenoh.
+    transport: auto
     # Broadcast the orientation on /tf (bool): fixed_frame -> frame_id, rotation only
     # (zero translation), every 8th sample (102.4 Hz; tf2 interpolates). Not recorded.
     publish_tf: false

@@ -15,6 +15,10 @@ command -v unshare >/dev/null || need+=(util-linux)
 # systemd-analyze rates and verifies the service unit (tests/app_service_unit.rs).
 command -v systemd-analyze >/dev/null || need+=(systemd)
 command -v ip >/dev/null || need+=(iproute2)
+# nsenter (util-linux) joins the second namespace of the two-host test; openssl makes
+# the Zenoh TLS certificates (tests/zenoh_peers.rs).
+command -v nsenter >/dev/null || need+=(util-linux)
+command -v openssl >/dev/null || need+=(openssl)
 command -v cc >/dev/null || need+=(gcc)   # zstd for the MCAP writer is built from C
 command -v make >/dev/null || need+=(make)
 # Firmware: AVR toolchain, and simavr for the firmware-in-the-loop test.
@@ -33,7 +37,7 @@ if ((${#need[@]})); then
 fi
 
 # --- Python peers ----------------------------------------------------------------------
-if ! .venv/bin/python -c 'import cyclonedds, mcap, mcap_ros2, vqf, colcon_core, colcon_ros_cargo' 2>/dev/null; then
+if ! .venv/bin/python -c 'import cyclonedds, mcap, mcap_ros2, vqf, colcon_core, colcon_ros_cargo, zenoh' 2>/dev/null; then
   log "creating .venv with the interop peers"
   python3 -m venv .venv
   .venv/bin/pip install -q --disable-pip-version-check -r tests/peers/requirements.txt
@@ -70,8 +74,11 @@ command -v cargo-fuzz >/dev/null || { log "installing cargo-fuzz"; cargo install
 # --- Checks and tests ------------------------------------------------------------------
 log "cargo fmt --check"
 cargo fmt --all -- --check
-log "cargo clippy -D warnings"
-cargo clippy --release --all-targets -- -D warnings
+# Everything below builds with the Zenoh transport (cargo feature `zenoh`), so the one
+# build serves clippy, the tests and the benches; the firmware-in-the-loop test (make,
+# below) builds the default features, so both configurations compile.
+log "cargo clippy -D warnings (with the zenoh feature)"
+cargo clippy --release --features zenoh --all-targets -- -D warnings
 log "golden vectors are what scripts/gen_golden.py makes"
 python3 scripts/gen_golden.py | diff -u firmware/protocol/golden_v1.txt - \
   || { echo "firmware/protocol/golden_v1.txt is stale: regenerate it" >&2; exit 1; }
@@ -86,13 +93,13 @@ out=$(mktemp)
 bout=$(mktemp)
 trap 'rm -f "$out" "$bout"' EXIT
 # The colcon build (a fresh build of its own) runs alone, below.
-cargo test --release --no-fail-fast --lib --bins --tests --examples -- --include-ignored --skip firmware_in_simavr \
+cargo test --release --features zenoh --no-fail-fast --lib --bins --tests --examples -- --include-ignored --skip firmware_in_simavr \
   --skip colcon_build_installs 2>&1 | tee "$out"
 log "benches as smoke tests (criterion runs each benchmark once; the live latency run lasts 2 s)"
 # Timing figures come from scripts/bench.sh, not from here.
-cargo test --release --bench trifuse --bench latency --bench smoother 2>&1 | tee "$bout"
+cargo test --release --features zenoh --bench trifuse --bench latency --bench smoother 2>&1 | tee "$bout"
 log "colcon build in a fresh workspace, and the installed node (tests/ros_colcon.rs)"
-cargo test --release --test ros_colcon -- --ignored 2>&1 | tee -a "$out"
+cargo test --release --features zenoh --test ros_colcon -- --ignored 2>&1 | tee -a "$out"
 log "coverage-guided fuzzing, 30 s per target (scripts/fuzz.sh; 10-minute figures in docs/reliability.md)"
 fout=$(mktemp)
 trap 'rm -f "$out" "$bout" "$fout"' EXIT

@@ -6,6 +6,7 @@
 //! - `sim`: the virtual board (and `sim::io`, which paces it into a writer);
 //! - `edge`: serial port, signals, the console log;
 //! - `ros`: messages, CDR, conversion, the DDS node and its services, rcl arguments;
+//! - `zenoh`: rmw_zenoh's mapping, and the node on Zenoh (cargo feature `zenoh`);
 //! - `bag`: MCAP writer, reader, recover, the session recorder;
 //! - `params`: the parameter table and its loader (typed settings);
 //! - `offline`: tools over recordings (trial files, eval, calibrate, smooth);
@@ -22,6 +23,7 @@ pub mod offline;
 pub mod params;
 pub mod ros;
 pub mod sim;
+pub mod zenoh;
 
 #[cfg(test)]
 mod structure_tests {
@@ -29,8 +31,8 @@ mod structure_tests {
     use std::path::{Path, PathBuf};
 
     /// The layers, lowest first: each may name only the ones before it.
-    const LAYERS: [&str; 9] = [
-        "core", "sim", "iface", "edge", "bag", "params", "ros", "offline", "app",
+    const LAYERS: [&str; 10] = [
+        "core", "sim", "iface", "edge", "bag", "params", "ros", "zenoh", "offline", "app",
     ];
 
     /// Every `.rs` file of a layer (`src/<layer>/` or `src/<layer>.rs`), with its text.

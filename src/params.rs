@@ -140,6 +140,8 @@ pub fn specs() -> Vec<Spec> {
             "board-to-body mounting rotation, roll pitch yaw about fixed x y z (URDF rpy), deg; published vectors and orientation are the body's").at_runtime(),
         Spec { name: "service_mapping", kind: Kind::Str { allowed: &["enhanced", "cyclone"] }, default: Value::Str("enhanced".into()),
             description: "request/reply mapping of ~/calibrate_gyro and ~/reset: enhanced (rmw_fastrtps clients, ROS 2's default) or cyclone (rmw_cyclonedds clients)", runtime: false },
+        Spec { name: "transport", kind: Kind::Str { allowed: &["auto", "dds", "zenoh"] }, default: Value::Str("auto".into()),
+            description: "the middleware: dds, zenoh (rmw_zenoh's mapping; a build with the zenoh feature), or auto: zenoh when RMW_IMPLEMENTATION=rmw_zenoh_cpp, else dds; --transport overrides it", runtime: false },
         Spec { name: "publish_tf", kind: Kind::Bool, default: Value::Bool(false),
             description: "broadcast the orientation on /tf as fixed_frame -> frame_id (rotation only), at 102.4 Hz", runtime: false },
         Spec { name: "fixed_frame", kind: Kind::Str { allowed: &[] }, default: Value::Str("odom".into()),
@@ -783,6 +785,7 @@ impl Params {
                 lifecycle: self.bool("lifecycle"),
                 publish_tf: self.bool("publish_tf"),
                 service_mapping_cyclone: self.str("service_mapping") == "cyclone",
+                transport: self.str("transport").to_string(),
                 qos_overrides: self.qos_overrides(),
             },
             calibration_file: path("calibration_file"),
@@ -988,6 +991,8 @@ pub struct RosSettings {
     pub lifecycle: bool,
     pub publish_tf: bool,
     pub service_mapping_cyclone: bool,
+    /// `auto`, `dds` or `zenoh` (`app::middleware::Transport::select`).
+    pub transport: String,
     pub qos_overrides: Vec<crate::iface::qos::Override>,
 }
 

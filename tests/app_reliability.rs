@@ -463,6 +463,7 @@ fn load(rate_hz: f64, seconds: f64) -> (u64, trifuse::core::pipeline::PipelineSt
             params: None,
             rate: None,
             publish: None,
+            transport: None,
             outputs: Default::default(),
         },
     )

@@ -26,6 +26,7 @@ fn run(name: &str, params: Option<Params>) -> ReplayReport {
             params,
             rate: None,
             publish: None,
+            transport: None,
             outputs: Default::default(),
         },
     )
@@ -324,6 +325,7 @@ fn calibrate_commands_write_a_file_the_node_uses() {
             params: None,
             rate: None,
             publish: None,
+            transport: None,
             outputs: Default::default(),
         },
     )

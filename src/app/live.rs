@@ -5,6 +5,7 @@
 
 use super::endpoint::Endpoint;
 use super::endpoints::ros::RosEndpoint;
+use super::middleware::{Middleware, Transport};
 use super::run_loop::{OnSinkFailure, Options, RunError, RunLoop, RunReport};
 use super::setup::{self, LoadedCalibration, Outputs, RecordingOf};
 use super::sink::{Sink, SinkError};
@@ -34,6 +35,13 @@ pub enum LiveError {
     SimTimeWithoutRos,
     #[error("lifecycle: true needs the lifecycle_msgs services on DDS: it cannot be used with --no-publish")]
     LifecycleWithoutRos,
+    #[error("lifecycle: true needs the lifecycle_msgs services, which the Zenoh node does not serve: use transport dds")]
+    LifecycleOnZenoh,
+    #[error("this trifuse was built without Zenoh (RMW_IMPLEMENTATION=rmw_zenoh_cpp, --transport zenoh or the transport parameter asked for it): build it with `cargo build --release --features zenoh`, or choose --transport dds")]
+    ZenohNotBuilt,
+    #[cfg(feature = "zenoh")]
+    #[error(transparent)]
+    Zenoh(#[from] crate::zenoh::node::ZenohError),
 }
 
 impl From<RunError> for LiveError {
@@ -49,12 +57,52 @@ pub struct LiveConfig {
     pub params: Params,
     /// The node's names (namespace, remaps); also the bag's topic names.
     pub ros: RosConfig,
-    /// Open a DDS participant and publish (false: record only).
+    /// Open a DDS participant (or a Zenoh session) and publish (false: record only).
     pub publish: bool,
+    /// `--transport`, if given (`Transport::select`).
+    pub transport: Option<Transport>,
     /// The files the run writes (bag, CSV).
     pub outputs: Outputs,
     /// A loaded calibration file (path, contents), applied over the parameters.
     pub calibration: Option<(PathBuf, Calibration)>,
+}
+
+/// Where a node's sink, endpoint and clock go.
+struct Parts<'a> {
+    sinks: &'a mut Vec<Box<dyn Sink>>,
+    endpoints: &'a mut Vec<Box<dyn Endpoint>>,
+    clock: &'a mut Box<dyn StampClock>,
+    managed: bool,
+    use_sim_time: bool,
+}
+
+impl Parts<'_> {
+    /// The node's sink and endpoint (and its `/clock` under use_sim_time).
+    fn attach<M: Middleware + 'static>(&mut self, n: Rc<M>) {
+        self.sinks.push(Box::new(RosSink::new(n.clone())));
+        self.endpoints
+            .push(Box::new(RosEndpoint::new(n.clone(), self.managed)));
+        if self.use_sim_time {
+            *self.clock = Box::new(RosClock::new(n));
+        }
+    }
+}
+
+/// The node on Zenoh; its session's log lines go to the console.
+#[cfg(feature = "zenoh")]
+pub fn zenoh_node(ros: &RosConfig) -> Result<Rc<crate::zenoh::node::ZenohNode>, LiveError> {
+    use crate::edge::logging::{console, Level};
+    let node = crate::zenoh::node::ZenohNode::new(ros, &mut |warn, line| {
+        console(if warn { Level::Warn } else { Level::Info }, &line)
+    })?;
+    Ok(Rc::new(node))
+}
+
+/// Without the feature, Zenoh is refused with how to get it (the type only has to be a
+/// middleware: it is never made).
+#[cfg(not(feature = "zenoh"))]
+pub fn zenoh_node(_: &RosConfig) -> Result<Rc<RosNode>, LiveError> {
+    Err(LiveError::ZenohNotBuilt)
 }
 
 /// Runs the loop on the source `open` makes; `open_now` is false for a managed node (it
@@ -85,19 +133,30 @@ pub fn run<S: Source>(
             .as_ref()
             .map(|(file, calibration)| LoadedCalibration { file, calibration }),
     )?;
-    let node = cfg
-        .publish
-        .then(|| RosNode::new(&cfg.ros))
-        .transpose()?
-        .map(Rc::new);
     let mut sinks: Vec<Box<dyn Sink>> = Vec::new();
     let mut endpoints: Vec<Box<dyn Endpoint>> = Vec::new();
     let mut clock: Box<dyn StampClock> = Box::new(HostClock);
-    if let Some(n) = &node {
-        sinks.push(Box::new(RosSink::new(n.clone())));
-        endpoints.push(Box::new(RosEndpoint::new(n.clone(), managed)));
-        if cfg.ros.use_sim_time {
-            clock = Box::new(RosClock::new(n.clone()));
+    if cfg.publish {
+        let transport = Transport::select(
+            cfg.transport,
+            &settings.ros.transport,
+            std::env::var("RMW_IMPLEMENTATION").ok().as_deref(),
+        );
+        let mut parts = Parts {
+            sinks: &mut sinks,
+            endpoints: &mut endpoints,
+            clock: &mut clock,
+            managed,
+            use_sim_time: cfg.ros.use_sim_time,
+        };
+        match transport {
+            Transport::Dds => parts.attach(Rc::new(RosNode::new(&cfg.ros)?)),
+            Transport::Zenoh => {
+                if managed {
+                    return Err(LiveError::LifecycleOnZenoh);
+                }
+                parts.attach(zenoh_node(&cfg.ros)?)
+            }
         }
     }
     let port = source.name().to_string();

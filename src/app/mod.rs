@@ -8,6 +8,7 @@ pub mod endpoint;
 pub mod endpoints;
 pub mod filter_node;
 pub mod live;
+pub mod middleware;
 pub mod replay;
 pub mod report;
 pub mod run_loop;

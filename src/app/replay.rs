@@ -39,6 +39,8 @@ pub enum ReplayError {
     StoredParams { file: PathBuf, source: ParamError },
     #[error(transparent)]
     Ros(#[from] RosError),
+    #[error(transparent)]
+    Node(Box<super::live::LiveError>),
     #[error("recording the replay: {0}")]
     Record(#[from] SinkError),
     #[error(transparent)]
@@ -61,6 +63,8 @@ pub struct ReplayOptions {
     /// Playback rate (1 = original timing); `None` = as fast as possible.
     pub rate: Option<f64>,
     pub publish: Option<RosConfig>,
+    /// `--transport`, if given (`middleware::Transport::select`).
+    pub transport: Option<super::middleware::Transport>,
     /// The files the replay writes (bag, CSV).
     pub outputs: Outputs,
 }
@@ -244,14 +248,24 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
         .and_then(|m| m.get("baud"))
         .and_then(|b| b.parse::<u32>().ok())
         .unwrap_or(crate::core::wire::BAUD_RATE);
-    let node = opts
-        .publish
-        .clone()
-        .map(|mut r| {
+    let node: Option<Box<dyn Sink>> = match opts.publish.clone() {
+        None => None,
+        Some(mut r) => {
+            use super::middleware::Transport;
             r.apply_params(&params);
-            RosNode::new(&r)
-        })
-        .transpose()?;
+            let t = Transport::select(
+                opts.transport,
+                &params.settings().ros.transport,
+                std::env::var("RMW_IMPLEMENTATION").ok().as_deref(),
+            );
+            Some(match t {
+                Transport::Dds => Box::new(RosSink::new(Rc::new(RosNode::new(&r)?))),
+                Transport::Zenoh => Box::new(RosSink::new(
+                    super::live::zenoh_node(&r).map_err(|e| ReplayError::Node(Box::new(e)))?,
+                )),
+            })
+        }
+    };
     let calibration = replay_calibration(&bag_file, &meta, &params, params_source)?;
     let outputs = setup::output_sinks(
         &opts.outputs,
@@ -282,9 +296,7 @@ pub fn replay(bag: &Path, opts: ReplayOptions) -> Result<ReplayReport, ReplayErr
         Box::new(GoldenComparator::new(Rc::clone(&feed))),
         Box::new(TruthScorer::default()),
     ];
-    if let Some(n) = node {
-        sinks.push(Box::new(RosSink::new(Rc::new(n))));
-    }
+    sinks.extend(node);
     sinks.extend(outputs);
     // The source is named by its port before its first read (a bag without a serial
     // read is refused as serial_chunks refuses it).

@@ -102,6 +102,20 @@ pub struct OutputArgs {
           default_missing_value = trifuse::app::sinks::foxglove::DEFAULT_ADDR,
           value_parser = foxglove_addr)]
     pub foxglove: Option<std::net::SocketAddr>,
+    /// The middleware: dds or zenoh (rmw_zenoh's mapping; README "Over Zenoh");
+    /// overrides the `transport` parameter and RMW_IMPLEMENTATION.
+    #[arg(long, value_parser = transport)]
+    pub transport: Option<trifuse::app::middleware::Transport>,
+}
+
+/// `--transport dds|zenoh`.
+pub fn transport(s: &str) -> Result<trifuse::app::middleware::Transport, String> {
+    use trifuse::app::middleware::Transport;
+    match s {
+        "dds" => Ok(Transport::Dds),
+        "zenoh" => Ok(Transport::Zenoh),
+        _ => Err(format!("'{s}' is not a transport: dds or zenoh")),
+    }
 }
 
 /// `--foxglove ADDR:PORT` (clap's value parser).

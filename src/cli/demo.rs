@@ -82,6 +82,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
                 foxglove: a.outputs.foxglove,
             },
             calibration,
+            transport: a.outputs.transport,
         },
         |link, open_now| {
             let make =

@@ -59,6 +59,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             params,
             rate: a.rate,
             publish,
+            transport: a.outputs.transport,
             outputs: Outputs {
                 record: a.record.clone(),
                 csv: a.outputs.csv.clone(),

@@ -61,6 +61,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
                 foxglove: a.outputs.foxglove,
             },
             calibration,
+            transport: a.outputs.transport,
         },
         |link, open_now| Ok(SerialSource::new(&port, baud, link, open_now)?),
     )

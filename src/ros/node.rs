@@ -69,23 +69,6 @@ pub enum Service {
     GyroAutonull,
 }
 
-/// A parameter set waiting for the board's answer (a device parameter on a v2 board).
-struct PendingSet {
-    request: crate::core::device::RequestId,
-    reply: PendingReply,
-    /// The parameters as they will be once the board said yes, and the names changed.
-    trial: crate::params::Params,
-    changed: Vec<String>,
-}
-
-enum PendingReply {
-    Set(ros2_client::RmwRequestId, ps::SetParametersResponse),
-    Atomically(
-        ros2_client::RmwRequestId,
-        ps::SetParametersAtomicallyResponse,
-    ),
-}
-
 use super::param_services as ps;
 
 /// The rcl_interfaces parameter services of the node.
@@ -299,8 +282,8 @@ pub struct RosNode {
     self_test: Server<TriggerRequest, TriggerResponse>,
     gyro_autonull: Server<TriggerRequest, TriggerResponse>,
     params: ParamServers,
-    /// Sets of device parameters waiting for the board.
-    pending_sets: std::cell::RefCell<Vec<PendingSet>>,
+    /// The parameter services' logic; sets of device parameters wait there.
+    desk: std::cell::RefCell<ps::ParamDesk<ros2_client::RmwRequestId>>,
     /// `/parameter_events`, after each accepted remote set.
     parameter_events: Publisher<ps::ParameterEvent>,
     lifecycle: Option<super::lifecycle_services::LifecycleServers>,
@@ -524,17 +507,6 @@ fn parameter_events_publisher(node: &mut Node) -> Result<Publisher<ps::Parameter
     )
 }
 
-/// Copies the named parameters from `from` (a set's trial) into `to`: other sets may
-/// have changed other parameters meanwhile.
-fn apply_names(to: &mut crate::params::Params, from: &crate::params::Params, names: &[String]) {
-    for n in names {
-        if let Some(v) = from.get(n) {
-            // Checked when the trial was made.
-            let _ = to.set(n, &v.clone());
-        }
-    }
-}
-
 /// `/clock` (use_sim_time): best effort keeps last 1 and matches reliable and
 /// best-effort publishers.
 fn clock_subscription(node: &mut Node) -> Result<ros2_client::Subscription<Clock>, RosError> {
@@ -575,7 +547,7 @@ impl RosNode {
             self_test,
             gyro_autonull,
             params,
-            pending_sets: std::cell::RefCell::new(Vec::new()),
+            desk: std::cell::RefCell::new(ps::ParamDesk::default()),
             lifecycle,
             clock,
             graph,
@@ -633,124 +605,63 @@ impl RosNode {
     pub fn serve_parameters(
         &self,
         params: &mut crate::params::Params,
-        device: &mut dyn FnMut(
-            crate::core::wire::DeviceConfig,
-        ) -> Option<crate::core::device::RequestId>,
+        device: ps::AskDevice<'_>,
     ) -> Vec<(String, String)> {
         let s = &self.params;
-        let mut changed = Vec::new();
-        // A failed send means the client left; nothing to do about it.
+        let mut calls = Vec::new();
         while let Ok(Some((id, r))) = s.list.receive_request() {
-            let _ = s.list.send_response(id, ps::list(&r));
+            calls.push((id, ps::ParamCall::List(r)));
         }
         while let Ok(Some((id, r))) = s.get.receive_request() {
-            let _ = s.get.send_response(id, ps::get(params, &r));
+            calls.push((id, ps::ParamCall::Get(r)));
         }
         while let Ok(Some((id, r))) = s.get_types.receive_request() {
-            let _ = s.get_types.send_response(id, ps::get_types(params, &r));
+            calls.push((id, ps::ParamCall::GetTypes(r)));
         }
         while let Ok(Some((id, r))) = s.describe.receive_request() {
-            let _ = s.describe.send_response(id, ps::describe_many(&r));
+            calls.push((id, ps::ParamCall::Describe(r)));
         }
         while let Ok(Some((id, r))) = s.set.receive_request() {
-            let mut trial = params.clone();
-            let (resp, c) = ps::set(&mut trial, &r);
-            if let Some(request) = self.defer(params, &trial, device) {
-                self.pending_sets.borrow_mut().push(PendingSet {
-                    request,
-                    reply: PendingReply::Set(id, resp),
-                    trial,
-                    changed: c,
-                });
-                continue;
-            }
-            *params = trial;
-            changed.extend(c);
-            let _ = s.set.send_response(id, resp);
+            calls.push((id, ps::ParamCall::Set(r)));
         }
         while let Ok(Some((id, r))) = s.set_atomically.receive_request() {
-            let mut trial = params.clone();
-            let (resp, c) = ps::set_atomically(&mut trial, &r);
-            if let Some(request) = self.defer(params, &trial, device) {
-                self.pending_sets.borrow_mut().push(PendingSet {
-                    request,
-                    reply: PendingReply::Atomically(id, resp),
-                    trial,
-                    changed: c,
-                });
-                continue;
+            calls.push((id, ps::ParamCall::SetAtomically(r)));
+        }
+        let mut changed = Vec::new();
+        let mut desk = self.desk.borrow_mut();
+        for (id, call) in calls {
+            if let Some((id, answer)) = desk.take(params, id, call, device, &mut changed) {
+                self.answer(id, answer);
             }
-            *params = trial;
-            changed.extend(c);
-            let _ = s.set_atomically.send_response(id, resp);
         }
         self.changed_values(params, changed)
     }
 
-    /// The board's request for a set that changes its configuration, if it takes one.
-    fn defer(
-        &self,
-        params: &crate::params::Params,
-        trial: &crate::params::Params,
-        device: &mut dyn FnMut(
-            crate::core::wire::DeviceConfig,
-        ) -> Option<crate::core::device::RequestId>,
-    ) -> Option<crate::core::device::RequestId> {
-        let want = trial.device_config();
-        (want != params.device_config())
-            .then(|| device(want))
-            .flatten()
+    /// Sends a parameter service's answer; a failed send means the client left.
+    fn answer(&self, id: ros2_client::RmwRequestId, a: ps::ParamAnswer) {
+        let s = &self.params;
+        let _ = match a {
+            ps::ParamAnswer::List(r) => s.list.send_response(id, r),
+            ps::ParamAnswer::Get(r) => s.get.send_response(id, r),
+            ps::ParamAnswer::GetTypes(r) => s.get_types.send_response(id, r),
+            ps::ParamAnswer::Describe(r) => s.describe.send_response(id, r),
+            ps::ParamAnswer::Set(r) => s.set.send_response(id, r),
+            ps::ParamAnswer::SetAtomically(r) => s.set_atomically.send_response(id, r),
+        };
     }
 
-    /// Sets that waited for the board: applied and answered on its yes; refused with its
-    /// reason otherwise (the whole request: the board's state did not change). Returns
-    /// the names that changed, with their new values.
+    /// Sets that waited for the board (`ps::ParamDesk::complete`). Returns the names
+    /// that changed, with their new values.
     pub fn complete_sets(
         &self,
         params: &mut crate::params::Params,
         done: &[(crate::core::device::RequestId, crate::core::device::Outcome)],
     ) -> Vec<(String, String)> {
-        use crate::core::device::Outcome;
         let mut changed = Vec::new();
-        let mut pending = self.pending_sets.borrow_mut();
-        for (id, outcome) in done {
-            let Some(at) = pending.iter().position(|p| p.request == *id) else {
-                continue;
-            };
-            let p = pending.remove(at);
-            let refused = |why: &str| ps::SetParametersResult {
-                successful: false,
-                reason: format!("the board refused the configuration: {why}"),
-            };
-            match (outcome, p.reply) {
-                (Outcome::Done(_), PendingReply::Set(rid, resp)) => {
-                    apply_names(params, &p.trial, &p.changed);
-                    changed.extend(p.changed);
-                    let _ = self.params.set.send_response(rid, resp);
-                }
-                (Outcome::Done(_), PendingReply::Atomically(rid, resp)) => {
-                    apply_names(params, &p.trial, &p.changed);
-                    changed.extend(p.changed);
-                    let _ = self.params.set_atomically.send_response(rid, resp);
-                }
-                (Outcome::Failed(why), PendingReply::Set(rid, resp)) => {
-                    let results = resp.results.iter().map(|_| refused(why)).collect();
-                    let _ = self
-                        .params
-                        .set
-                        .send_response(rid, ps::SetParametersResponse { results });
-                }
-                (Outcome::Failed(why), PendingReply::Atomically(rid, _)) => {
-                    let _ = self.params.set_atomically.send_response(
-                        rid,
-                        ps::SetParametersAtomicallyResponse {
-                            result: refused(why),
-                        },
-                    );
-                }
-            }
+        let answers = self.desk.borrow_mut().complete(params, done, &mut changed);
+        for (id, a) in answers {
+            self.answer(id, a);
         }
-        drop(pending);
         self.changed_values(params, changed)
     }
 
@@ -761,39 +672,14 @@ impl RosNode {
         changed: Vec<String>,
     ) -> Vec<(String, String)> {
         if !changed.is_empty() {
-            self.publish_parameter_event(params, &changed);
+            let now = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0.0, |d| d.as_secs_f64());
+            let event = ps::event(params, &changed, &self._node.fully_qualified_name(), now);
+            // A failed write loses one event no one may listen to; the set stands.
+            let _ = self.parameter_events.publish(event);
         }
-        // With their new values, for the log line.
-        changed
-            .into_iter()
-            .map(|name| {
-                let v = params.get(&name).map(|v| v.to_string()).unwrap_or_default();
-                (name, v)
-            })
-            .collect()
-    }
-
-    /// One ParameterEvent listing the parameters a set changed, with their new values.
-    fn publish_parameter_event(&self, params: &crate::params::Params, changed: &[String]) {
-        let now = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0.0, |d| d.as_secs_f64());
-        let event = ps::ParameterEvent {
-            stamp: Time::from_secs_f64(now),
-            node: self._node.fully_qualified_name(),
-            changed_parameters: changed
-                .iter()
-                .filter_map(|n| {
-                    Some(ps::Parameter {
-                        name: n.clone(),
-                        value: ps::to_ros(params.get(n)?),
-                    })
-                })
-                .collect(),
-            ..ps::ParameterEvent::default()
-        };
-        // A failed write loses one event no one may listen to; the set itself stands.
-        let _ = self.parameter_events.publish(event);
+        ps::with_values(params, changed)
     }
 
     /// Answers a request; a failed send is reported as false (the client may be gone).

@@ -10,6 +10,8 @@
 //!
 //! The message types follow rcl_interfaces (jazzy) field for field; the handler is pure.
 
+use crate::core::device::{Outcome, RequestId};
+use crate::core::wire::DeviceConfig;
 use crate::params::{specs, Kind, Params, Spec, Value};
 use serde::{Deserialize, Serialize};
 
@@ -371,6 +373,183 @@ pub fn set_atomically(
         },
         req.parameters.iter().map(|p| p.name.clone()).collect(),
     )
+}
+
+/// A request to any of the six parameter services.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ParamCall {
+    List(ListParametersRequest),
+    Get(GetParametersRequest),
+    GetTypes(GetParameterTypesRequest),
+    Describe(DescribeParametersRequest),
+    Set(SetParametersRequest),
+    SetAtomically(SetParametersAtomicallyRequest),
+}
+
+/// The answer to a [`ParamCall`], of the same service.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ParamAnswer {
+    List(ListParametersResponse),
+    Get(GetParametersResponse),
+    GetTypes(GetParameterTypesResponse),
+    Describe(DescribeParametersResponse),
+    Set(SetParametersResponse),
+    SetAtomically(SetParametersAtomicallyResponse),
+}
+
+/// A set waiting for the board's answer (a device parameter on a v2 board).
+struct Pending<Id> {
+    request: RequestId,
+    id: Id,
+    answer: ParamAnswer,
+    /// The parameters as they will be once the board said yes, and the names changed.
+    trial: Params,
+    changed: Vec<String>,
+}
+
+/// The parameter services' logic, whatever carries the requests (DDS servers, Zenoh
+/// queryables; `Id` is the carrier's request id): answered from `params`; a set that
+/// changes what a v2 board is set to goes to the board first, and is answered when the
+/// board has answered ([`ParamDesk::complete`]).
+pub struct ParamDesk<Id> {
+    pending: Vec<Pending<Id>>,
+}
+
+impl<Id> Default for ParamDesk<Id> {
+    fn default() -> Self {
+        ParamDesk {
+            pending: Vec::new(),
+        }
+    }
+}
+
+/// Asks the board for a configuration: the request's id, or `None` when no v2 board
+/// takes one (the set then applies at once).
+pub type AskDevice<'a> = &'a mut dyn FnMut(DeviceConfig) -> Option<RequestId>;
+
+impl<Id> ParamDesk<Id> {
+    /// Answers `call`: now (`Some`), or once the board has answered (`None`). The names
+    /// an applied set changed are added to `changed`.
+    pub fn take(
+        &mut self,
+        params: &mut Params,
+        id: Id,
+        call: ParamCall,
+        device: AskDevice<'_>,
+        changed: &mut Vec<String>,
+    ) -> Option<(Id, ParamAnswer)> {
+        let mut trial = params.clone();
+        let (answer, c) = match call {
+            ParamCall::List(r) => return Some((id, ParamAnswer::List(list(&r)))),
+            ParamCall::Get(r) => return Some((id, ParamAnswer::Get(get(params, &r)))),
+            ParamCall::GetTypes(r) => {
+                return Some((id, ParamAnswer::GetTypes(get_types(params, &r))))
+            }
+            ParamCall::Describe(r) => return Some((id, ParamAnswer::Describe(describe_many(&r)))),
+            ParamCall::Set(r) => {
+                let (resp, c) = set(&mut trial, &r);
+                (ParamAnswer::Set(resp), c)
+            }
+            ParamCall::SetAtomically(r) => {
+                let (resp, c) = set_atomically(&mut trial, &r);
+                (ParamAnswer::SetAtomically(resp), c)
+            }
+        };
+        let want = trial.device_config();
+        if want != params.device_config() {
+            if let Some(request) = device(want) {
+                self.pending.push(Pending {
+                    request,
+                    id,
+                    answer,
+                    trial,
+                    changed: c,
+                });
+                return None;
+            }
+        }
+        *params = trial;
+        changed.extend(c);
+        Some((id, answer))
+    }
+
+    /// Sets that waited for the board: applied and answered on its yes; refused with
+    /// its reason otherwise (the whole request: the board's state did not change). The
+    /// names that changed are added to `changed`.
+    pub fn complete(
+        &mut self,
+        params: &mut Params,
+        done: &[(RequestId, Outcome)],
+        changed: &mut Vec<String>,
+    ) -> Vec<(Id, ParamAnswer)> {
+        let mut answers = Vec::new();
+        for (request, outcome) in done {
+            let Some(at) = self.pending.iter().position(|p| p.request == *request) else {
+                continue;
+            };
+            let p = self.pending.remove(at);
+            let answer = match outcome {
+                Outcome::Done(_) => {
+                    // Only the names this set changed: other sets may have changed
+                    // other parameters meanwhile.
+                    for n in &p.changed {
+                        if let Some(v) = p.trial.get(n) {
+                            // Checked when the trial was made.
+                            let _ = params.set(n, &v.clone());
+                        }
+                    }
+                    changed.extend(p.changed);
+                    p.answer
+                }
+                Outcome::Failed(why) => {
+                    let refused = || SetParametersResult {
+                        successful: false,
+                        reason: format!("the board refused the configuration: {why}"),
+                    };
+                    match p.answer {
+                        ParamAnswer::Set(r) => ParamAnswer::Set(SetParametersResponse {
+                            results: r.results.iter().map(|_| refused()).collect(),
+                        }),
+                        _ => ParamAnswer::SetAtomically(SetParametersAtomicallyResponse {
+                            result: refused(),
+                        }),
+                    }
+                }
+            };
+            answers.push((p.id, answer));
+        }
+        answers
+    }
+}
+
+/// The ParameterEvent of the parameters a set changed, with their new values, as
+/// rclcpp publishes it on `/parameter_events`.
+pub fn event(params: &Params, changed: &[String], node_fqn: &str, now_s: f64) -> ParameterEvent {
+    ParameterEvent {
+        stamp: crate::iface::msgs::Time::from_secs_f64(now_s),
+        node: node_fqn.to_string(),
+        changed_parameters: changed
+            .iter()
+            .filter_map(|n| {
+                Some(Parameter {
+                    name: n.clone(),
+                    value: to_ros(params.get(n)?),
+                })
+            })
+            .collect(),
+        ..ParameterEvent::default()
+    }
+}
+
+/// The changed names with their new values (for the log line).
+pub fn with_values(params: &Params, changed: Vec<String>) -> Vec<(String, String)> {
+    changed
+        .into_iter()
+        .map(|name| {
+            let v = params.get(&name).map(|v| v.to_string()).unwrap_or_default();
+            (name, v)
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -7,27 +7,28 @@
 //! byte-exact.
 
 use crate::app::endpoint::{Control, Endpoint};
+use crate::app::middleware::Middleware;
 use crate::core::device::{Outcome, Request, RequestId};
 use crate::core::lifecycle::{Lifecycle, Work};
 use crate::core::pipeline::RecalibrationError;
 use crate::edge::logging::{console, Level};
 use crate::ros::lifecycle_services::Changed;
-use crate::ros::node::{RosNode, Service, ServiceCall};
+use crate::ros::node::Service;
 use nalgebra::Vector3;
 use std::rc::Rc;
 
-pub struct RosEndpoint {
-    node: Rc<RosNode>,
+pub struct RosEndpoint<M: Middleware> {
+    node: Rc<M>,
     /// The managed node's state machine (`lifecycle: true`).
     lifecycle: Option<Lifecycle>,
     /// `~/calibrate_gyro` calls waiting for the measurement to end.
-    calibrate_calls: Vec<ServiceCall>,
+    calibrate_calls: Vec<M::Call>,
     /// `~/self_test` and `~/gyro_autonull` calls waiting for the board.
-    device_calls: Vec<(RequestId, ServiceCall)>,
+    device_calls: Vec<(RequestId, M::Call)>,
 }
 
 /// A line on the console and in `/rosout` (`warn`: WARN, else INFO).
-fn say(node: &RosNode, warn: bool, line: &str) {
+fn say(node: &impl Middleware, warn: bool, line: &str) {
     console(Level::Info, line);
     node.log(warn, line);
 }
@@ -54,8 +55,8 @@ fn lifecycle_line(c: &Changed) -> String {
     }
 }
 
-impl RosEndpoint {
-    pub fn new(node: Rc<RosNode>, managed: bool) -> Self {
+impl<M: Middleware> RosEndpoint<M> {
+    pub fn new(node: Rc<M>, managed: bool) -> Self {
         RosEndpoint {
             node,
             lifecycle: managed.then(Lifecycle::default),
@@ -67,16 +68,16 @@ impl RosEndpoint {
     fn parameters(&mut self, ctl: &mut Control<'_>) {
         let node = &self.node;
         for (name, value) in ctl.set_params_via_device(|p, ask| node.serve_parameters(p, ask)) {
-            say(node, false, &format!("parameter {name} set to {value}"));
+            say(&**node, false, &format!("parameter {name} set to {value}"));
         }
     }
 
     fn triggers(&mut self, ctl: &mut Control<'_>) {
         for call in self.node.poll_services() {
-            match call.service {
+            match M::service(&call) {
                 Service::Reset => {
                     ctl.reset_filter();
-                    say(&self.node, false, "~/reset: filter restarted");
+                    say(&*self.node, false, "~/reset: filter restarted");
                     self.node.respond(call, true, "filter restarted".into());
                 }
                 Service::SelfTest | Service::GyroAutonull => self.device_call(ctl, call),
@@ -94,14 +95,15 @@ impl RosEndpoint {
     }
 
     /// `~/self_test` and `~/gyro_autonull`: to the board; answered when it has answered.
-    fn device_call(&mut self, ctl: &mut Control<'_>, call: ServiceCall) {
-        let (req, name) = match call.service {
+    fn device_call(&mut self, ctl: &mut Control<'_>, call: M::Call) {
+        let service = M::service(&call);
+        let (req, name) = match service {
             Service::SelfTest => (Request::SelfTest, "~/self_test"),
             _ => (Request::GyroAutonull, "~/gyro_autonull"),
         };
-        if call.service == Service::GyroAutonull && !ctl.at_rest() {
+        if service == Service::GyroAutonull && !ctl.at_rest() {
             let msg = "refused: the board is not standing still (auto-null needs standstill; hold it still for 1 s)";
-            say(&self.node, true, &format!("{name}: {msg}"));
+            say(&*self.node, true, &format!("{name}: {msg}"));
             self.node.respond(call, false, msg.into());
             return;
         }
@@ -119,7 +121,7 @@ impl RosEndpoint {
         let Some(lc) = self.lifecycle.as_mut() else {
             return;
         };
-        let changes = self.node.serve_lifecycle(lc, |work| match work {
+        let changes = self.node.serve_lifecycle(lc, &mut |work| match work {
             Work::Configure => ctl.open_source().map_err(Into::into),
             Work::Activate => {
                 ctl.activate();
@@ -136,12 +138,12 @@ impl RosEndpoint {
             }
         });
         for c in changes {
-            say(&self.node, !c.ok(), &lifecycle_line(&c));
+            say(&*self.node, !c.ok(), &lifecycle_line(&c));
         }
     }
 }
 
-impl Endpoint for RosEndpoint {
+impl<M: Middleware> Endpoint for RosEndpoint<M> {
     fn serve(&mut self, ctl: &mut Control<'_>) {
         self.parameters(ctl);
         self.triggers(ctl);
@@ -156,7 +158,7 @@ impl Endpoint for RosEndpoint {
             ),
             Err(e) => (false, e.to_string()),
         };
-        say(&self.node, !ok, &format!("~/calibrate_gyro: {msg}"));
+        say(&*self.node, !ok, &format!("~/calibrate_gyro: {msg}"));
         for call in self.calibrate_calls.drain(..) {
             self.node.respond(call, ok, msg.clone());
         }
@@ -166,7 +168,7 @@ impl Endpoint for RosEndpoint {
         let node = &self.node;
         for (name, value) in ctl.set_params(|p| node.complete_sets(p, done)) {
             say(
-                node,
+                &**node,
                 false,
                 &format!("parameter {name} set to {value} (the board agreed)"),
             );
@@ -176,7 +178,7 @@ impl Endpoint for RosEndpoint {
                 continue;
             };
             let (_, call) = self.device_calls.remove(at);
-            let service = call.service;
+            let service = M::service(&call);
             let (ok, msg) = match (outcome, service) {
                 (Outcome::Done(r), Service::SelfTest) => {
                     let failed = r.detail & crate::core::device::DIAG_SELF_TEST_FAILED != 0;
@@ -197,7 +199,7 @@ impl Endpoint for RosEndpoint {
             } else {
                 "~/gyro_autonull"
             };
-            say(node, !ok, &format!("{name}: {msg}"));
+            say(&**node, !ok, &format!("{name}: {msg}"));
             node.respond(call, ok, msg);
         }
     }

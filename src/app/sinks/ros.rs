@@ -1,21 +1,22 @@
 //! The ROS 2 publisher as a run-loop sink (every sample's topics, `/diagnostics`,
-//! `/rosout`), and the `/clock` stamp clock of `use_sim_time`.
+//! `/rosout`), and the `/clock` stamp clock of `use_sim_time`, over either middleware
+//! (`app::middleware`: DDS or Zenoh).
 
+use crate::app::middleware::Middleware;
 use crate::app::report::RunReport;
 use crate::app::sink::{Sample, Sink, SinkError};
 use crate::app::stamp_clock::StampClock;
 use crate::iface::msgs::{DiagnosticArray, Time};
-use crate::ros::node::RosNode;
 use std::rc::Rc;
 
-pub struct RosSink {
-    node: Rc<RosNode>,
+pub struct RosSink<M> {
+    node: Rc<M>,
     /// Writes that failed (a best-effort drop, a stalled reader's full window).
     publish_failures: u64,
 }
 
-impl RosSink {
-    pub fn new(node: Rc<RosNode>) -> Self {
+impl<M: Middleware> RosSink<M> {
+    pub fn new(node: Rc<M>) -> Self {
         RosSink {
             node,
             publish_failures: 0,
@@ -27,9 +28,9 @@ impl RosSink {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct PublishFailures(pub u64);
 
-impl Sink for RosSink {
+impl<M: Middleware> Sink for RosSink<M> {
     fn name(&self) -> &'static str {
-        "ros"
+        M::NAME
     }
 
     fn sample(&mut self, s: &Sample<'_>) -> Result<(), SinkError> {
@@ -38,7 +39,17 @@ impl Sink for RosSink {
     }
 
     fn status(&mut self, d: &DiagnosticArray, _: f64, _: bool) -> Result<(), SinkError> {
-        self.node.publish_diagnostics(d);
+        match self.node.status() {
+            // The middleware's own state (Zenoh: the router), beside the link's.
+            Some(extra) => {
+                let mut d = d.clone();
+                d.status.push(extra);
+                self.node.publish_diagnostics(&d);
+            }
+            None => {
+                self.node.publish_diagnostics(d);
+            }
+        }
         Ok(())
     }
 
@@ -52,18 +63,18 @@ impl Sink for RosSink {
 }
 
 /// `/clock` time (use_sim_time): the newest received; none until the first.
-pub struct RosClock {
-    node: Rc<RosNode>,
+pub struct RosClock<M> {
+    node: Rc<M>,
     latest: Option<Time>,
 }
 
-impl RosClock {
-    pub fn new(node: Rc<RosNode>) -> Self {
+impl<M: Middleware> RosClock<M> {
+    pub fn new(node: Rc<M>) -> Self {
         RosClock { node, latest: None }
     }
 }
 
-impl StampClock for RosClock {
+impl<M: Middleware> StampClock for RosClock<M> {
     fn now(&mut self) -> Option<Time> {
         if let Some(t) = self.node.poll_clock() {
             self.latest = Some(t);

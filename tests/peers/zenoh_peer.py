@@ -1,0 +1,288 @@
+#!/usr/bin/env python3
+"""Real Zenoh peers (PyPI `eclipse-zenoh`, the Zenoh of rmw_zenoh on Jazzy and Kilted)
+for trifuse's rmw_zenoh mapping. Each role knows rmw_zenoh's keys by itself: the type
+hashes below are written here (from the rosidl type descriptions of ROS 2 Jazzy), not
+taken from trifuse, and the CDR is decoded by the small reader in this file.
+
+usage:
+  zenoh_peer.py router LISTEN SECONDS [--config FILE]
+      a Zenoh router (rmw_zenohd's role) listening on LISTEN (e.g. tcp/127.0.0.1:7447)
+  zenoh_peer.py sub OUT.jsonl SECONDS --connect EP [--config FILE] [--domain N]
+      subscribes to imu/data_raw, imu/data, imu/mag, imu/temperature on their exact data
+      keys; one JSON line per message (the fields cyclone_sub.py writes); checks every
+      attachment (33 bytes: seq, time, GID) and that seq counts up by one per publisher
+  zenoh_peer.py liveliness OUT.json SECONDS --connect EP
+      the @ros2_lv tokens seen (history included)
+  zenoh_peer.py clock SECONDS --connect EP
+      publishes /clock (rosgraph_msgs/Clock) at 100 Hz from 1000 s, sim time at wall rate
+  zenoh_peer.py query --connect EP --node /trifuse [--param NAME]
+      waits for the node's SS token, gets NAME (default frame_id) with
+      ~/get_parameters and calls ~/reset (std_srvs/Trigger); prints one JSON object
+A role prints 'ready' once declared; the summary goes to stdout as JSON."""
+import json
+import struct
+import sys
+import time
+
+import zenoh
+
+HASH = {
+    "sensor_msgs/msg/Imu": "RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b",
+    "sensor_msgs/msg/MagneticField": "RIHS01_e80f32f56a20486c9923008fc1a1db07bbb273cbbf6a5b3bfa00835ee00e4dff",
+    "sensor_msgs/msg/Temperature": "RIHS01_72514a14126ab9f8a9abec974c78e5610a367b59db5da355ff1fb982d5bad4b8",
+    "std_srvs/srv/Trigger": "RIHS01_eeff2cd6fa5ad9d27cdf4dec64818317839b62f212a91e6b5304b634b2062c5f",
+    "rosgraph_msgs/msg/Clock": "RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564",
+    "rcl_interfaces/srv/GetParameters": "RIHS01_bf9803d5c74cf989a5de3e0c2e99444599a627c7ff75f97b8c05b01003675cbc",
+}
+
+
+def dds(ros_type):
+    pkg, kind, name = ros_type.split("/")
+    return f"{pkg}::{kind}::dds_::{name}_"
+
+
+def key(domain, name, ros_type):
+    return f"{domain}/{name.strip('/')}/{dds(ros_type)}/{HASH[ros_type]}"
+
+
+class Cdr:
+    """XCDR1 little-endian reader: alignment counts from the body (after the 4-byte
+    encapsulation header)."""
+
+    def __init__(self, b):
+        if b[:2] != b"\x00\x01":
+            raise ValueError(f"not little-endian CDR: {b[:4].hex()}")
+        self.b, self.p = b, 4
+
+    def align(self, n):
+        off = (self.p - 4) % n
+        if off:
+            self.p += n - off
+
+    def take(self, fmt, size):
+        self.align(size)
+        v = struct.unpack_from("<" + fmt, self.b, self.p)[0]
+        self.p += size
+        return v
+
+    def u8(self):
+        v = self.b[self.p]
+        self.p += 1
+        return v
+
+    def i32(self):
+        return self.take("i", 4)
+
+    def u32(self):
+        return self.take("I", 4)
+
+    def i64(self):
+        return self.take("q", 8)
+
+    def f64(self):
+        return self.take("d", 8)
+
+    def string(self):
+        n = self.u32()
+        s = self.b[self.p:self.p + n - 1].decode()
+        self.p += n
+        return s
+
+    def f64s(self, n):
+        return [self.f64() for _ in range(n)]
+
+    def header(self):
+        return self.i32(), self.u32(), self.string()
+
+
+def imu(c):
+    sec, ns, frame = c.header()
+    return dict(sec=sec, nanosec=ns, frame_id=frame, orientation=c.f64s(4),
+                orientation_covariance=c.f64s(9), angular_velocity=c.f64s(3),
+                angular_velocity_covariance=c.f64s(9), linear_acceleration=c.f64s(3),
+                linear_acceleration_covariance=c.f64s(9))
+
+
+def mag(c):
+    sec, ns, frame = c.header()
+    return dict(sec=sec, nanosec=ns, frame_id=frame, magnetic_field=c.f64s(3),
+                magnetic_field_covariance=c.f64s(9))
+
+
+def temperature(c):
+    sec, ns, frame = c.header()
+    return dict(sec=sec, nanosec=ns, frame_id=frame, temperature=c.f64(), variance=c.f64())
+
+
+def attachment(att):
+    """(seq, time_ns, gid) of an rmw_zenoh attachment, or a reason it is not one."""
+    if att is None:
+        return "no attachment"
+    a = att.to_bytes()
+    if len(a) != 33 or a[16] != 16:
+        return f"attachment of {len(a)} bytes: {a.hex()}"
+    seq, t = struct.unpack_from("<qq", a, 0)
+    return seq, t, a[17:]
+
+
+def cdr_string(s):
+    b = s.encode() + b"\x00"
+    out = struct.pack("<I", len(b)) + b
+    return out + b"\x00" * (-len(out) % 4)
+
+
+def open_session(args, mode):
+    conf = zenoh.Config.from_file(opt(args, "--config")) if opt(args, "--config") else zenoh.Config()
+    conf.insert_json5("mode", json.dumps(mode))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    ep = opt(args, "--connect")
+    if ep:
+        conf.insert_json5("connect/endpoints", json.dumps([ep]))
+    return zenoh.open(conf)
+
+
+def opt(args, name, default=None):
+    return args[args.index(name) + 1] if name in args else default
+
+
+def router(args):
+    listen, seconds = args[0], float(args[1])
+    conf = zenoh.Config.from_file(opt(args, "--config")) if opt(args, "--config") else zenoh.Config()
+    conf.insert_json5("mode", '"router"')
+    conf.insert_json5("listen/endpoints", json.dumps([listen]))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    with zenoh.open(conf):
+        print("ready", flush=True)
+        time.sleep(seconds)
+
+
+def sub(args):
+    out, seconds = args[0], float(args[1])
+    domain = int(opt(args, "--domain", "0"))
+    topics = [("/imu/data_raw", "sensor_msgs/msg/Imu", imu), ("/imu/data", "sensor_msgs/msg/Imu", imu),
+              ("/imu/mag", "sensor_msgs/msg/MagneticField", mag),
+              ("/imu/temperature", "sensor_msgs/msg/Temperature", temperature)]
+    bad, last_seq, gaps, n = [], {}, 0, 0
+    try:
+        session = open_session(args, "client")
+    except Exception as e:  # a router that refuses us (TLS, password): nothing to receive
+        print("ready", flush=True)
+        open(out, "w").close()
+        print(json.dumps({"received": 0, "refused": str(e)[:300]}), flush=True)
+        return
+    with session as s, open(out, "w") as f:
+        subs = [(name, decode, s.declare_subscriber(key(domain, name, ty))) for name, ty, decode in topics]
+        print("ready", flush=True)
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            got = False
+            for name, decode, sb in subs:
+                smp = sb.try_recv()
+                while smp is not None:
+                    got = True
+                    a = attachment(smp.attachment)
+                    if isinstance(a, str):
+                        bad.append(f"{name}: {a}")
+                    else:
+                        seq, _, gid = a
+                        prev = last_seq.get(gid)
+                        if prev is not None and seq != prev + 1:
+                            gaps += 1
+                        last_seq[gid] = seq
+                    d = decode(Cdr(smp.payload.to_bytes()))
+                    d["topic"] = name.lstrip("/")
+                    f.write(json.dumps(d) + "\n")
+                    n += 1
+                    smp = sb.try_recv()
+            if not got:
+                time.sleep(0.002)
+    print(json.dumps({"received": n, "bad_attachments": bad[:5], "publishers": len(last_seq),
+                      "seq_gaps": gaps}), flush=True)
+
+
+def liveliness(args):
+    out, seconds = args[0], float(args[1])
+    tokens = []
+    with open_session(args, "client") as s:
+        ls = s.liveliness().declare_subscriber("@ros2_lv/**", history=True)
+        print("ready", flush=True)
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            smp = ls.try_recv()
+            if smp is None:
+                time.sleep(0.01)
+                continue
+            if smp.kind == zenoh.SampleKind.PUT:
+                tokens.append(str(smp.key_expr))
+    with open(out, "w") as f:
+        json.dump(tokens, f)
+    print(json.dumps({"tokens": len(tokens)}), flush=True)
+
+
+def clock(args):
+    seconds = float(args[0])
+    gid = bytes(range(16, 32))
+    with open_session(args, "client") as s:
+        pub = s.declare_publisher(key(0, "/clock", "rosgraph_msgs/msg/Clock"))
+        print("ready", flush=True)
+        start, seq = time.monotonic(), 0
+        while time.monotonic() - start < seconds:
+            t = 1000.0 + (time.monotonic() - start)
+            seq += 1
+            sec = int(t)
+            body = b"\x00\x01\x00\x00" + struct.pack("<iI", sec, int((t - sec) * 1e9))
+            pub.put(body, attachment=struct.pack("<qq", seq, time.time_ns()) + b"\x10" + gid)
+            time.sleep(0.01)
+
+
+def call(s, service_key, body, gid):
+    """One rmw_zenoh service call: the query's attachment is (seq, time, client GID)."""
+    att = struct.pack("<qq", 1, time.time_ns()) + b"\x10" + gid
+    for reply in s.get(service_key, payload=b"\x00\x01\x00\x00" + body, attachment=att, timeout=10.0):
+        if reply.ok is None:
+            raise RuntimeError(f"{service_key}: error reply {reply.err.payload.to_bytes()!r}")
+        a = attachment(reply.ok.attachment)
+        if isinstance(a, str) or a[0] != 1 or a[2] != gid:
+            raise RuntimeError(f"{service_key}: reply attachment {a}")
+        return Cdr(reply.ok.payload.to_bytes())
+    raise RuntimeError(f"{service_key}: no reply")
+
+
+def query(args):
+    node = opt(args, "--node", "/trifuse")
+    param = opt(args, "--param", "frame_id")
+    domain = int(opt(args, "--domain", "0"))
+    gid = bytes(range(16))
+    with open_session(args, "client") as s:
+        print("ready", flush=True)
+        # The server's SS token says the service exists (rclcpp's wait_for_service).
+        ss = f"@ros2_lv/{domain}/*/*/*/SS/**"
+        deadline = time.monotonic() + 20
+        seen = False
+        while time.monotonic() < deadline and not seen:
+            for r in s.liveliness().get(ss, timeout=2.0):
+                if r.ok is not None and node.replace("/", "%") + "%reset/" in str(r.ok.key_expr):
+                    seen = True
+            if not seen:
+                time.sleep(0.2)
+        if not seen:
+            raise RuntimeError(f"no SS token for {node}/reset")
+        c = call(s, key(domain, node + "/get_parameters", "rcl_interfaces/srv/GetParameters"),
+                 struct.pack("<I", 1) + cdr_string(param), gid)
+        count = c.u32()
+        ptype, value = c.u8(), None
+        c.u8()  # bool_value
+        c.i64()
+        c.f64()
+        s_value = c.string()
+        value = s_value if ptype == 4 else ptype
+        c = call(s, key(domain, node + "/reset", "std_srvs/srv/Trigger"), b"\x00", gid)
+        success = bool(c.u8())
+        message = c.string()
+    print(json.dumps({"values": count, "type": ptype, "value": value,
+                      "reset": {"success": success, "message": message}}), flush=True)
+
+
+if __name__ == "__main__":
+    role, rest = sys.argv[1], sys.argv[2:]
+    {"router": router, "sub": sub, "liveliness": liveliness, "query": query, "clock": clock}[role](rest)
