@@ -17,6 +17,11 @@
 //! finds the frame boundaries and sends each frame twice over loopback UDP (one
 //! `sendto` per message trifuse publishes for a frame) to this process. Its frames are
 //! matched by their counter, and its CPU, RSS and latency are measured the same way.
+//!
+//! Over Zenoh (issue 24.6, a build with `--features zenoh`): with
+//! `TRIFUSE_LATENCY_ZENOH=1` this process is the Zenoh router (tcp/127.0.0.1:7447, where
+//! rmw_zenoh's session looks) and subscribes to `imu/data_raw` on rmw_zenoh's key; the
+//! node runs with `--transport zenoh`. Same frames, same measurement.
 
 use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions};
 use std::io::Write;
@@ -114,6 +119,38 @@ fn main() {
     let udp = std::net::UdpSocket::bind("127.0.0.1:0").expect("UDP socket");
     udp.set_nonblocking(true).expect("non-blocking UDP");
     let udp_port = udp.local_addr().expect("UDP address").port().to_string();
+    // The Zenoh router and subscriber, before the node starts (its router check).
+    #[cfg(feature = "zenoh")]
+    let zenoh_sub = std::env::var_os("TRIFUSE_LATENCY_ZENOH").map(|_| {
+        use zenoh::Wait;
+        let mut c = zenoh::Config::default();
+        for (k, v) in [
+            ("mode", r#""router""#),
+            ("listen/endpoints", r#"["tcp/127.0.0.1:7447"]"#),
+            ("scouting/multicast/enabled", "false"),
+        ] {
+            c.insert_json5(k, v).expect("zenoh configuration");
+        }
+        let session = zenoh::open(c).wait().expect("zenoh router");
+        let sub = session
+            .declare_subscriber("0/imu/data_raw/sensor_msgs::msg::dds_::Imu_/*")
+            .wait()
+            .expect("zenoh subscriber");
+        (session, sub)
+    });
+    #[cfg(feature = "zenoh")]
+    let extra = if zenoh_sub.is_some() {
+        let mut e = vec!["--transport".to_string(), "zenoh".to_string()];
+        e.extend(extra);
+        e
+    } else {
+        extra
+    };
+    #[cfg(not(feature = "zenoh"))]
+    if std::env::var_os("TRIFUSE_LATENCY_ZENOH").is_some() {
+        eprintln!("latency: TRIFUSE_LATENCY_ZENOH needs `cargo bench --features zenoh`");
+        std::process::exit(2);
+    }
     let mut cmd = match &floor {
         Some(path) => {
             let mut c = Command::new(path);
@@ -179,6 +216,12 @@ fn main() {
             let mut d = Decoder::new();
             let f = d.push(&datagram[..n]).find_map(|e| e.frame())?;
             return Some(Arrival::Counter(f.frame.counter));
+        }
+        #[cfg(feature = "zenoh")]
+        if let Some((_, zs)) = &zenoh_sub {
+            let s = zs.try_recv().ok().flatten()?;
+            let m: Imu = trifuse::iface::cdr::from_cdr(&s.payload().to_bytes()).ok()?;
+            return Some(Arrival::Stamp(m.header.stamp.as_secs_f64()));
         }
         match sub.take() {
             Ok(Some((m, _))) => Some(Arrival::Stamp(m.header.stamp.as_secs_f64())),

@@ -271,6 +271,108 @@ fn zenoh_clock_drives_sim_time_and_replay_publishes_on_zenoh() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `trifuse filter --transport zenoh`: another driver's imu/data_raw and imu/mag on
+/// Zenoh in, imu/data out, within 1 deg of the driver's truth.
+#[test]
+#[ignore = "needs the interop venv and unshare: scripts/test.sh runs it"]
+fn zenoh_filter_node_fuses_another_drivers_data() {
+    if !common::enter_private_netns("zenoh_filter_node_fuses_another_drivers_data") {
+        return;
+    }
+    let ep = "tcp/127.0.0.1:7447";
+    let router = common::KillOnDrop(peer(&["router".as_ref(), ep.as_ref(), "40".as_ref()]));
+    let mut filter = common::KillOnDrop(
+        Command::new(env!("CARGO_BIN_EXE_trifuse"))
+            .args(["filter", "--transport", "zenoh"])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("start trifuse filter"),
+    );
+    let driver = peer(&[
+        "driver".as_ref(),
+        "8".as_ref(),
+        "--connect".as_ref(),
+        ep.as_ref(),
+    ]);
+    let r = summary(driver, "the other driver");
+    // SAFETY: kill(2) of our own child: SIGINT ends the filter node cleanly.
+    unsafe { libc::kill(filter.id() as i32, libc::SIGINT) };
+    let status = filter.wait().expect("trifuse filter");
+    let mut ferr = String::new();
+    std::io::Read::read_to_string(filter.stderr.as_mut().unwrap(), &mut ferr).unwrap();
+    assert!(status.success(), "filter node failed: {ferr}");
+    eprintln!("{r:?}\n{ferr}");
+    let (sent, got) = (r["sent"].as_u64().unwrap(), r["received"].as_u64().unwrap());
+    assert!(
+        got * 10 >= sent * 8,
+        "{got} imu/data for {sent} imu/data_raw"
+    );
+    assert!(r["scored"].as_u64().unwrap() > 800, "{r:?}");
+    let worst = r["max_error_deg"].as_f64().unwrap();
+    assert!(worst < 1.0, "orientation error up to {worst} deg");
+    assert_eq!(r["same_fields"].as_bool(), Some(true));
+    assert!(ferr.contains("zenoh: connected to router"), "{ferr}");
+    drop(router);
+}
+
+/// No router at start (one check, as rmw_zenoh's default): the node says so and goes on;
+/// a router started later is found, the log and `/diagnostics` say so, and the data
+/// flows; no frame is lost meanwhile (the port opens after the session's wait).
+#[test]
+#[ignore = "needs the interop venv and unshare: scripts/test.sh runs it"]
+fn zenoh_router_started_late_is_found_and_reported() {
+    if !common::enter_private_netns("zenoh_router_started_late_is_found_and_reported") {
+        return;
+    }
+    let dir = common::tmp_dir("zenoh-late");
+    let bag = dir.join("late.mcap");
+    let ep = "tcp/127.0.0.1:7447";
+    let seconds = 12.0;
+    let node = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+        .args([
+            "demo",
+            "--transport",
+            "zenoh",
+            "--duration",
+            &seconds.to_string(),
+            "--record",
+        ])
+        .arg(&bag)
+        .env("ZENOH_ROUTER_CHECK_ATTEMPTS", "1")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run trifuse demo");
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    let router = common::KillOnDrop(peer(&["router".as_ref(), ep.as_ref(), "30".as_ref()]));
+    let sub_out = dir.join("sub.jsonl");
+    let sub = peer(&[
+        "sub".as_ref(),
+        sub_out.as_os_str(),
+        "9".as_ref(),
+        "--connect".as_ref(),
+        ep.as_ref(),
+    ]);
+    let out = node.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stderr}");
+    let no_router = stderr.find("zenoh: no router answered").expect(&stderr);
+    let connected = stderr.find("zenoh: connected to router").expect(&stderr);
+    assert!(no_router < connected, "{stderr}");
+    let n = frames(seconds);
+    assert!(
+        stdout.contains(&format!("demo: {n} frames, 0 lost")),
+        "{stdout}"
+    );
+    let s = summary(sub, "subscriber");
+    assert!(s["received"].as_u64().unwrap_or(0) > 1000, "{s:?}");
+    let status = s["zenoh_status"][0].as_str().unwrap_or("");
+    assert!(status.starts_with("connected to router"), "{s:?}");
+    drop(router);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Runs `script` (sh) in this namespace; fails the test with its output.
 fn sh(script: &str) -> String {
     let out = Command::new("sh")

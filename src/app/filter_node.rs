@@ -2,7 +2,8 @@
 //! drop-in for imu_filter_madgwick. Subscribes the catalogue's raw-IMU and field topics
 //! (sensor-data QoS, names relative to the namespace, remappable) and publishes its
 //! orientation topic, as the node names them; the work is `iface::filter_stage` (pure).
-//! Runs until SIGINT/SIGTERM.
+//! Runs until SIGINT/SIGTERM, on DDS or on Zenoh (`zenoh::node::ZenohFilterIo`, the
+//! same topics on rmw_zenoh's keys).
 
 use crate::edge::signals;
 use crate::iface::catalogue::{topic, TopicId};
@@ -21,6 +22,73 @@ pub enum FilterModeError {
     Create { what: String, reason: String },
     #[error("{0}")]
     View(String),
+    #[error("this trifuse was built without Zenoh: build it with `cargo build --release --features zenoh`, or choose --transport dds")]
+    ZenohNotBuilt,
+    #[cfg(feature = "zenoh")]
+    #[error(transparent)]
+    Zenoh(#[from] crate::zenoh::node::ZenohError),
+}
+
+/// What the filter reads and writes, whatever carries it.
+trait FilterIo {
+    fn take_mag(&mut self) -> Option<MagneticField>;
+    fn take_raw(&mut self) -> Option<Imu>;
+    /// False when the write failed.
+    fn publish(&mut self, m: &Imu) -> bool;
+}
+
+/// The DDS side: ros2-client subscriptions and publisher.
+struct DdsIo {
+    raw: ros2_client::Subscription<Imu>,
+    mag: ros2_client::Subscription<MagneticField>,
+    out: ros2_client::Publisher<Imu>,
+    _node: ros2_client::Node,
+    _context: ros2_client::Context,
+}
+
+impl FilterIo for DdsIo {
+    fn take_mag(&mut self) -> Option<MagneticField> {
+        self.mag.take().ok().flatten().map(|(m, _)| m)
+    }
+    fn take_raw(&mut self) -> Option<Imu> {
+        self.raw.take().ok().flatten().map(|(m, _)| m)
+    }
+    fn publish(&mut self, m: &Imu) -> bool {
+        self.out.publish(m.clone()).is_ok()
+    }
+}
+
+#[cfg(feature = "zenoh")]
+impl FilterIo for crate::zenoh::node::ZenohFilterIo {
+    fn take_mag(&mut self) -> Option<MagneticField> {
+        crate::zenoh::node::ZenohFilterIo::take_mag(self)
+    }
+    fn take_raw(&mut self) -> Option<Imu> {
+        crate::zenoh::node::ZenohFilterIo::take_raw(self)
+    }
+    fn publish(&mut self, m: &Imu) -> bool {
+        crate::zenoh::node::ZenohFilterIo::publish(self, m)
+    }
+}
+
+/// The filter's I/O on `transport`.
+fn open_io(
+    ros: &RosConfig,
+    transport: crate::app::middleware::Transport,
+) -> Result<Box<dyn FilterIo>, FilterModeError> {
+    match transport {
+        crate::app::middleware::Transport::Dds => Ok(Box::new(dds_io(ros)?)),
+        #[cfg(feature = "zenoh")]
+        crate::app::middleware::Transport::Zenoh => {
+            use crate::edge::logging::{console, Level};
+            Ok(Box::new(crate::zenoh::node::ZenohFilterIo::new(
+                ros,
+                &mut |warn, line| console(if warn { Level::Warn } else { Level::Info }, &line),
+            )?))
+        }
+        #[cfg(not(feature = "zenoh"))]
+        crate::app::middleware::Transport::Zenoh => Err(FilterModeError::ZenohNotBuilt),
+    }
 }
 
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -44,6 +112,7 @@ pub fn run(
     params: &Params,
     ros: &RosConfig,
     view: Option<std::net::SocketAddr>,
+    transport: crate::app::middleware::Transport,
 ) -> Result<FilterSummary, FilterModeError> {
     let mut view = view
         .map(|addr| {
@@ -55,7 +124,46 @@ pub fn run(
         })
         .transpose()
         .map_err(|e| FilterModeError::View(e.to_string()))?;
-    let (_context, mut node) = open_node(ros)?;
+    let mut io = open_io(ros, transport)?;
+    let mut stage = FilterStage::new(
+        params.filter_config().build(),
+        params.settings().output.orientation_stddev,
+    );
+    let mut s = FilterSummary::default();
+    while !signals::stop_requested() {
+        let mut idle = true;
+        while let Some(m) = io.take_mag() {
+            s.mag_in += 1;
+            stage.mag(&m);
+            idle = false;
+        }
+        while let Some(m) = io.take_raw() {
+            s.imu_in += 1;
+            idle = false;
+            if let Some(o) = stage.imu(&m) {
+                if let Some(v) = view.as_mut() {
+                    v.log(TopicId::Imu, crate::iface::catalogue::MsgRef::Imu(&o));
+                }
+                // Best effort: a failed write is counted as not published.
+                if io.publish(&o) {
+                    s.published += 1;
+                }
+            }
+        }
+        if idle {
+            // Polling: 0.2 ms is far below the 5 ms of a 200 Hz IMU.
+            std::thread::sleep(Duration::from_micros(200));
+        }
+    }
+    s.restarts = stage.restarts();
+    s.dropped = stage.dropped();
+    Ok(s)
+}
+
+/// The DDS side: the node's raw-IMU and field topics in (sensor-data QoS), its
+/// orientation topic out.
+fn dds_io(ros: &RosConfig) -> Result<DdsIo, FilterModeError> {
+    let (context, mut node) = open_node(ros)?;
     use crate::ros::qos::{publisher_qos, sensor_subscription_qos};
     // The node's own topics, read from another driver and written as the node would.
     let (raw_in, mag_in, out) = (
@@ -85,37 +193,11 @@ pub fn run(
         &format!("{out_name} publisher"),
         node.create_publisher::<Imu>(&t_out, None),
     )?;
-    let mut stage = FilterStage::new(
-        params.filter_config().build(),
-        params.settings().output.orientation_stddev,
-    );
-    let mut s = FilterSummary::default();
-    while !signals::stop_requested() {
-        let mut idle = true;
-        while let Ok(Some((m, _))) = mag.take() {
-            s.mag_in += 1;
-            stage.mag(&m);
-            idle = false;
-        }
-        while let Ok(Some((m, _))) = raw.take() {
-            s.imu_in += 1;
-            idle = false;
-            if let Some(o) = stage.imu(&m) {
-                if let Some(v) = view.as_mut() {
-                    v.log(TopicId::Imu, crate::iface::catalogue::MsgRef::Imu(&o));
-                }
-                // Best effort: a failed write is counted as not published.
-                if out.publish(o).is_ok() {
-                    s.published += 1;
-                }
-            }
-        }
-        if idle {
-            // Polling: 0.2 ms is far below the 5 ms of a 200 Hz IMU.
-            std::thread::sleep(Duration::from_micros(200));
-        }
-    }
-    s.restarts = stage.restarts();
-    s.dropped = stage.dropped();
-    Ok(s)
+    Ok(DdsIo {
+        raw,
+        mag,
+        out,
+        _node: node,
+        _context: context,
+    })
 }

@@ -125,14 +125,9 @@ pub fn run<S: Source>(
     if managed && !cfg.publish {
         return Err(LiveError::LifecycleWithoutRos);
     }
-    let mut source = open(&settings.link, !managed)?;
-    let pipeline = setup::pipeline(
-        &cfg.params,
-        source.baud(),
-        cfg.calibration
-            .as_ref()
-            .map(|(file, calibration)| LoadedCalibration { file, calibration }),
-    )?;
+    // The node first: a Zenoh session may wait for its router
+    // (ZENOH_ROUTER_CHECK_ATTEMPTS), and an open port would fill meanwhile (a serial
+    // port's buffer overflows; the virtual board's writes time out).
     let mut sinks: Vec<Box<dyn Sink>> = Vec::new();
     let mut endpoints: Vec<Box<dyn Endpoint>> = Vec::new();
     let mut clock: Box<dyn StampClock> = Box::new(HostClock);
@@ -159,6 +154,14 @@ pub fn run<S: Source>(
             }
         }
     }
+    let mut source = open(&settings.link, !managed)?;
+    let pipeline = setup::pipeline(
+        &cfg.params,
+        source.baud(),
+        cfg.calibration
+            .as_ref()
+            .map(|(file, calibration)| LoadedCalibration { file, calibration }),
+    )?;
     let port = source.name().to_string();
     sinks.extend(setup::output_sinks(
         &cfg.outputs,

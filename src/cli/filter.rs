@@ -15,6 +15,10 @@ pub struct Args {
           default_missing_value = trifuse::app::sinks::foxglove::DEFAULT_ADDR,
           value_parser = super::context::foxglove_addr)]
     foxglove: Option<std::net::SocketAddr>,
+    /// The middleware: dds or zenoh; overrides the `transport` parameter and
+    /// RMW_IMPLEMENTATION.
+    #[arg(long, value_parser = super::context::transport)]
+    transport: Option<trifuse::app::middleware::Transport>,
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
@@ -37,7 +41,13 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         ..Default::default()
     }
     .foxglove_addr(&params);
-    let s = trifuse::app::filter_node::run(&params, &ros, view).context("filter node")?;
+    let transport = trifuse::app::middleware::Transport::select(
+        a.transport,
+        &params.settings().ros.transport,
+        std::env::var("RMW_IMPLEMENTATION").ok().as_deref(),
+    );
+    let s =
+        trifuse::app::filter_node::run(&params, &ros, view, transport).context("filter node")?;
     eprintln!(
         "trifuse: filter: {} {} and {} {} in, {} {} out, {} restarts, {} dropped",
         s.imu_in,

@@ -231,10 +231,25 @@ fn enclave() -> String {
         .unwrap_or_else(|| "/".into())
 }
 
-impl ZenohNode {
-    /// Opens the session, waits for a router as `ZENOH_ROUTER_CHECK_ATTEMPTS` says
-    /// (`log` hears how it went), and declares the node's entities.
-    pub fn new(cfg: &RosConfig, log: &mut dyn FnMut(bool, String)) -> Result<Self, ZenohError> {
+/// The session and the node's place in the graph, as both Zenoh nodes (the driver and
+/// `trifuse filter`) open them.
+struct Graph {
+    session: ::zenoh::Session,
+    /// The router's id, if one answered the start-up checks.
+    router: Option<String>,
+    /// The connect endpoints, for messages.
+    endpoints: String,
+    key: NodeKey,
+    node_token: ::zenoh::liveliness::LivelinessToken,
+}
+
+impl Graph {
+    /// Opens the session (rmw_zenoh's configuration and environment), waits for a
+    /// router as `ZENOH_ROUTER_CHECK_ATTEMPTS` says (`log` hears how it went), and
+    /// declares the node's token.
+    fn open(cfg: &RosConfig, log: &mut dyn FnMut(bool, String)) -> Result<Self, ZenohError> {
+        // RUST_LOG=zenoh=debug shows the session's own log (nothing without RUST_LOG).
+        ::zenoh::try_init_log_from_env();
         let (config, skipped) = session_config()?;
         for s in skipped {
             log(true, format!("ZENOH_CONFIG_OVERRIDE: skipped {s}"));
@@ -253,12 +268,11 @@ impl ZenohNode {
             (None, RouterCheck::Skip) => {}
             (None, _) => log(
                 true,
-                format!("zenoh: no router answered on {endpoints}; going on, and connecting when one starts (rmw_zenohd, or ZENOH_SESSION_CONFIG_URI / ZENOH_CONFIG_OVERRIDE for another)"),
+                format!("zenoh: no router answered on {endpoints}; going on (rmw_zenohd, or ZENOH_SESSION_CONFIG_URI / ZENOH_CONFIG_OVERRIDE for another)"),
             ),
         }
-        let domain = cfg.domain_id;
         let key = NodeKey {
-            domain,
+            domain: cfg.domain_id,
             zid: session.zid().to_string(),
             nid: 0,
             enclave: enclave(),
@@ -269,47 +283,194 @@ impl ZenohNode {
             "the node's liveliness token",
             session.liveliness().declare_token(key.node_token()).wait(),
         )?;
+        Ok(Graph {
+            session,
+            router,
+            endpoints,
+            key,
+            node_token,
+        })
+    }
+}
+
+/// A publisher of `name` with its token (entity `eid` of the node `key`).
+fn declare_pub(
+    session: &::zenoh::Session,
+    key: &NodeKey,
+    eid: u64,
+    name: &str,
+    ros_type: &str,
+    hash: &str,
+    qos: QosKey,
+) -> Result<Pub, ZenohError> {
+    let token_key = key.entity_token(eid, EntityKind::Publisher, name, ros_type, hash, &qos);
+    let gid = xxhash_rust::xxh3::xxh3_128(token_key.as_bytes()).to_le_bytes();
+    let publisher = declare(
+        name,
+        session
+            .declare_publisher(mapping::data_key(key.domain, name, ros_type, hash))
+            .congestion_control(::zenoh::qos::CongestionControl::Drop)
+            .wait(),
+    )?;
+    let token = declare(name, session.liveliness().declare_token(token_key).wait())?;
+    Ok(Pub {
+        publisher,
+        gid,
+        seq: Cell::new(0),
+        _token: token,
+    })
+}
+
+type Samples =
+    ::zenoh::pubsub::Subscriber<::zenoh::handlers::FifoChannelHandler<::zenoh::sample::Sample>>;
+
+/// A subscriber of `name` with its token. It listens to any hash (`*`): a publisher of
+/// another distribution's definition still reaches it, as rmw_zenoh's subscribers do.
+fn declare_sub(
+    session: &::zenoh::Session,
+    key: &NodeKey,
+    eid: u64,
+    name: &str,
+    ros_type: &str,
+    hash: &str,
+    qos: QosKey,
+) -> Result<(Samples, ::zenoh::liveliness::LivelinessToken), ZenohError> {
+    let token_key = key.entity_token(eid, EntityKind::Subscription, name, ros_type, hash, &qos);
+    let sub = declare(
+        name,
+        session
+            .declare_subscriber(mapping::data_key(key.domain, name, ros_type, "*"))
+            .wait(),
+    )?;
+    let token = declare(name, session.liveliness().declare_token(token_key).wait())?;
+    Ok((sub, token))
+}
+
+/// The QoS of a catalogue topic (its intent, then the override parameters).
+fn qos_key(t: &crate::iface::catalogue::Topic, name: &str, cfg: &RosConfig) -> QosKey {
+    let q = crate::iface::qos::apply(t.qos.qos(), name, &cfg.qos_overrides);
+    QosKey {
+        reliable: q.reliable,
+        transient_local: q.transient_local,
+        depth: match q.history {
+            crate::iface::qos::History::KeepLast(d) => Some(d as u32),
+            crate::iface::qos::History::KeepAll => None,
+        },
+        lifespan_s: None,
+    }
+}
+
+fn hash_of(t: &crate::iface::catalogue::Topic) -> Result<String, ZenohError> {
+    t.msg
+        .hash()
+        .map_err(|e| ZenohError::Hash(t.msg.type_name(), e.to_string()))
+}
+
+/// `trifuse filter` on Zenoh: the raw-IMU and field topics in, the orientation out, as
+/// the DDS filter node (`app::filter_node`) names them.
+pub struct ZenohFilterIo {
+    raw: (Samples, ::zenoh::liveliness::LivelinessToken),
+    mag: (Samples, ::zenoh::liveliness::LivelinessToken),
+    out: Pub,
+    _node_token: ::zenoh::liveliness::LivelinessToken,
+    _session: ::zenoh::Session,
+}
+
+impl ZenohFilterIo {
+    pub fn new(cfg: &RosConfig, log: &mut dyn FnMut(bool, String)) -> Result<Self, ZenohError> {
+        let g = Graph::open(cfg, log)?;
+        let (raw_t, mag_t, out_t) = (
+            crate::iface::catalogue::topic(TopicId::ImuRaw),
+            crate::iface::catalogue::topic(TopicId::Mag),
+            crate::iface::catalogue::topic(TopicId::Imu),
+        );
+        // Sensor-data QoS in (best effort, keep last 5), as the DDS filter subscribes.
+        let sensor = QosKey {
+            reliable: false,
+            ..QosKey::reliable(5)
+        };
+        let sub = |t: &crate::iface::catalogue::Topic, eid| {
+            let name = t.resolve(&cfg.namespace, &cfg.remaps);
+            declare_sub(
+                &g.session,
+                &g.key,
+                eid,
+                &name,
+                &t.msg.type_name(),
+                &hash_of(t)?,
+                sensor,
+            )
+        };
+        let raw = sub(raw_t, 1)?;
+        let mag = sub(mag_t, 2)?;
+        let out_name = out_t.resolve(&cfg.namespace, &cfg.remaps);
+        let out = declare_pub(
+            &g.session,
+            &g.key,
+            3,
+            &out_name,
+            &out_t.msg.type_name(),
+            &hash_of(out_t)?,
+            qos_key(out_t, &out_name, cfg),
+        )?;
+        Ok(ZenohFilterIo {
+            raw,
+            mag,
+            out,
+            _node_token: g.node_token,
+            _session: g.session,
+        })
+    }
+
+    /// The next raw IMU message, if one arrived (one that does not decode is skipped).
+    pub fn take_raw(&self) -> Option<crate::iface::msgs::Imu> {
+        take_decoded(&self.raw.0)
+    }
+
+    pub fn take_mag(&self) -> Option<crate::iface::msgs::MagneticField> {
+        take_decoded(&self.mag.0)
+    }
+
+    /// Publishes one orientation message; false when the put failed.
+    pub fn publish(&self, m: &crate::iface::msgs::Imu) -> bool {
+        self.out.put(crate::iface::cdr::to_cdr(&MsgRef::Imu(m)))
+    }
+}
+
+fn take_decoded<T: serde::de::DeserializeOwned>(sub: &Samples) -> Option<T> {
+    while let Ok(Some(s)) = sub.try_recv() {
+        if let Ok(m) = crate::iface::cdr::from_cdr::<T>(&s.payload().to_bytes()) {
+            return Some(m);
+        }
+    }
+    None
+}
+
+impl ZenohNode {
+    /// Opens the session, waits for a router as `ZENOH_ROUTER_CHECK_ATTEMPTS` says
+    /// (`log` hears how it went), and declares the node's entities.
+    pub fn new(cfg: &RosConfig, log: &mut dyn FnMut(bool, String)) -> Result<Self, ZenohError> {
+        let Graph {
+            session,
+            router,
+            endpoints,
+            key,
+            node_token,
+        } = Graph::open(cfg, log)?;
+        let domain = cfg.domain_id;
         let mut eid = 0;
         let mut next = || {
             eid += 1;
             eid
         };
         let publisher = |name: &str, ros_type: &str, hash: &str, qos: QosKey, eid: u64| {
-            let token_key =
-                key.entity_token(eid, EntityKind::Publisher, name, ros_type, hash, &qos);
-            let gid = xxhash_rust::xxh3::xxh3_128(token_key.as_bytes()).to_le_bytes();
-            let publisher = declare(
-                name,
-                session
-                    .declare_publisher(mapping::data_key(domain, name, ros_type, hash))
-                    .congestion_control(::zenoh::qos::CongestionControl::Drop)
-                    .wait(),
-            )?;
-            let token = declare(name, session.liveliness().declare_token(token_key).wait())?;
-            Ok::<_, ZenohError>(Pub {
-                publisher,
-                gid,
-                seq: Cell::new(0),
-                _token: token,
-            })
+            declare_pub(&session, &key, eid, name, ros_type, hash, qos)
         };
         let mut publishers: [Option<Pub>; TOPICS] = std::array::from_fn(|_| None);
         for t in CATALOGUE.iter().filter(|t| t.is_published(cfg.publish_tf)) {
             let name = t.resolve(&cfg.namespace, &cfg.remaps);
-            let q = crate::iface::qos::apply(t.qos.qos(), &name, &cfg.qos_overrides);
-            let qos = QosKey {
-                reliable: q.reliable,
-                transient_local: q.transient_local,
-                depth: match q.history {
-                    crate::iface::qos::History::KeepLast(d) => Some(d as u32),
-                    crate::iface::qos::History::KeepAll => None,
-                },
-                lifespan_s: None,
-            };
-            let hash = t
-                .msg
-                .hash()
-                .map_err(|e| ZenohError::Hash(t.msg.type_name(), e.to_string()))?;
+            let qos = qos_key(t, &name, cfg);
+            let hash = hash_of(t)?;
             publishers[t.id as usize] =
                 Some(publisher(&name, &t.msg.type_name(), &hash, qos, next())?);
         }
@@ -376,20 +537,15 @@ impl ZenohNode {
                 reliable: false,
                 ..QosKey::reliable(1)
             };
-            let token_key =
-                key.entity_token(next(), EntityKind::Subscription, "/clock", &ty, &hash, &qos);
-            // Any publisher's hash: a /clock of another distribution still ticks.
-            let sub = declare(
-                "/clock subscriber",
-                session
-                    .declare_subscriber(mapping::data_key(domain, "/clock", &ty, "*"))
-                    .wait(),
-            )?;
-            let token = declare(
+            Some(declare_sub(
+                &session,
+                &key,
+                next(),
                 "/clock",
-                session.liveliness().declare_token(token_key).wait(),
-            )?;
-            Some((sub, token))
+                &ty,
+                &hash,
+                qos,
+            )?)
         } else {
             None
         };
@@ -407,7 +563,6 @@ impl ZenohNode {
                 .history(true)
                 .wait(),
         )?;
-        let _ = &key;
         Ok(ZenohNode {
             publishers,
             rosout,

@@ -15,11 +15,16 @@ usage:
       the @ros2_lv tokens seen (history included)
   zenoh_peer.py clock SECONDS --connect EP
       publishes /clock (rosgraph_msgs/Clock) at 100 Hz from 1000 s, sim time at wall rate
+  zenoh_peer.py driver SECONDS --connect EP
+      another IMU driver (motion.py's motion): imu/data_raw at 200 Hz and imu/mag at
+      50 Hz on Zenoh, and takes imu/data (from `trifuse filter --transport zenoh`);
+      prints what imu_pub.py prints (sent, received, the largest error after 2 s)
   zenoh_peer.py query --connect EP --node /trifuse [--param NAME]
       waits for the node's SS token, gets NAME (default frame_id) with
       ~/get_parameters and calls ~/reset (std_srvs/Trigger); prints one JSON object
 A role prints 'ready' once declared; the summary goes to stdout as JSON."""
 import json
+import math
 import struct
 import sys
 import time
@@ -172,6 +177,9 @@ def sub(args):
         return
     with session as s, open(out, "w") as f:
         subs = [(name, decode, s.declare_subscriber(key(domain, name, ty))) for name, ty, decode in topics]
+        # /diagnostics, any hash: does the node report its Zenoh link there?
+        diag = s.declare_subscriber(f"{domain}/diagnostics/**")
+        zenoh_status = []
         print("ready", flush=True)
         end = time.monotonic() + seconds
         while time.monotonic() < end:
@@ -194,10 +202,21 @@ def sub(args):
                     f.write(json.dumps(d) + "\n")
                     n += 1
                     smp = sb.try_recv()
+            d = diag.try_recv()
+            while d is not None:
+                b = d.payload.to_bytes()
+                i = b.find(b"trifuse: zenoh")
+                if i >= 0:
+                    # The status's message follows its name (both CDR strings).
+                    c = Cdr(b)
+                    c.p = i - 4
+                    c.string()
+                    zenoh_status.append(c.string())
+                d = diag.try_recv()
             if not got:
                 time.sleep(0.002)
     print(json.dumps({"received": n, "bad_attachments": bad[:5], "publishers": len(last_seq),
-                      "seq_gaps": gaps}), flush=True)
+                      "seq_gaps": gaps, "zenoh_status": zenoh_status[-1:]}), flush=True)
 
 
 def liveliness(args):
@@ -217,6 +236,86 @@ def liveliness(args):
     with open(out, "w") as f:
         json.dump(tokens, f)
     print(json.dumps({"tokens": len(tokens)}), flush=True)
+
+
+class CdrOut:
+    """XCDR1 little-endian writer (alignment from the body)."""
+
+    def __init__(self):
+        self.b = bytearray(b"\x00\x01\x00\x00")
+
+    def put(self, fmt, size, v):
+        self.b += b"\x00" * (-(len(self.b) - 4) % size)
+        self.b += struct.pack("<" + fmt, v)
+
+    def header(self, sec, ns, frame):
+        self.put("i", 4, sec)
+        self.put("I", 4, ns)
+        f = frame.encode() + b"\x00"
+        self.put("I", 4, len(f))
+        self.b += f
+
+    def f64s(self, vs):
+        for v in vs:
+            self.put("d", 8, v)
+
+
+def driver(args):
+    from motion import RATE, W, rotate_inv, truth
+    seconds = float(args[0])
+    gid = bytes(range(32, 48))
+    t0, sent, got, errors, same = 1.8e9, 0, 0, [], True
+    with open_session(args, "client") as s:
+        p_raw = s.declare_publisher(key(0, "/imu/data_raw", "sensor_msgs/msg/Imu"))
+        p_mag = s.declare_publisher(key(0, "/imu/mag", "sensor_msgs/msg/MagneticField"))
+        r_out = s.declare_subscriber(key(0, "/imu/data", "sensor_msgs/msg/Imu"))
+        print("ready", flush=True)
+        time.sleep(1.0)
+        start, k = time.monotonic(), 0
+
+        def take():
+            nonlocal got, same
+            smp = r_out.try_recv()
+            while smp is not None:
+                m = imu(Cdr(smp.payload.to_bytes()))
+                got += 1
+                ts = m["sec"] + m["nanosec"] * 1e-9 - t0
+                qt = truth(ts)
+                x, y, z, w = m["orientation"]
+                dot = abs(w * qt[0] + x * qt[1] + y * qt[2] + z * qt[3])
+                if ts > 2.0:
+                    errors.append(math.degrees(2 * math.acos(min(1.0, dot))))
+                if m["frame_id"] != "other_imu" or abs(m["linear_acceleration"][2]
+                                                       - rotate_inv(qt, (0, 0, 9.81))[2]) > 1e-9:
+                    same = False
+                smp = r_out.try_recv()
+
+        while time.monotonic() - start < seconds:
+            t = k / RATE
+            q = truth(t)
+            stamp = t0 + t
+            sec = int(stamp)
+            ns = int(round((stamp - sec) * 1e9))
+            c = CdrOut()
+            c.header(sec, ns, "other_imu")
+            c.f64s([0.0, 0.0, 0.0, 0.0] + [-1.0] + [0.0] * 8)
+            c.f64s(list(rotate_inv(q, (0.0, 0.0, W))) + [0.0] * 9)
+            c.f64s(list(rotate_inv(q, (0.0, 0.0, 9.81))) + [0.0] * 9)
+            sent += 1
+            att = struct.pack("<qq", sent, time.time_ns()) + b"\x10" + gid
+            p_raw.put(bytes(c.b), attachment=att)
+            if k % 4 == 0:
+                c = CdrOut()
+                c.header(sec, ns, "other_imu")
+                c.f64s(list(rotate_inv(q, (0.0, 2.0e-5, -4.3e-5))) + [0.0] * 9)
+                p_mag.put(bytes(c.b), attachment=struct.pack("<qq", k // 4 + 1, time.time_ns()) + b"\x10" + gid[::-1])
+            take()
+            k += 1
+            time.sleep(max(0.0, start + k / RATE - time.monotonic()))
+        time.sleep(0.3)
+        take()
+    print(json.dumps({"sent": sent, "received": got, "scored": len(errors),
+                      "max_error_deg": max(errors) if errors else None, "same_fields": same}), flush=True)
 
 
 def clock(args):
@@ -285,4 +384,5 @@ def query(args):
 
 if __name__ == "__main__":
     role, rest = sys.argv[1], sys.argv[2:]
-    {"router": router, "sub": sub, "liveliness": liveliness, "query": query, "clock": clock}[role](rest)
+    {"router": router, "sub": sub, "liveliness": liveliness, "query": query, "clock": clock,
+     "driver": driver}[role](rest)
