@@ -173,6 +173,9 @@ def sub(args):
     except Exception as e:  # a router that refuses us (TLS, password): nothing to receive
         print("ready", flush=True)
         open(out, "w").close()
+        # The summary comes after the same window as a subscriber's (and never in the
+        # same read as "ready").
+        time.sleep(seconds)
         print(json.dumps({"received": 0, "refused": str(e)[:300]}), flush=True)
         return
     with session as s, open(out, "w") as f:
