@@ -136,6 +136,10 @@ fn zenoh_router_subscriber_liveliness_and_querier_agree_with_the_demo() {
     assert_eq!(q["type"].as_u64(), Some(4), "{q:?}");
     assert_eq!(q["value"].as_str(), Some("imu_link"), "{q:?}");
     assert_eq!(q["reset"]["success"].as_bool(), Some(true), "{q:?}");
+    // ~/set_parameters over Zenoh: accepted, applied, and the node says so.
+    assert_eq!(q["set"][0][0].as_bool(), Some(true), "{q:?}");
+    assert_eq!(q["after"].as_str(), Some("zenoh_imu"), "{q:?}");
+    assert!(stderr.contains("parameter frame_id set to"), "{stderr}");
     assert!(stderr.contains("~/reset: filter restarted"), "{stderr}");
 
     summary(live, "liveliness");

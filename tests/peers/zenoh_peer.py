@@ -38,6 +38,7 @@ HASH = {
     "std_srvs/srv/Trigger": "RIHS01_eeff2cd6fa5ad9d27cdf4dec64818317839b62f212a91e6b5304b634b2062c5f",
     "rosgraph_msgs/msg/Clock": "RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564",
     "rcl_interfaces/srv/GetParameters": "RIHS01_bf9803d5c74cf989a5de3e0c2e99444599a627c7ff75f97b8c05b01003675cbc",
+    "rcl_interfaces/srv/SetParameters": "RIHS01_56eed9a67e169f9cb6c1f987bc88f868c14a8fc9f743a263bc734c154015d7e0",
 }
 
 
@@ -381,8 +382,35 @@ def query(args):
         c = call(s, key(domain, node + "/reset", "std_srvs/srv/Trigger"), b"\x00", gid)
         success = bool(c.u8())
         message = c.string()
+        # ~/set_parameters: frame_id := "zenoh_imu" (a ParameterValue of type STRING, the
+        # other members empty), then read it back.
+        def text(b, t):
+            b += b"\x00" * (-len(b) % 4)
+            t = t.encode() + b"\x00"
+            b += struct.pack("<I", len(t)) + t
+
+        body = bytearray(struct.pack("<I", 1))
+        text(body, "frame_id")
+        body += bytes([4, 0])                      # type STRING, bool_value
+        body += b"\x00" * (-len(body) % 8)          # int64 alignment (body offsets)
+        body += struct.pack("<qd", 0, 0.0)
+        text(body, "zenoh_imu")
+        body += b"\x00" * (-len(body) % 4)
+        body += struct.pack("<IIIII", 0, 0, 0, 0, 0)  # the five arrays
+        c = call(s, key(domain, node + "/set_parameters", "rcl_interfaces/srv/SetParameters"),
+                 bytes(body), gid)
+        results = [(bool(c.u8()), c.string()) for _ in range(c.u32())]
+        c = call(s, key(domain, node + "/get_parameters", "rcl_interfaces/srv/GetParameters"),
+                 struct.pack("<I", 1) + cdr_string(param), gid)
+        c.u32()
+        c.u8()
+        c.u8()
+        c.i64()
+        c.f64()
+        after = c.string()
     print(json.dumps({"values": count, "type": ptype, "value": value,
-                      "reset": {"success": success, "message": message}}), flush=True)
+                      "reset": {"success": success, "message": message},
+                      "set": results, "after": after}), flush=True)
 
 
 if __name__ == "__main__":
