@@ -22,9 +22,14 @@ const TRIGGER_HASH: &str =
     "RIHS01_eeff2cd6fa5ad9d27cdf4dec64818317839b62f212a91e6b5304b634b2062c5f";
 
 fn peer(args: &[&OsStr]) -> Child {
-    let mut a: Vec<&OsStr> = Vec::new();
-    a.extend(args);
-    common::start_peer("zenoh_peer.py", &a)
+    common::start_peer("zenoh_peer.py", args)
+}
+
+/// A peer role connected to the router at `ep` (`--connect ep` after `args`).
+fn peer_at(ep: &str, args: &[&OsStr]) -> Child {
+    let mut a: Vec<&OsStr> = args.to_vec();
+    a.extend([OsStr::new("--connect"), OsStr::new(ep)]);
+    peer(&a)
 }
 
 /// Waits for a peer and returns its summary (its last stdout line, JSON).
@@ -92,21 +97,12 @@ fn zenoh_router_subscriber_liveliness_and_querier_agree_with_the_demo() {
     let bag = dir.join("demo.mcap");
     let ep = "tcp/127.0.0.1:7447";
     let router = common::KillOnDrop(peer(&["router".as_ref(), ep.as_ref(), "40".as_ref()]));
-    let sub = peer(&[
-        "sub".as_ref(),
-        sub_out.as_os_str(),
-        "12".as_ref(),
-        "--connect".as_ref(),
-        ep.as_ref(),
-    ]);
-    let live = peer(&[
-        "liveliness".as_ref(),
-        live_out.as_os_str(),
-        "12".as_ref(),
-        "--connect".as_ref(),
-        ep.as_ref(),
-    ]);
-    let query = peer(&["query".as_ref(), "--connect".as_ref(), ep.as_ref()]);
+    let sub = peer_at(ep, &["sub".as_ref(), sub_out.as_os_str(), "12".as_ref()]);
+    let live = peer_at(
+        ep,
+        &["liveliness".as_ref(), live_out.as_os_str(), "12".as_ref()],
+    );
+    let query = peer_at(ep, &["query".as_ref()]);
     // rmw_zenoh's default session: a peer connecting to tcp/localhost:7447.
     let seconds = 6.0;
     let out = demo(&[], seconds, &bag, &[]);
@@ -197,12 +193,7 @@ fn zenoh_clock_drives_sim_time_and_replay_publishes_on_zenoh() {
     let dir = common::tmp_dir("zenoh-clock");
     let ep = "tcp/127.0.0.1:7447";
     let router = common::KillOnDrop(peer(&["router".as_ref(), ep.as_ref(), "60".as_ref()]));
-    let clock = common::KillOnDrop(peer(&[
-        "clock".as_ref(),
-        "20".as_ref(),
-        "--connect".as_ref(),
-        ep.as_ref(),
-    ]));
+    let clock = common::KillOnDrop(peer_at(ep, &["clock".as_ref(), "20".as_ref()]));
     let params = dir.join("simtime.yaml");
     std::fs::write(
         &params,
@@ -241,13 +232,7 @@ fn zenoh_clock_drives_sim_time_and_replay_publishes_on_zenoh() {
     );
 
     let sub_out = dir.join("replay.jsonl");
-    let sub = peer(&[
-        "sub".as_ref(),
-        sub_out.as_os_str(),
-        "12".as_ref(),
-        "--connect".as_ref(),
-        ep.as_ref(),
-    ]);
+    let sub = peer_at(ep, &["sub".as_ref(), sub_out.as_os_str(), "12".as_ref()]);
     let lib = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("bags/seed_tilt");
     let out = Command::new(env!("CARGO_BIN_EXE_trifuse"))
         .args([
@@ -292,12 +277,7 @@ fn zenoh_filter_node_fuses_another_drivers_data() {
             .spawn()
             .expect("start trifuse filter"),
     );
-    let driver = peer(&[
-        "driver".as_ref(),
-        "8".as_ref(),
-        "--connect".as_ref(),
-        ep.as_ref(),
-    ]);
+    let driver = peer_at(ep, &["driver".as_ref(), "8".as_ref()]);
     let r = summary(driver, "the other driver");
     // SAFETY: kill(2) of our own child: SIGINT ends the filter node cleanly.
     unsafe { libc::kill(filter.id() as i32, libc::SIGINT) };
@@ -350,13 +330,7 @@ fn zenoh_router_started_late_is_found_and_reported() {
     std::thread::sleep(std::time::Duration::from_secs(3));
     let router = common::KillOnDrop(peer(&["router".as_ref(), ep.as_ref(), "30".as_ref()]));
     let sub_out = dir.join("sub.jsonl");
-    let sub = peer(&[
-        "sub".as_ref(),
-        sub_out.as_os_str(),
-        "9".as_ref(),
-        "--connect".as_ref(),
-        ep.as_ref(),
-    ]);
+    let sub = peer_at(ep, &["sub".as_ref(), sub_out.as_os_str(), "9".as_ref()]);
     let out = node.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -457,13 +431,7 @@ fn zenoh_and_dds_cross_a_veth_between_two_namespaces() {
     let ep = "tcp/10.47.0.1:7447";
     let router = common::KillOnDrop(peer(&["router".as_ref(), ep.as_ref(), "30".as_ref()]));
     let sub_out = dir.join("sub.jsonl");
-    let sub = peer(&[
-        "sub".as_ref(),
-        sub_out.as_os_str(),
-        "10".as_ref(),
-        "--connect".as_ref(),
-        ep.as_ref(),
-    ]);
+    let sub = peer_at(ep, &["sub".as_ref(), sub_out.as_os_str(), "10".as_ref()]);
     let bag = dir.join("zenoh.mcap");
     let seconds = 5.0;
     let over = format!(r#"connect/endpoints=["{ep}"];listen/endpoints=["tcp/10.47.0.2:0"]"#);
@@ -575,15 +543,16 @@ fn refuses_the_stranger(dir: &Path, c: Secured<'_>) {
     ]));
     let sub = |name: &str, cfg: &Path| {
         let out = dir.join(format!("{}-{name}.jsonl", c.what));
-        let child = peer(&[
-            "sub".as_ref(),
-            out.as_os_str(),
-            "9".as_ref(),
-            "--connect".as_ref(),
-            c.ep.as_ref(),
-            "--config".as_ref(),
-            cfg.as_os_str(),
-        ]);
+        let child = peer_at(
+            c.ep,
+            &[
+                "sub".as_ref(),
+                out.as_os_str(),
+                "9".as_ref(),
+                "--config".as_ref(),
+                cfg.as_os_str(),
+            ],
+        );
         (child, out)
     };
     let (friend, friend_out) = sub("friend", &c.friend);
