@@ -22,6 +22,12 @@
 //! `TRIFUSE_LATENCY_ZENOH=1` this process is the Zenoh router (tcp/127.0.0.1:7447, where
 //! rmw_zenoh's session looks) and subscribes to `imu/data_raw` on rmw_zenoh's key; the
 //! node runs with `--transport zenoh`. Same frames, same measurement.
+//!
+//! Under SROS2 (issue 25, a build with `--features security`): with
+//! `TRIFUSE_LATENCY_SECURE=1` a keystore is made with `trifuse security` in a temporary
+//! directory, the node runs in enclave /trifuse (Enforce) and this process's subscriber
+//! in its own enclave, with the keystore's governance (submessages encrypted, RTPS
+//! messages signed).
 
 use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions};
 use std::io::Write;
@@ -151,6 +157,28 @@ fn main() {
         eprintln!("latency: TRIFUSE_LATENCY_ZENOH needs `cargo bench --features zenoh`");
         std::process::exit(2);
     }
+    // SROS2: a fresh keystore, the node's enclave and this probe's.
+    let secure_dir = std::env::var_os("TRIFUSE_LATENCY_SECURE").map(|_| {
+        let ks = std::env::temp_dir().join(format!("trifuse-latency-ks-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&ks);
+        let tool = |args: &[&str]| {
+            let ok = Command::new(env!("CARGO_BIN_EXE_trifuse"))
+                .arg("security")
+                .args(args)
+                .stdout(Stdio::null())
+                .status()
+                .is_ok_and(|s| s.success());
+            assert!(
+                ok,
+                "trifuse security {args:?} (a build with --features security)"
+            );
+        };
+        let k = ks.to_str().expect("temporary path").to_string();
+        tool(&["create-keystore", &k]);
+        tool(&["create-enclave", &k, "/trifuse"]);
+        tool(&["create-enclave", &k, "/latency_probe"]);
+        ks
+    });
     let mut cmd = match &floor {
         Some(path) => {
             let mut c = Command::new(path);
@@ -160,6 +188,12 @@ fn main() {
         None => {
             let mut c = Command::new(env!("CARGO_BIN_EXE_trifuse"));
             c.args(["run", "--port", &port]).args(&extra);
+            if let Some(ks) = &secure_dir {
+                c.env("ROS_SECURITY_ENABLE", "true")
+                    .env("ROS_SECURITY_STRATEGY", "Enforce")
+                    .env("ROS_SECURITY_KEYSTORE", ks)
+                    .env("ROS_SECURITY_ENCLAVE_OVERRIDE", "/trifuse");
+            }
             c
         }
     };
@@ -189,7 +223,20 @@ fn main() {
         c.spawn().expect("node: the Foxglove client")
     });
 
-    let ctx = Context::new().expect("DDS context");
+    let ctx = match &secure_dir {
+        #[cfg(feature = "security")]
+        Some(ks) => Context::with_options(
+            ros2_client::ContextOptions::new()
+                .enable_security(ks.join("enclaves/latency_probe"), String::new()),
+        )
+        .expect("secured DDS context"),
+        #[cfg(not(feature = "security"))]
+        Some(_) => {
+            eprintln!("latency: TRIFUSE_LATENCY_SECURE needs `cargo bench --features security`");
+            std::process::exit(2);
+        }
+        None => Context::new().expect("DDS context"),
+    };
     let mut node = ctx
         .new_node(
             NodeName::new("/", "latency_probe").expect("name"),
@@ -378,4 +425,7 @@ fn main() {
         hwm / 1024.0,
         lat_us.len()
     );
+    if let Some(ks) = &secure_dir {
+        let _ = std::fs::remove_dir_all(ks);
+    }
 }

@@ -14,10 +14,10 @@ cd "$(dirname "$0")/.."
 # Everything after this line goes to stderr unless it is the document.
 exec 3>&1 1>&2
 # One build for everything: with the Zenoh transport (the live run over Zenoh below).
-cargo build --release --quiet --features zenoh
-cargo bench --features zenoh --bench trifuse --no-run --quiet
-cargo bench --features zenoh --bench latency --no-run --quiet
-cargo bench --features zenoh --bench smoother --no-run --quiet
+cargo build --release --quiet --features zenoh,security
+cargo bench --features zenoh,security --bench trifuse --no-run --quiet
+cargo bench --features zenoh,security --bench latency --no-run --quiet
+cargo bench --features zenoh,security --bench smoother --no-run --quiet
 bin=$PWD/target/release/trifuse
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
@@ -25,7 +25,7 @@ cc -O2 -Wall -o "$work/floor_reader" benches/floor_reader.c
 
 echo "bench: criterion (about 2 minutes)"
 rm -rf target/criterion
-cargo bench --features zenoh --bench trifuse --quiet >"$work/criterion.txt" 2>&1
+cargo bench --features zenoh,security --bench trifuse --quiet >"$work/criterion.txt" 2>&1
 
 echo "bench: replay throughput"
 "$bin" demo --no-publish --speed 0 --duration 120 --scenario seed_tilt --seed 3 \
@@ -51,30 +51,34 @@ replay() { # label, extra args...
 } >"$work/replay.txt"
 
 echo "bench: live latency, CPU and RSS (25 s)"
-cargo bench --features zenoh --bench latency --quiet -- 20 >"$work/latency.txt" 2>&1 || {
+cargo bench --features zenoh,security --bench latency --quiet -- 20 >"$work/latency.txt" 2>&1 || {
   cat "$work/latency.txt"; exit 1; }
 echo "bench: the floor: the minimal reader on the same stream (25 s)"
 TRIFUSE_LATENCY_FLOOR="$work/floor_reader" \
-  cargo bench --features zenoh --bench latency --quiet -- 20 >"$work/latency_floor.txt" 2>&1 || {
+  cargo bench --features zenoh,security --bench latency --quiet -- 20 >"$work/latency_floor.txt" 2>&1 || {
   cat "$work/latency_floor.txt"; exit 1; }
 echo "bench: the same over Zenoh (this process is the router and the subscriber; 25 s)"
 TRIFUSE_LATENCY_ZENOH=1 \
-  cargo bench --features zenoh --bench latency --quiet -- 20 >"$work/latency_zenoh.txt" 2>&1 || {
+  cargo bench --features zenoh,security --bench latency --quiet -- 20 >"$work/latency_zenoh.txt" 2>&1 || {
   cat "$work/latency_zenoh.txt"; exit 1; }
+echo "bench: the same under SROS2 (DDS Security: keystore by trifuse security, both ends secured; 25 s)"
+TRIFUSE_LATENCY_SECURE=1 \
+  cargo bench --features zenoh,security --bench latency --quiet -- 20 >"$work/latency_secure.txt" 2>&1 || {
+  cat "$work/latency_secure.txt"; exit 1; }
 echo "bench: the same with the Foxglove live view: no client, one reading client, one client that reads nothing (3 x 25 s)"
 TRIFUSE_LATENCY_ARGS="--foxglove 127.0.0.1:18765" \
-  cargo bench --features zenoh --bench latency --quiet -- 20 >"$work/latency_view.txt" 2>&1 || {
+  cargo bench --features zenoh,security --bench latency --quiet -- 20 >"$work/latency_view.txt" 2>&1 || {
   cat "$work/latency_view.txt"; exit 1; }
 TRIFUSE_LATENCY_ARGS="--foxglove 127.0.0.1:18765" TRIFUSE_LATENCY_FOXGLOVE=ws://127.0.0.1:18765 \
-  cargo bench --features zenoh --bench latency --quiet -- 20 >"$work/latency_foxglove.txt" 2>&1 || {
+  cargo bench --features zenoh,security --bench latency --quiet -- 20 >"$work/latency_foxglove.txt" 2>&1 || {
   cat "$work/latency_foxglove.txt"; exit 1; }
 TRIFUSE_LATENCY_ARGS="--foxglove 127.0.0.1:18765" TRIFUSE_LATENCY_FOXGLOVE=ws://127.0.0.1:18765 \
   TRIFUSE_LATENCY_FOXGLOVE_STALL=1 \
-  cargo bench --features zenoh --bench latency --quiet -- 20 >"$work/latency_stall.txt" 2>&1 || {
+  cargo bench --features zenoh,security --bench latency --quiet -- 20 >"$work/latency_stall.txt" 2>&1 || {
   cat "$work/latency_stall.txt"; exit 1; }
 
 echo "bench: offline smoother over 1 h at 819.2 Hz (one core)"
-taskset -c 0 cargo bench --features zenoh --bench smoother --quiet -- 1 >"$work/smoother.txt" 2>&1 || {
+taskset -c 0 cargo bench --features zenoh,security --bench smoother --quiet -- 1 >"$work/smoother.txt" 2>&1 || {
   cat "$work/smoother.txt"; exit 1; }
 
 echo "bench: cost as work grows (scripts/scale.sh, about 4 minutes)"
@@ -179,7 +183,8 @@ print("measurement (arrival of the first datagram of a frame).\n")
 print("| live | latency p50 / p99 / max | CPU, % of one core | CPU per frame | RSS |")
 print("|---|---|---|---|---|")
 zn = lat("latency_zenoh.txt")
-for label, r in [("trifuse run (DDS)", v), ("trifuse run (Zenoh, via a router)", zn), ("floor reader (UDP)", fl)]:
+sec = lat("latency_secure.txt")
+for label, r in [("trifuse run (DDS)", v), ("trifuse run (DDS under SROS2: signed, submessages encrypted)", sec), ("trifuse run (Zenoh, via a router)", zn), ("floor reader (UDP)", fl)]:
     print(f"| {label} | {float(r['p50_us']):.0f} / {float(r['p99_us']):.0f} / {float(r['max_us']):.0f} us | {float(r['cpu_pct']):.2f} % | {float(r['cpu_pct']) / 100 / 819.2 * 1e6:.1f} us | {float(r['rss_mib']):.1f} MiB |")
 ratio = float(v["cpu_pct"]) / float(fl["cpu_pct"])
 print(f"\ntrifuse takes {ratio:.2f}x the floor's CPU per frame; its p99 is {float(v['p99_us']) - float(fl['p99_us']):.0f} us above the floor's.")

@@ -13,7 +13,7 @@ hours=${1:-24}
 svg=${2:-docs/rss_day.svg}
 max_bag_size=${MAX_BAG_SIZE:-67108864}
 exec 3>&1 1>&2
-cargo build --release --quiet --features zenoh
+cargo build --release --quiet --features zenoh,security
 bin=$PWD/target/release/trifuse
 work=$(mktemp -d "${TMPDIR:-/var/tmp}/trifuse-day.XXXXXX")
 trap 'rm -rf "$work"' EXIT

@@ -15,7 +15,7 @@ if [ "${TRIFUSE_IN_NETNS:-}" != 1 ]; then
   exec unshare -n env TRIFUSE_IN_NETNS=1 sh -c 'ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec "$0" "$@"' "$0" "$@"
 fi
 exec 3>&1 1>&2
-cargo build --release --quiet --features zenoh --bin trifuse
+cargo build --release --quiet --features zenoh,security --bin trifuse
 bin=$PWD/target/release/trifuse
 work=$(mktemp -d)
 pids=()

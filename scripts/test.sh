@@ -25,6 +25,8 @@ command -v make >/dev/null || need+=(make)
 command -v avr-gcc >/dev/null || need+=(gcc-avr)
 [ -f /usr/lib/avr/include/avr/io.h ] || need+=(avr-libc)
 command -v pkg-config >/dev/null || need+=(pkg-config)
+# OpenSSL's headers: DDS Security (cargo feature `security`) links the system's OpenSSL.
+[ -f /usr/include/openssl/ssl.h ] || need+=(libssl-dev)
 [ -f /usr/include/simavr/sim_avr.h ] || need+=(simavr libsimavr-dev)
 [ -f /usr/include/libelf.h ] || [ -f /usr/include/libelf/libelf.h ] || need+=(libelf-dev)
 # Fast DDS (eProsima, rmw_fastrtps's DDS) for the C++ interop peer, built by the test.
@@ -74,11 +76,12 @@ command -v cargo-fuzz >/dev/null || { log "installing cargo-fuzz"; cargo install
 # --- Checks and tests ------------------------------------------------------------------
 log "cargo fmt --check"
 cargo fmt --all -- --check
-# Everything below builds with the Zenoh transport (cargo feature `zenoh`), so the one
+# Everything below builds with the Zenoh transport and DDS Security (cargo features
+# `zenoh` and `security`), so the one
 # build serves clippy, the tests and the benches; the firmware-in-the-loop test (make,
 # below) builds the default features, so both configurations compile.
-log "cargo clippy -D warnings (with the zenoh feature)"
-cargo clippy --release --features zenoh --all-targets -- -D warnings
+log "cargo clippy -D warnings (with the zenoh and security features)"
+cargo clippy --release --features zenoh,security --all-targets -- -D warnings
 log "golden vectors are what scripts/gen_golden.py makes"
 python3 scripts/gen_golden.py | diff -u firmware/protocol/golden_v1.txt - \
   || { echo "firmware/protocol/golden_v1.txt is stale: regenerate it" >&2; exit 1; }
@@ -93,13 +96,13 @@ out=$(mktemp)
 bout=$(mktemp)
 trap 'rm -f "$out" "$bout"' EXIT
 # The colcon build (a fresh build of its own) runs alone, below.
-cargo test --release --features zenoh --no-fail-fast --lib --bins --tests --examples -- --include-ignored --skip firmware_in_simavr \
+cargo test --release --features zenoh,security --no-fail-fast --lib --bins --tests --examples -- --include-ignored --skip firmware_in_simavr \
   --skip colcon_build_installs 2>&1 | tee "$out"
 log "benches as smoke tests (criterion runs each benchmark once; the live latency run lasts 2 s)"
 # Timing figures come from scripts/bench.sh, not from here.
-cargo test --release --features zenoh --bench trifuse --bench latency --bench smoother 2>&1 | tee "$bout"
+cargo test --release --features zenoh,security --bench trifuse --bench latency --bench smoother 2>&1 | tee "$bout"
 log "colcon build in a fresh workspace, and the installed node (tests/ros_colcon.rs)"
-cargo test --release --features zenoh --test ros_colcon -- --ignored 2>&1 | tee -a "$out"
+cargo test --release --features zenoh,security --test ros_colcon -- --ignored 2>&1 | tee -a "$out"
 log "coverage-guided fuzzing, 30 s per target (scripts/fuzz.sh; 10-minute figures in docs/reliability.md)"
 fout=$(mktemp)
 trap 'rm -f "$out" "$bout" "$fout"' EXIT

@@ -429,6 +429,9 @@ fn diagnostics_reach_a_peer_and_reflect_link_faults() {
     let r: Y = serde_yaml::from_str(line).expect("json");
     let reports = r["counts"]["trifuse: board"].as_u64().unwrap_or(0);
     assert!(reports >= 6, "{reports} board reports in 9 s");
+    // The middleware's own status beside the link's: DDS reports its security (off).
+    let security = r["counts"]["trifuse: security"].as_u64().unwrap_or(0);
+    assert!(security >= 6, "{security} security reports in 9 s: {line}");
     let warned = common::strings(&r["messages"])
         .iter()
         .any(|m| m.contains("link errors"));

@@ -163,7 +163,11 @@ pub fn run(
 /// The DDS side: the node's raw-IMU and field topics in (sensor-data QoS), its
 /// orientation topic out.
 fn dds_io(ros: &RosConfig) -> Result<DdsIo, FilterModeError> {
-    let (context, mut node) = open_node(ros)?;
+    let (context, mut node, security) = open_node(ros)?;
+    if let Some((warn, line)) = security.log_line() {
+        use crate::edge::logging::{console, Level};
+        console(if warn { Level::Warn } else { Level::Info }, &line);
+    }
     use crate::ros::qos::{publisher_qos, sensor_subscription_qos};
     // The node's own topics, read from another driver and written as the node would.
     let (raw_in, mag_in, out) = (

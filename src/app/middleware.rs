@@ -46,7 +46,7 @@ pub trait Middleware {
     fn duplicate_names(&self) -> Vec<String>;
     /// The newest `/clock` time since the last call (use_sim_time).
     fn poll_clock(&self) -> Option<Time>;
-    /// A middleware status for `/diagnostics`, once a second (none for DDS).
+    /// A middleware status for `/diagnostics`, once a second (DDS: its security).
     fn status(&self) -> Option<crate::iface::msgs::DiagnosticStatus> {
         None
     }
@@ -99,6 +99,9 @@ impl Middleware for RosNode {
     }
     fn poll_clock(&self) -> Option<Time> {
         RosNode::poll_clock(self)
+    }
+    fn status(&self) -> Option<crate::iface::msgs::DiagnosticStatus> {
+        Some(self.security().diagnostic())
     }
 }
 

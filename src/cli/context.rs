@@ -64,6 +64,7 @@ impl Ctx {
             c.namespace = ns.clone();
         }
         c.remaps = a.remaps.clone();
+        c.enclave_arg = a.enclave.clone();
         Ok(c)
     }
 }

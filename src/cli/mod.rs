@@ -11,8 +11,10 @@ mod demo;
 mod eval;
 mod filter;
 mod info;
+mod log;
 mod replay;
 mod run;
+mod security;
 mod sim;
 mod smooth;
 
@@ -60,6 +62,12 @@ enum Cmd {
         #[command(subcommand)]
         cmd: calibrate::Cmd,
     },
+    /// SROS2 keystores: create-keystore, create-enclave, create-permission (README
+    /// "Security").
+    Security {
+        #[command(subcommand)]
+        cmd: security::Cmd,
+    },
     /// Bag maintenance.
     Bag {
         #[command(subcommand)]
@@ -88,6 +96,7 @@ pub fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    log::init();
     let mut argv: Vec<String> = std::env::args().collect();
     // `trifuse_node` (ros2 run trifuse trifuse_node --ros-args ...) is `trifuse run`
     // driven by parameters alone (src/bin/trifuse_node.rs).
@@ -136,6 +145,7 @@ pub fn main() {
         Cmd::Allan(a) => allan::run(&ctx, a),
         Cmd::Eval(a) => eval::run(&ctx, a),
         Cmd::Bag { cmd } => bag::run(cmd),
+        Cmd::Security { cmd } => security::run(cmd),
     };
     if let Err(e) = r {
         fail(e);

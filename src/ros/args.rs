@@ -4,7 +4,7 @@
 //! - `-p/--param [node:]name:=value` (values are YAML scalars, as in ROS: `1` int, `1.0`
 //!   double, `true`, `[1, 2]`);
 //! - `-r/--remap [node:]from:=to`, with `__ns`, `__node` (`__name`) and topic names;
-//! - `-e/--enclave ENCLAVE` (kept for the security work; not used yet, and said so);
+//! - `-e/--enclave ENCLAVE` (the SROS2 enclave, `security.rs`; `ROS_SECURITY_ENCLAVE_OVERRIDE` wins);
 //! - `--log-level [logger:=]level` (debug, info, warn, error, fatal);
 //! - `--log-config-file FILE` (accepted; rcl hands it to the external logging library,
 //!   which this node does not have);
@@ -305,9 +305,12 @@ impl RosArgs {
     /// Notes for the log about arguments that are accepted but have no effect yet.
     pub fn notes(&self) -> Vec<String> {
         let mut n = Vec::new();
-        if let Some(e) = &self.enclave {
+        if let (Some(e), false) = (
+            &self.enclave,
+            super::security::SecurityEnv::from_env().enable,
+        ) {
             n.push(format!(
-                "--enclave {e}: accepted; DDS security is not implemented yet, so the enclave is not used"
+                "--enclave {e}: not used, because ROS_SECURITY_ENABLE is not true"
             ));
         }
         if let Some(f) = &self.log_config_file {

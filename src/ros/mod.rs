@@ -4,8 +4,13 @@
 //! `iface`; this layer only carries them.
 
 pub mod args;
+#[cfg(feature = "security")]
+pub mod keystore;
 pub mod lifecycle_services;
 pub mod messages;
 pub mod node;
 pub mod param_services;
+#[cfg(feature = "security")]
+pub mod policy;
 pub mod qos;
+pub mod security;

@@ -2,6 +2,7 @@
 //! the catalogue (`iface::catalogue`). Topic names are built absolute from the namespace
 //! (a relative name in a root-namespace node becomes `rt//imu/data`).
 
+use super::security::Security;
 use crate::iface::catalogue::{MsgRef, MsgType, Topic, TopicId, CATALOGUE, TOPICS};
 use crate::iface::convert::Messages;
 use crate::iface::msgs::{
@@ -28,6 +29,14 @@ pub enum RosError {
     Name { name: String, reason: String },
     #[error("creating {what}: {reason}")]
     Create { what: String, reason: String },
+    #[error("security: {0}")]
+    Security(#[from] super::security::SecurityError),
+    #[error("security: the DDS participant refused enclave '{enclave}' ({dir}): {reason}")]
+    SecureParticipant {
+        enclave: String,
+        dir: String,
+        reason: String,
+    },
 }
 
 /// Where the node lives on the DDS graph.
@@ -54,6 +63,10 @@ pub struct RosConfig {
     pub qos_overrides: Vec<crate::iface::qos::Override>,
     /// Serve the lifecycle_msgs interface (`lifecycle`): the node starts unconfigured.
     pub lifecycle: bool,
+    /// SROS2: the security variables (`ROS_SECURITY_*`) and `--enclave`
+    /// (`security.rs`); resolved when the participant is made.
+    pub security: super::security::SecurityEnv,
+    pub enclave_arg: Option<String>,
 }
 
 /// The node's std_srvs/Trigger services.
@@ -133,6 +146,8 @@ impl RosConfig {
             publish_tf: false,
             qos_overrides: Vec::new(),
             lifecycle: false,
+            security: super::security::SecurityEnv::from_env(),
+            enclave_arg: None,
         })
     }
 }
@@ -289,6 +304,7 @@ pub struct RosNode {
     lifecycle: Option<super::lifecycle_services::LifecycleServers>,
     clock: Option<ros2_client::Subscription<Clock>>,
     graph: NameWatch,
+    security: Security,
     _node: Node,
     _context: Context,
 }
@@ -300,17 +316,41 @@ pub(crate) fn create<T>(what: &str, r: Result<T, impl std::fmt::Debug>) -> Resul
     })
 }
 
-/// The DDS participant, context and node for `cfg` (domain, localhost-only, name);
-/// ros2-client's own parameter services are off (ours answer, `param_services`).
-pub fn open_node(cfg: &RosConfig) -> Result<(Context, Node), RosError> {
+/// The DDS participant, context and node for `cfg` (domain, localhost-only, name,
+/// security); ros2-client's own parameter services are off (ours answer,
+/// `param_services`).
+pub fn open_node(cfg: &RosConfig) -> Result<(Context, Node, Security), RosError> {
+    let built = if cfg!(feature = "security") {
+        Ok(())
+    } else {
+        Err(super::security::SecurityError::NotBuilt)
+    };
+    let security = Security::resolve(&cfg.security, cfg.enclave_arg.as_deref(), built)?;
     let participant = {
         let mut b = rustdds::DomainParticipantBuilder::new(cfg.domain_id);
         if cfg.localhost_only {
             b = b.with_only_networks([Ipv4Addr::LOCALHOST]);
         }
-        b.build().map_err(|e| RosError::Participant {
-            domain: cfg.domain_id,
-            reason: format!("{e:?}"),
+        #[cfg(feature = "security")]
+        if let Security::On(e) = &security {
+            // sros2 writes unencrypted keys: no password.
+            b = b.builtin_security(
+                rustdds::DomainParticipantSecurityConfigFiles::with_ros_default_names(
+                    &e.dir,
+                    String::new(),
+                ),
+            );
+        }
+        b.build().map_err(|err| match &security {
+            Security::On(e) => RosError::SecureParticipant {
+                enclave: e.name.clone(),
+                dir: e.dir.display().to_string(),
+                reason: format!("{err:?}"),
+            },
+            _ => RosError::Participant {
+                domain: cfg.domain_id,
+                reason: format!("{err:?}"),
+            },
         })?
     };
     let context = create("context", Context::from_domain_participant(participant))?;
@@ -327,7 +367,7 @@ pub fn open_node(cfg: &RosConfig) -> Result<(Context, Node), RosError> {
                 .start_parameter_services(false),
         ),
     )?;
-    Ok((context, node))
+    Ok((context, node, security))
 }
 
 /// A server for the private service `<node_path>/<leaf>` of type `pkg/srv/ty`.
@@ -517,7 +557,18 @@ fn clock_subscription(node: &mut Node) -> Result<ros2_client::Subscription<Clock
 
 impl RosNode {
     pub fn new(cfg: &RosConfig) -> Result<Self, RosError> {
-        let (context, mut node) = open_node(cfg)?;
+        let (context, mut node, security) = open_node(cfg)?;
+        {
+            use crate::edge::logging::{console, Level};
+            if let Some((warn, line)) = security.log_line() {
+                console(if warn { Level::Warn } else { Level::Info }, &line);
+            }
+            if let Security::On(e) = &security {
+                if let Some(w) = e.governance.payload_warning() {
+                    console(Level::Warn, &w);
+                }
+            }
+        }
         let publishers = publishers(&mut node, cfg)?;
         // Services are private names: /<ns>/<node>/calibrate_gyro.
         let node_path = format!("{}/{}", cfg.namespace.trim_end_matches('/'), cfg.node_name);
@@ -551,9 +602,15 @@ impl RosNode {
             lifecycle,
             clock,
             graph,
+            security,
             _node: node,
             _context: context,
         })
+    }
+
+    /// The security state (`security.rs`), for the log and `/diagnostics`.
+    pub fn security(&self) -> &Security {
+        &self.security
     }
 
     /// Requests that arrived since the last call.

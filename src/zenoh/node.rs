@@ -34,6 +34,8 @@ pub enum ZenohError {
     Declare { what: String, reason: String },
     #[error("type hash of {0}: {1}")]
     Hash(String, String),
+    #[error("security: {0}")]
+    Security(#[from] crate::ros::security::SecurityError),
 }
 
 fn declare<T>(what: &str, r: ::zenoh::Result<T>) -> Result<T, ZenohError> {
@@ -248,6 +250,16 @@ impl Graph {
     /// router as `ZENOH_ROUTER_CHECK_ATTEMPTS` says (`log` hears how it went), and
     /// declares the node's token.
     fn open(cfg: &RosConfig, log: &mut dyn FnMut(bool, String)) -> Result<Self, ZenohError> {
+        // SROS2 is DDS Security: Enforce refuses Zenoh, Permissive says it is unsecured.
+        use crate::ros::security::{Security, SecurityError};
+        let sec = Security::resolve(
+            &cfg.security,
+            cfg.enclave_arg.as_deref(),
+            Err(SecurityError::Zenoh),
+        )?;
+        if let Some(line) = sec.log_line() {
+            log(line.0, line.1);
+        }
         // RUST_LOG=zenoh=debug shows the session's own log (nothing without RUST_LOG).
         ::zenoh::try_init_log_from_env();
         let (config, skipped) = session_config()?;

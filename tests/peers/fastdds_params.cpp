@@ -91,7 +91,7 @@ int main(int argc, char** argv) {
     }
     std::string node = argv[1];
     double timeout = std::atof(argv[2]);
-    auto* dp = DomainParticipantFactory::get_instance()->create_participant(0, PARTICIPANT_QOS_DEFAULT);
+    auto* dp = DomainParticipantFactory::get_instance()->create_participant(0, peer_participant_qos());
     if (!dp) return 3;
     Publisher* pub = dp->create_publisher(PUBLISHER_QOS_DEFAULT);
     Subscriber* sub = dp->create_subscriber(SUBSCRIBER_QOS_DEFAULT);

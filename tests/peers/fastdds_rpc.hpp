@@ -16,6 +16,8 @@
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
+
+#include "fastdds_security.hpp"
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/topic/TopicDataType.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
@@ -95,6 +97,7 @@ struct Service {
 // Sends `req` (resent every second until discovery has matched) and returns the reply
 // payload, or an empty one after `timeout` s.
 inline std::vector<char> call(Service& sv, const Raw& req, double timeout) {
+    if (!sv.w || !sv.r) return {};
     auto start = std::chrono::steady_clock::now();
     auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
     double next_send = 0;
@@ -152,5 +155,9 @@ inline Service make_service(DomainParticipant* dp, Publisher* pub, Subscriber* s
     TypeSupport(new RawType(type + "_Response_")).register_type(dp);
     Topic* tq = dp->create_topic("rq" + service + "Request", type + "_Request_", TOPIC_QOS_DEFAULT);
     Topic* tr = dp->create_topic("rr" + service + "Reply", type + "_Response_", TOPIC_QOS_DEFAULT);
-    return Service{pub->create_datawriter(tq, client_writer_qos()), sub->create_datareader(tr, client_reader_qos())};
+    Service sv{pub->create_datawriter(tq, client_writer_qos()), sub->create_datareader(tr, client_reader_qos())};
+    // Under SROS2 the peer's own access control refuses endpoints its permissions do
+    // not grant: then every call gets no reply.
+    if (!sv.w || !sv.r) std::fprintf(stderr, "refused: %s (no permission)\n", service.c_str());
+    return sv;
 }

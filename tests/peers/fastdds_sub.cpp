@@ -18,6 +18,8 @@
 #include <fastdds/dds/topic/TopicDataType.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include "fastdds_security.hpp"
+
 #include <array>
 #include <chrono>
 #include <cstdio>
@@ -119,7 +121,7 @@ int main(int argc, char** argv) {
     FILE* out = std::fopen(argv[1], "w");
     if (!out) return 2;
     double seconds = std::atof(argv[2]);
-    auto* dp = DomainParticipantFactory::get_instance()->create_participant(0, PARTICIPANT_QOS_DEFAULT);
+    auto* dp = DomainParticipantFactory::get_instance()->create_participant(0, peer_participant_qos());
     if (!dp) return 3;
     struct T { const char* topic; const char* type; Kind kind; const char* name; };
     std::vector<T> ts = {
@@ -143,7 +145,14 @@ int main(int argc, char** argv) {
         type.register_type(dp);  // registering a name twice is harmless
         Topic* topic = dp->create_topic(t.topic, t.type, TOPIC_QOS_DEFAULT);
         if (!topic) return 4;
-        readers.push_back({t.name, sub->create_datareader(topic, rq)});
+        DataReader* r = sub->create_datareader(topic, rq);
+        // Under SROS2 the peer's access control refuses a reader its permissions do not
+        // grant: it is then not matched on that topic and receives nothing there.
+        if (!r) {
+            std::fprintf(stderr, "refused: %s (no permission)\n", t.topic);
+            continue;
+        }
+        readers.push_back({t.name, r});
     }
     std::printf("ready\n");
     std::fflush(stdout);

@@ -9,7 +9,7 @@
 #include <cstdio>
 
 int main(int argc, char** argv) {
-    auto* dp = DomainParticipantFactory::get_instance()->create_participant(0, PARTICIPANT_QOS_DEFAULT);
+    auto* dp = DomainParticipantFactory::get_instance()->create_participant(0, peer_participant_qos());
     if (!dp) return 3;
     Publisher* pub = dp->create_publisher(PUBLISHER_QOS_DEFAULT);
     Subscriber* sub = dp->create_subscriber(SUBSCRIBER_QOS_DEFAULT);
@@ -35,6 +35,11 @@ int main(int argc, char** argv) {
         }
         if (!parsed) {
             std::printf("{\"service\": \"%s\", \"error\": \"no reply\"}\n", service.c_str());
+            std::fflush(stdout);
+            // Deleted before exit: Fast DDS 2.9's security plugins crash in the exit
+            // handlers otherwise (OpenSSL is torn down first).
+            dp->delete_contained_entities();
+            DomainParticipantFactory::get_instance()->delete_participant(dp);
             return 1;
         }
         std::printf("{\"service\": \"%s\", \"success\": %s, \"message\": \"%s\", \"seconds\": %.3f}\n",
