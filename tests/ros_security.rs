@@ -146,7 +146,8 @@ const LIMITED: &str = r#"<policy version="0.2.0"><enclaves><enclave path="/limit
 ///   equal to the bag's field for field, and a secured Fast DDS client calls `~/reset`;
 /// - a secured peer whose permissions lack imu/data is not matched on it (its other
 ///   topics arrive);
-/// - an unsecured Cyclone DDS peer discovers nothing and receives nothing;
+/// - an unsecured Cyclone DDS peer discovers nothing and receives nothing, nor does a
+///   secured peer whose certificate another CA signed (not authenticated);
 /// - no packet on the loopback holds the frame_id in plaintext, while an unsecured run
 ///   in the same namespace shows it (the capture's control).
 #[test]
@@ -158,15 +159,19 @@ fn secured_peers_receive_and_call_and_others_get_nothing() {
     }
     let dir = common::tmp_dir("sros2");
     let ks = keystore(&dir, &[("/peer", None), ("/limited", Some(LIMITED))]);
+    // A second keystore: its CA is not the node's.
+    let other_dir = dir.join("other");
+    std::fs::create_dir_all(&other_dir).unwrap();
+    let other_ks = keystore(&other_dir, &[("/peer", None)]);
     let sub_exe = common::build_fast_dds_peer("fastdds_sub", &dir);
     let trigger_exe = common::build_fast_dds_peer("fastdds_trigger", &dir);
-    let start_sub = |enclave: &str, out: &Path| {
+    let start_sub = |ks: &Path, enclave: &str, out: &Path| {
         let mut c = Command::new(&sub_exe);
         c.arg(out)
             .arg("16")
             .stdout(Stdio::piped())
             .stderr(Stdio::piped());
-        secured(&mut c, &ks, enclave);
+        secured(&mut c, ks, enclave);
         let mut child = c.spawn().expect("start the Fast DDS peer");
         let mut lines = std::io::BufReader::new(child.stdout.take().unwrap()).lines();
         // Fast DDS logs on stdout too (its access control's refusals, for one).
@@ -179,8 +184,10 @@ fn secured_peers_receive_and_call_and_others_get_nothing() {
         dir.join("limited.jsonl"),
         dir.join("cyclone.jsonl"),
     );
-    let (peer, peer_lines) = start_sub("/peer", &peer_out);
-    let (limited, _limited_lines) = start_sub("/limited", &limited_out);
+    let other_out = dir.join("other.jsonl");
+    let (peer, peer_lines) = start_sub(&ks, "/peer", &peer_out);
+    let (limited, _limited_lines) = start_sub(&ks, "/limited", &limited_out);
+    let (stranger, _stranger_lines) = start_sub(&other_ks, "/peer", &other_out);
     let cyclone = common::start_peer("cyclone_sub.py", &[cyclone_out.as_os_str(), "14".as_ref()]);
     let stop = Arc::new(AtomicBool::new(false));
     let cap = capture(stop.clone(), MARKER);
@@ -215,7 +222,7 @@ fn secured_peers_receive_and_call_and_others_get_nothing() {
     );
     stop.store(true, Ordering::Relaxed);
     let (packets, rtps, hits) = cap.join().unwrap();
-    for mut p in [peer, limited] {
+    for mut p in [peer, limited, stranger] {
         assert!(p.wait().unwrap().success());
     }
     let peer_report = peer_lines
@@ -245,9 +252,11 @@ fn secured_peers_receive_and_call_and_others_get_nothing() {
         !lim.contains_key("imu/data"),
         "imu/data reached a peer without the permission: {lim:?}"
     );
-    // The unsecured peer: nothing at all.
+    // The unsecured peer, and the secured one of another CA: nothing at all.
     let cy = topics_of(&cyclone_out);
     assert!(cy.is_empty(), "an unsecured peer received {cy:?}");
+    let st = topics_of(&other_out);
+    assert!(st.is_empty(), "a peer of another CA received {st:?}");
     // No plaintext of the frame_id on the wire.
     assert!(
         packets > 1000 && rtps > 1000,
@@ -276,7 +285,7 @@ fn secured_peers_receive_and_call_and_others_get_nothing() {
         "the control run showed the marker {control_hits} times"
     );
     eprintln!(
-        "{peer_report}: {report}; limited {lim:?}; cyclone {cy:?}; capture {packets} packets ({rtps} RTPS), marker 0 (control {control_hits}); {reply}"
+        "{peer_report}: {report}; limited {lim:?}; cyclone {cy:?}; other CA {st:?}; capture {packets} packets ({rtps} RTPS), marker 0 (control {control_hits}); {reply}"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
