@@ -32,6 +32,10 @@ command -v pkg-config >/dev/null || need+=(pkg-config)
 # Fast DDS (eProsima, rmw_fastrtps's DDS) for the C++ interop peer, built by the test.
 command -v g++ >/dev/null || need+=(g++)
 [ -f /usr/include/fastdds/dds/domain/DomainParticipantFactory.hpp ] || need+=(libfastrtps-dev)
+# Cyclone DDS 0.10 C with its security plugins, and idlc, for the secured Cyclone peer
+# (tests/ros_security.rs).
+[ -f /usr/include/dds/dds.h ] || need+=(cyclonedds-dev)
+command -v idlc >/dev/null || need+=(cyclonedds-tools)
 if ((${#need[@]})); then
   log "installing ${need[*]}"
   if [ "$(id -u)" = 0 ]; then apt-get update -qq && apt-get install -y -qq "${need[@]}"

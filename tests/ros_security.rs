@@ -486,3 +486,93 @@ fn the_keystore_verifies_with_the_openssl_cli() {
     assert!(key.contains("prime256v1"), "{key}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A secured Cyclone DDS 0.10.2 C peer (Debian's, the Cyclone of rmw_cyclonedds on
+/// Jazzy) in its own enclave, configured as rmw_cyclonedds configures an enclave. It does
+/// NOT interoperate: it asks for the key agreement `ECDH+prime256v1-CEUM` with the C
+/// string's NUL included, and RustDDS 0.15.1 compares the name exactly and refuses the
+/// handshake (docs/security.md). This test records that state: the refusal in the
+/// node's log and nothing received. If RustDDS learns to accept the name, data arrives
+/// and this test fails: then make it the interop test it should be.
+#[test]
+#[ignore = "needs cyclonedds-dev, cyclonedds-tools and unshare: scripts/test.sh runs it"]
+fn a_secured_cyclone_peer_is_refused_at_the_handshake() {
+    use std::io::BufRead;
+    if !common::enter_private_netns("a_secured_cyclone_peer_is_refused_at_the_handshake") {
+        return;
+    }
+    let dir = common::tmp_dir("sros2-cyclone");
+    let ks = keystore(&dir, &[("/cyclone", None)]);
+    // The peer: its type descriptor by Cyclone's idlc, then the C program.
+    let peers = common::peers_dir();
+    std::fs::copy(peers.join("cyclone_imu.idl"), dir.join("cyclone_imu.idl")).unwrap();
+    ok(Command::new("idlc")
+        .args(["-l", "c", "cyclone_imu.idl"])
+        .current_dir(&dir));
+    let exe = dir.join("cyclone_sec_sub");
+    ok(Command::new("cc")
+        .arg(peers.join("cyclone_sec_sub.c"))
+        .arg(dir.join("cyclone_imu.c"))
+        .arg("-I")
+        .arg(&dir)
+        .args(["-lddsc", "-o"])
+        .arg(&exe));
+    let e = ks.join("enclaves/cyclone");
+    let f = |n: &str| format!("file:{}", e.join(n).display());
+    let config = format!(
+        "<CycloneDDS><Domain id=\"any\"><Security><Authentication><IdentityCertificate>{}</IdentityCertificate><IdentityCA>{}</IdentityCA><PrivateKey>{}</PrivateKey></Authentication><AccessControl><PermissionsCA>{}</PermissionsCA><Governance>{}</Governance><Permissions>{}</Permissions></AccessControl></Security></Domain></CycloneDDS>",
+        f("cert.pem"),
+        f("identity_ca.cert.pem"),
+        f("key.pem"),
+        f("permissions_ca.cert.pem"),
+        f("governance.p7s"),
+        f("permissions.p7s")
+    );
+    std::fs::write(dir.join("cyclone.xml"), config).unwrap();
+    let out = dir.join("cyclone.jsonl");
+    let mut peer = Command::new(&exe)
+        .arg(&out)
+        .arg("12")
+        .env(
+            "CYCLONEDDS_URI",
+            format!("file://{}", dir.join("cyclone.xml").display()),
+        )
+        // Debian keeps the security plugins beside the library, off the loader's path.
+        .env(
+            "LD_LIBRARY_PATH",
+            "/usr/lib/x86_64-linux-gnu/libddsc0debian",
+        )
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("start the Cyclone peer");
+    let mut lines = std::io::BufReader::new(peer.stdout.take().unwrap()).lines();
+    let ready = lines.by_ref().map_while(Result::ok).any(|l| l == "ready");
+    assert!(
+        ready,
+        "the secured Cyclone participant did not start (plugins not found?)"
+    );
+    let mut demo = trifuse();
+    demo.args(["demo", "--duration", "8", "--record"])
+        .arg(dir.join("demo.mcap"))
+        .env("RUST_LOG", "rustdds=error");
+    secured(&mut demo, &ks, "/trifuse");
+    let d = demo.output().unwrap();
+    let log = String::from_utf8_lossy(&d.stderr);
+    assert!(d.status.success(), "{log}");
+    assert!(peer.wait().unwrap().success());
+    let got = topics_of(&out);
+    assert!(
+        log.contains("Unexpected c_kagree_algo in handshake request: b\"ECDH+prime256v1-CEUM\\0\""),
+        "the refusal changed: {}",
+        log.lines()
+            .filter(|l| l.contains("ERROR"))
+            .take(5)
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+    assert!(
+        got.is_empty(),
+        "the Cyclone peer received {got:?}: RustDDS interoperates now"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
