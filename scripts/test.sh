@@ -80,10 +80,10 @@ command -v cargo-fuzz >/dev/null || { log "installing cargo-fuzz"; cargo install
 # --- Checks and tests ------------------------------------------------------------------
 log "cargo fmt --check"
 cargo fmt --all -- --check
-# Everything below builds with the Zenoh transport and DDS Security (cargo features
-# `zenoh` and `security`), so the one
-# build serves clippy, the tests and the benches; the firmware-in-the-loop test (make,
-# below) builds the default features, so both configurations compile.
+# The tests and benches build with the Zenoh transport (cargo feature `zenoh`), one
+# build for all; the SROS2 tests add DDS Security (`security`) in a build of their own
+# (below); clippy checks both features; the firmware-in-the-loop test (make, below)
+# builds the default features, so every configuration compiles.
 log "cargo clippy -D warnings (with the zenoh and security features)"
 cargo clippy --release --features zenoh,security --all-targets -- -D warnings
 log "golden vectors are what scripts/gen_golden.py makes"
@@ -100,13 +100,19 @@ out=$(mktemp)
 bout=$(mktemp)
 trap 'rm -f "$out" "$bout"' EXIT
 # The colcon build (a fresh build of its own) runs alone, below.
-cargo test --release --features zenoh,security --no-fail-fast --lib --bins --tests --examples -- --include-ignored --skip firmware_in_simavr \
+cargo test --release --features zenoh --no-fail-fast --lib --bins --tests --examples -- --include-ignored --skip firmware_in_simavr \
   --skip colcon_build_installs 2>&1 | tee "$out"
+log "SROS2 (DDS Security): its own build with the feature \`security\` (tests/ros_security.rs, the keystore's unit tests)"
+# A build of its own: RustDDS compiled with its security feature matches a new service
+# client's reply reader late even with security off (docs/security.md), so the other
+# tests keep the build without it, as the feature is off by default.
+cargo test --release --features zenoh,security --no-fail-fast --lib -- ros::keystore ros::policy 2>&1 | tee -a "$out"
+cargo test --release --features zenoh,security --no-fail-fast --test ros_security -- --include-ignored 2>&1 | tee -a "$out"
 log "benches as smoke tests (criterion runs each benchmark once; the live latency run lasts 2 s)"
 # Timing figures come from scripts/bench.sh, not from here.
-cargo test --release --features zenoh,security --bench trifuse --bench latency --bench smoother 2>&1 | tee "$bout"
+cargo test --release --features zenoh --bench trifuse --bench latency --bench smoother 2>&1 | tee "$bout"
 log "colcon build in a fresh workspace, and the installed node (tests/ros_colcon.rs)"
-cargo test --release --features zenoh,security --test ros_colcon -- --ignored 2>&1 | tee -a "$out"
+cargo test --release --features zenoh --test ros_colcon -- --ignored 2>&1 | tee -a "$out"
 log "coverage-guided fuzzing, 30 s per target (scripts/fuzz.sh; 10-minute figures in docs/reliability.md)"
 fout=$(mktemp)
 trap 'rm -f "$out" "$bout" "$fout"' EXIT

@@ -21,7 +21,8 @@ fn ok(c: &mut Command) -> String {
     let out = c.output().expect("run");
     assert!(
         out.status.success(),
-        "{c:?} failed: {}",
+        "{c:?} failed: {}{}",
+        String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
     String::from_utf8_lossy(&out.stdout).into_owned()
@@ -168,7 +169,7 @@ fn secured_peers_receive_and_call_and_others_get_nothing() {
     let start_sub = |ks: &Path, enclave: &str, out: &Path| {
         let mut c = Command::new(&sub_exe);
         c.arg(out)
-            .arg("16")
+            .arg("24")
             .stdout(Stdio::piped())
             .stderr(Stdio::piped());
         secured(&mut c, ks, enclave);
@@ -188,12 +189,12 @@ fn secured_peers_receive_and_call_and_others_get_nothing() {
     let (peer, peer_lines) = start_sub(&ks, "/peer", &peer_out);
     let (limited, _limited_lines) = start_sub(&ks, "/limited", &limited_out);
     let (stranger, _stranger_lines) = start_sub(&other_ks, "/peer", &other_out);
-    let cyclone = common::start_peer("cyclone_sub.py", &[cyclone_out.as_os_str(), "14".as_ref()]);
+    let cyclone = common::start_peer("cyclone_sub.py", &[cyclone_out.as_os_str(), "22".as_ref()]);
     let stop = Arc::new(AtomicBool::new(false));
     let cap = capture(stop.clone(), MARKER);
     let bag = dir.join("demo.mcap");
     let mut demo = trifuse();
-    demo.args(["demo", "--duration", "8", "--record"])
+    demo.args(["demo", "--duration", "18", "--record"])
         .arg(&bag)
         .args([
             "--ros-args",
@@ -210,7 +211,7 @@ fn secured_peers_receive_and_call_and_others_get_nothing() {
     let demo = demo.spawn().expect("start the secured demo");
     std::thread::sleep(std::time::Duration::from_secs(3));
     let mut call = Command::new(&trigger_exe);
-    call.args(["/trifuse/reset", "8"]);
+    call.args(["/trifuse/reset", "14"]);
     secured(&mut call, &ks, "/peer");
     let reply = ok(&mut call);
     let demo = demo.wait_with_output().unwrap();

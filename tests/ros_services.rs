@@ -156,9 +156,11 @@ fn trigger_services_answer_a_fast_dds_client() {
     }
     let dir = common::tmp_dir("fastdds_srv");
     let exe = common::build_fast_dds_peer("fastdds_trigger", &dir);
-    let demo = common::standstill_demo(&dir, 20, None);
+    // Generous time-outs (the demo is killed when the client is done): on a loaded
+    // 2-core machine discovery of the second service's endpoints has taken 6 s.
+    let demo = common::standstill_demo(&dir, 40, None);
     let out = Command::new(&exe)
-        .args(["/trifuse/reset", "10", "/trifuse/calibrate_gyro", "12"])
+        .args(["/trifuse/reset", "15", "/trifuse/calibrate_gyro", "20"])
         .output()
         .expect("run the Fast DDS client");
     let demo_err = common::stop_demo(demo);
