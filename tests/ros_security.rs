@@ -307,7 +307,8 @@ fn a_peer_without_the_set_permission_is_refused() {
     let ks = keystore(&dir, &[("/reader", Some(readonly)), ("/admin", None)]);
     let exe = common::build_fast_dds_peer("fastdds_params", &dir);
     let mut demo = trifuse();
-    demo.args(["demo", "--duration", "24", "--record"])
+    // An upper bound: the demo is stopped (SIGINT) when both clients are done.
+    demo.args(["demo", "--duration", "120", "--record"])
         .arg(dir.join("demo.mcap"))
         .stdout(Stdio::null())
         .stderr(Stdio::piped());
@@ -316,7 +317,9 @@ fn a_peer_without_the_set_permission_is_refused() {
     std::thread::sleep(std::time::Duration::from_secs(2));
     let run = |enclave: &str| {
         let mut c = Command::new(&exe);
-        c.args(["/trifuse", "4"]);
+        // 12 s per call: a new client's first reply can be lost (docs/security.md); the
+        // client resends every second.
+        c.args(["/trifuse", "12"]);
         secured(&mut c, &ks, enclave);
         let out = c.output().unwrap();
         (
@@ -326,6 +329,8 @@ fn a_peer_without_the_set_permission_is_refused() {
     };
     let (reader, reader_err) = run("/reader");
     let (admin, _) = run("/admin");
+    // SAFETY: signalling our own child by its pid.
+    unsafe { libc::kill(demo.id() as i32, libc::SIGINT) };
     let demo = demo.wait_with_output().unwrap();
     assert!(
         demo.status.success(),
