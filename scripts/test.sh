@@ -103,10 +103,8 @@ trap 'rm -f "$out" "$bout"' EXIT
 cargo test --release --features zenoh --no-fail-fast --lib --bins --tests --examples -- --include-ignored --skip firmware_in_simavr \
   --skip colcon_build_installs 2>&1 | tee "$out"
 log "SROS2 (DDS Security): its own build with the feature \`security\` (tests/ros_security.rs, the keystore's unit tests)"
-# A build of its own: with RustDDS's security feature compiled in, even with security
-# off, ~/calibrate_gyro answered a new Fast DDS client late or not at all in some runs
-# (docs/security.md), so the other tests keep the build without it, as the feature is
-# off by default.
+# A build of its own: the other tests run on the build users get by default (the
+# feature is off by default).
 cargo test --release --features zenoh,security --no-fail-fast --lib -- ros::keystore ros::policy 2>&1 | tee -a "$out"
 cargo test --release --features zenoh,security --no-fail-fast --test ros_security -- --include-ignored 2>&1 | tee -a "$out"
 log "benches as smoke tests (criterion runs each benchmark once; the live latency run lasts 2 s)"

@@ -180,6 +180,37 @@ fn gyro_offset_is_measured_again_on_request() {
     assert!((5600..5700).contains(&k), "finished at frame {k}");
 }
 
+/// A request that arrives in the turn the window ends (before the outcome is taken)
+/// must not start a new measurement: that dropped the outcome its callers waited for,
+/// and a client that resends every second hit it at the 2 s window's end (found as
+/// `~/calibrate_gyro` answered late or never, tests/ros_services.rs).
+#[test]
+fn an_outcome_not_yet_taken_keeps_the_measurement_pending() {
+    let fs = frames(6000, |_, _| {});
+    let mut p = Pipeline::new(PipelineConfig::default());
+    let mut outcome = None;
+    for (k, f) in &fs {
+        p.process(*k, f, 100.0 + *k as f64 / 819.2).unwrap();
+        if *k == 3000 {
+            p.start_gyro_calibration();
+        }
+        // The window has ended when a pending measurement has no estimator left; its
+        // outcome waits to be taken, and the measurement still counts as pending.
+        if *k > 3000 && outcome.is_none() && k % 97 == 0 {
+            assert!(p.gyro_calibration_pending(), "frame {k}");
+        }
+        if *k == 5000 {
+            assert!(
+                p.gyro_calibration_pending(),
+                "an untaken outcome is pending"
+            );
+            outcome = p.take_gyro_calibration();
+            assert!(!p.gyro_calibration_pending(), "taken: no longer pending");
+        }
+    }
+    assert!(outcome.expect("an outcome by frame 5000").is_ok());
+}
+
 #[test]
 fn gyro_offset_request_fails_when_the_board_moves() {
     let mut vb = VirtualBoard::new(

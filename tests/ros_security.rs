@@ -317,8 +317,8 @@ fn a_peer_without_the_set_permission_is_refused() {
     std::thread::sleep(std::time::Duration::from_secs(2));
     let run = |enclave: &str| {
         let mut c = Command::new(&exe);
-        // 12 s per call: a new client's first reply can be lost (docs/security.md); the
-        // client resends every second.
+        // 12 s per call: a new secured participant's handshakes take seconds on a
+        // loaded 2-core machine (the client resends every second).
         c.args(["/trifuse", "12"]);
         secured(&mut c, &ks, enclave);
         let out = c.output().unwrap();

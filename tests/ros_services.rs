@@ -156,8 +156,7 @@ fn trigger_services_answer_a_fast_dds_client() {
     }
     let dir = common::tmp_dir("fastdds_srv");
     let exe = common::build_fast_dds_peer("fastdds_trigger", &dir);
-    // Generous time-outs (the demo is killed when the client is done): on a loaded
-    // 2-core machine discovery of the second service's endpoints has taken 6 s.
+    // Generous time-outs (the demo is killed when the client is done).
     let demo = common::standstill_demo(&dir, 40, None);
     let out = Command::new(&exe)
         .args(["/trifuse/reset", "15", "/trifuse/calibrate_gyro", "20"])

@@ -622,9 +622,11 @@ impl Pipeline {
         self.recal_result = None;
     }
 
-    /// A measurement asked for is underway.
+    /// A measurement asked for is underway, or its outcome has not been taken yet. A
+    /// new measurement must not start then: it would drop an outcome its callers still
+    /// wait for (a request that arrives in the turn the window ends).
     pub fn gyro_calibration_pending(&self) -> bool {
-        self.recal.is_some()
+        self.recal.is_some() || self.recal_result.is_some()
     }
 
     /// The outcome of [`Self::start_gyro_calibration`], once: the new offset (rad/s) or
