@@ -163,11 +163,7 @@ pub fn run(
 /// The DDS side: the node's raw-IMU and field topics in (sensor-data QoS), its
 /// orientation topic out.
 fn dds_io(ros: &RosConfig) -> Result<DdsIo, FilterModeError> {
-    let (context, mut node, security) = open_node(ros)?;
-    if let Some((warn, line)) = security.log_line() {
-        use crate::edge::logging::{console, Level};
-        console(if warn { Level::Warn } else { Level::Info }, &line);
-    }
+    let (context, mut node, _security) = open_node(ros)?;
     use crate::ros::qos::{publisher_qos, sensor_subscription_qos};
     // The node's own topics, read from another driver and written as the node would.
     let (raw_in, mag_in, out) = (

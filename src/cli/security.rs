@@ -2,7 +2,7 @@
 //! verbs and layout. The domain of the governance and permissions is `ROS_DOMAIN_ID`
 //! (0 unset), as sros2 takes it.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::path::PathBuf;
 
 // The verbs are sros2's (`ros2 security create-keystore`, ...).
@@ -23,19 +23,12 @@ pub enum Cmd {
 }
 
 fn domain() -> Result<u16> {
-    match std::env::var("ROS_DOMAIN_ID") {
-        Ok(s) if !s.trim().is_empty() => s
-            .trim()
-            .parse::<u16>()
-            .ok()
-            .filter(|d| *d <= 232)
-            .with_context(|| format!("ROS_DOMAIN_ID={s:?} is not a ROS domain id (0..232)")),
-        _ => Ok(0),
-    }
+    Ok(trifuse::ros::node::domain_id_from_env()?)
 }
 
 #[cfg(feature = "security")]
 pub fn run(cmd: Cmd) -> Result<()> {
+    use anyhow::Context;
     use trifuse::ros::keystore as ks;
     let d = domain()?;
     match cmd {

@@ -124,15 +124,7 @@ impl RosConfig {
 
     /// Domain and localhost-only from the environment, as rclcpp reads them.
     pub fn from_env(node_name: &str) -> Result<Self, RosError> {
-        let domain_id = match std::env::var("ROS_DOMAIN_ID") {
-            Ok(s) if !s.trim().is_empty() => s
-                .trim()
-                .parse::<u16>()
-                .ok()
-                .filter(|d| *d <= 232)
-                .ok_or_else(|| RosError::DomainId { value: s.clone() })?,
-            _ => 0,
-        };
+        let domain_id = domain_id_from_env()?;
         let localhost_only = std::env::var("ROS_LOCALHOST_ONLY").is_ok_and(|v| v == "1")
             || std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").is_ok_and(|v| v == "LOCALHOST");
         Ok(RosConfig {
@@ -149,6 +141,19 @@ impl RosConfig {
             security: super::security::SecurityEnv::from_env(),
             enclave_arg: None,
         })
+    }
+}
+
+/// `ROS_DOMAIN_ID` as rcl reads it: unset or empty is 0, else 0..=232.
+pub fn domain_id_from_env() -> Result<u16, RosError> {
+    match std::env::var("ROS_DOMAIN_ID") {
+        Ok(s) if !s.trim().is_empty() => s
+            .trim()
+            .parse::<u16>()
+            .ok()
+            .filter(|d| *d <= 232)
+            .ok_or(RosError::DomainId { value: s }),
+        _ => Ok(0),
     }
 }
 
@@ -326,6 +331,17 @@ pub fn open_node(cfg: &RosConfig) -> Result<(Context, Node, Security), RosError>
         Err(super::security::SecurityError::NotBuilt)
     };
     let security = Security::resolve(&cfg.security, cfg.enclave_arg.as_deref(), built)?;
+    {
+        use crate::edge::logging::{console, Level};
+        if let Some((warn, line)) = security.log_line() {
+            console(if warn { Level::Warn } else { Level::Info }, &line);
+        }
+        if let Security::On(e) = &security {
+            if let Some(w) = e.governance.payload_warning() {
+                console(Level::Warn, &w);
+            }
+        }
+    }
     let participant = {
         let mut b = rustdds::DomainParticipantBuilder::new(cfg.domain_id);
         if cfg.localhost_only {
@@ -558,17 +574,6 @@ fn clock_subscription(node: &mut Node) -> Result<ros2_client::Subscription<Clock
 impl RosNode {
     pub fn new(cfg: &RosConfig) -> Result<Self, RosError> {
         let (context, mut node, security) = open_node(cfg)?;
-        {
-            use crate::edge::logging::{console, Level};
-            if let Some((warn, line)) = security.log_line() {
-                console(if warn { Level::Warn } else { Level::Info }, &line);
-            }
-            if let Security::On(e) = &security {
-                if let Some(w) = e.governance.payload_warning() {
-                    console(Level::Warn, &w);
-                }
-            }
-        }
         let publishers = publishers(&mut node, cfg)?;
         // Services are private names: /<ns>/<node>/calibrate_gyro.
         let node_path = format!("{}/{}", cfg.namespace.trim_end_matches('/'), cfg.node_name);
