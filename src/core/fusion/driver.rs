@@ -19,7 +19,9 @@
 //!   in steps of at most [`BRIDGE_STEP_S`]), and the filter's attitude uncertainty grows
 //!   by what that line may miss ([`gap_sigma_rad`]). The bias, the scale factors and the
 //!   magnetic reference stay; the accelerometer and the magnetometer then correct the
-//!   attitude as fast as the grown covariance lets them. Only a gap whose attitude
+//!   attitude as fast as the grown covariance lets them (the magnetometer once with its
+//!   measured heading spread where that is below what the gap hid: `kalman::
+//!   HEADING_SPREAD_TAU_S`). Only a gap whose attitude
 //!   uncertainty exceeds [`GAP_LOST_RAD`] restarts the filter (from the next sample's
 //!   accelerometer, the heading from the next field sample, bias and scale kept): the
 //!   state is then really lost. A tilt the accelerometer proves wrong after a gap is

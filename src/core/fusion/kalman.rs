@@ -187,6 +187,13 @@ pub const CLIP_RATE_SIGMA: f64 = 0.5;
 /// acceleration; below it the low-passed force, kept across the gap, is still the
 /// better measurement of the vertical, and it turns to the true one within its 3 s).
 pub const GAP_LOWPASS_RESTART_RAD: f64 = 5.0 * std::f64::consts::PI / 180.0;
+/// Time constant of the spread of the field's heading innovations, s (VQF's
+/// magNewTime: the time a field must hold before the gate takes it as the reference).
+/// The spread, the mean square of the heading innovation of each field sample used, is
+/// what one field sample tells of the heading here: about a degree in a clean field,
+/// tens of degrees in a robot cell or beside a phone's magnet. It sizes the one heading
+/// update after a bridged gap (`update_mag`); it is trusted after this long.
+pub const HEADING_SPREAD_TAU_S: f64 = 20.0;
 /// The scale factor of a body axis is learnt only while the rms rate about that axis
 /// over [`SCALE_OBS_TAU_S`] exceeds this, rad/s (60 deg/s): slower, a scale error of
 /// 0.3 % is a rate error under 0.18 deg/s, below what tells it from the bias and from
@@ -256,6 +263,15 @@ struct State {
     cov: Cov,
     initialised: bool,
     have_heading: bool,
+    /// Mean square heading innovation of the field samples used, rad^2, and the time it
+    /// covers, s ([`HEADING_SPREAD_TAU_S`]).
+    heading_spread_ms: f64,
+    heading_spread_s: f64,
+    /// A gap hid more rotation than one field sample's heading error: the next field
+    /// sample used corrects the heading with that error as its noise, once.
+    heading_after_gap: bool,
+    /// The larger horizontal attitude variance (world frame) before the last gap, rad^2.
+    tilt_var_before_gap: f64,
     /// Magnetic disturbance detection (reference field, candidate, time-out).
     mag_gate: MagGate,
     /// Time the rest conditions have held in a row, s.
@@ -303,6 +319,10 @@ impl State {
             cov: Cov::identity(),
             initialised: false,
             have_heading: false,
+            heading_spread_ms: 0.0,
+            heading_spread_s: 0.0,
+            heading_after_gap: false,
+            tilt_var_before_gap: 0.0,
             mag_gate: MagGate::new(p.mag_gate()),
             rest_s: 0.0,
             rest: RestDetector::default(),
@@ -445,6 +465,8 @@ impl Kalman {
         if !self.state.initialised || gap_s <= 0.0 {
             return;
         }
+        let pw = self.orientation_covariance_world();
+        self.state.tilt_var_before_gap = pw[(0, 0)].max(pw[(1, 1)]);
         for (w, h) in super::driver::line_steps(gyr_from, gyr_to, gap_s) {
             self.predict(&w, h);
         }
@@ -456,6 +478,11 @@ impl Kalman {
         s.rest_s = 0.0;
         s.rest_gyr_sum = Vector3::zeros();
         s.rest_gyr_n = 0;
+        // Only a gap that hid more than the field tells in one sample: below that the
+        // bridged heading is the better one, and the field's slow correction stays.
+        s.heading_after_gap = s.have_heading
+            && s.heading_spread_s >= HEADING_SPREAD_TAU_S
+            && sigma_rad * sigma_rad > s.heading_spread_ms;
         if sigma_rad > GAP_LOWPASS_RESTART_RAD {
             s.acc_lp_world = None;
             s.acc_lp_n = 0;
@@ -883,7 +910,7 @@ impl Kalman {
         // H = [(R^T e_z)^T, 0].
         let hz = self.state.q.inverse_transform_vector(&Vector3::z());
         let pht: SVector<f64, 9> = self.state.cov.fixed_columns::<3>(0) * hz;
-        let r = (scale * p.mag_noise_rad_sqrt_s).powi(2) / dt.max(1e-6);
+        let r = self.heading_noise(mag, resid, (scale * p.mag_noise_rad_sqrt_s).powi(2), dt);
         let s = hz.dot(&pht.fixed_rows::<3>(0)) + r;
         let k = pht / s;
         let mut dx = k * resid;
@@ -913,6 +940,46 @@ impl Kalman {
         }
         self.state.cov = p_new;
         self.correct(&dx);
+    }
+
+    /// The heading update's noise, rad^2, for a field sample with innovation `resid_rad`
+    /// covering `dt`: the density's (`density2` / dt), or once after a gap the field's
+    /// own spread ([`Self::heading_after_gap_noise`]). Every other sample feeds the
+    /// spread (equal weights until it covers [`HEADING_SPREAD_TAU_S`]).
+    fn heading_noise(&mut self, mag: &Vector3<f64>, resid_rad: f64, density2: f64, dt: f64) -> f64 {
+        let r_density = density2 / dt.max(1e-6);
+        if let Some(r_once) = self.heading_after_gap_noise(mag) {
+            self.state.heading_after_gap = false;
+            return r_once.min(r_density);
+        }
+        let st = &mut self.state;
+        st.heading_spread_s += dt;
+        let k = (dt / (HEADING_SPREAD_TAU_S + dt)).max(dt / st.heading_spread_s);
+        st.heading_spread_ms += (resid_rad * resid_rad - st.heading_spread_ms) * k;
+        r_density
+    }
+
+    /// The noise of the one heading update after a bridged gap, rad^2: the field's
+    /// heading spread ([`HEADING_SPREAD_TAU_S`]) plus what the tilt's uncertainty adds.
+    /// A tilt error `e` turns the tilt-compensated field's heading by about
+    /// `e tan(dip)` (2.5 e at BROAD's 68 deg), so the update waits until the
+    /// accelerometer has brought that part down to no more than the spread, or to what
+    /// it was before the gap. In a model with the field's error as a state of its own (a slow noise of that spread), the first look after the gap
+    /// splits the innovation between the hidden rotation and the field's error in
+    /// proportion to their variances, which this gain does; later samples tell mostly
+    /// the field's slow error, as `mag_noise_rad_sqrt_s` has it. `None`: no gap pending,
+    /// or the tilt still too uncertain.
+    fn heading_after_gap_noise(&self, mag: &Vector3<f64>) -> Option<f64> {
+        if !self.state.heading_after_gap {
+            return None;
+        }
+        let sin_dip = (-(self.state.q * mag).z / mag.norm()).clamp(-1.0, 1.0);
+        let tan2_dip = sin_dip.powi(2) / (1.0 - sin_dip.powi(2)).max(1e-9);
+        let pw = self.orientation_covariance_world();
+        let from_tilt = tan2_dip * pw[(0, 0)].max(pw[(1, 1)]);
+        let own = self.state.heading_spread_ms;
+        let usual = tan2_dip * self.state.tilt_var_before_gap;
+        (from_tilt <= own.max(usual)).then_some(own + from_tilt)
     }
 
     pub fn orientation(&self) -> Option<UnitQuaternion<f64>> {
@@ -1016,6 +1083,75 @@ mod tests {
             }
         }
         (k, q)
+    }
+
+    /// A level body turning about the vertical at 10 deg/s for 30 s, then a 1 s gap
+    /// in which it turned 10 deg more than the bridge's line; the field's heading noise
+    /// per sample is `field_noise_rad` (white). Returns the filter just after the
+    /// bridge, and the heading error 5 s later, deg.
+    fn gap_run(field_noise_rad: f64) -> (Kalman, f64) {
+        let field = Vector3::new(0.0, 20e-6, -44e-6);
+        let w = 10f64.to_radians();
+        let dt = 0.01;
+        let mut k = Kalman::new(KalmanParams::default());
+        let mut r = Rng::new(7);
+        let yaw_at = |t: f64| {
+            if t < 30.0 {
+                w * t
+            } else {
+                w * t + 10f64.to_radians()
+            }
+        };
+        let sample = |k: &mut Kalman, r: &mut Rng, t: f64, i: usize| {
+            let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_at(t));
+            k.update_imu(
+                &Vector3::new(0.0, 0.0, w),
+                &(q.inverse() * Vector3::new(0.0, 0.0, G)),
+                dt,
+            );
+            if i.is_multiple_of(4) {
+                let turn = UnitQuaternion::from_axis_angle(
+                    &Vector3::z_axis(),
+                    r.normal() * field_noise_rad,
+                );
+                k.update_mag(&(q.inverse() * (turn * field)), 0.04, 0.0);
+            }
+        };
+        k.initialise(&Vector3::new(0.0, 0.0, G), Some(&field));
+        for i in 1..3000 {
+            sample(&mut k, &mut r, i as f64 * dt, i);
+        }
+        let gyr = Vector3::new(0.0, 0.0, w);
+        k.bridge(&gyr, &gyr, 1.0, 10f64.to_radians());
+        let after_bridge = k.clone();
+        for i in 3100..3600 {
+            sample(&mut k, &mut r, i as f64 * dt, i);
+        }
+        let truth = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_at(35.99));
+        (after_bridge, k.state.q.angle_to(&truth).to_degrees())
+    }
+
+    /// In a clean field the first field sample after a gap takes back the rotation the
+    /// gap hid (the density alone would take 37 s); in a field whose heading scatters
+    /// by more than the gap hid, the heading is left to the slow correction.
+    #[test]
+    fn a_gap_heading_is_taken_back_where_the_field_is_clean() {
+        let (k, err_deg) = gap_run(0.2f64.to_radians());
+        assert!(k.state.heading_after_gap);
+        assert!(
+            err_deg < 1.0,
+            "heading error 5 s after the gap {err_deg} deg"
+        );
+        let (k, err_deg) = gap_run(20f64.to_radians());
+        assert!(
+            !k.state.heading_after_gap && k.state.heading_spread_ms.sqrt() > 10f64.to_radians(),
+            "spread {} deg",
+            k.state.heading_spread_ms.sqrt().to_degrees()
+        );
+        assert!(
+            err_deg > 3.0,
+            "a scattered field corrected the gap at once: {err_deg} deg"
+        );
     }
 
     #[test]
