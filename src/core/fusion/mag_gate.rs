@@ -37,7 +37,15 @@ pub const MIN_UNDISTURBED_S: f64 = 0.5;
 /// magNewMinGyr).
 pub const NEW_MIN_RATE_RAD_S: f64 = 0.349_065_850_398_865_9;
 /// Time a provisional reference (one sample's) must be confirmed by, and after which a
-/// candidate replaces it, s (VQF's magNewFirstTime).
+/// candidate replaces it, s (VQF's magNewFirstTime). Like a candidate's, the
+/// confirmation counts only while the body turns at [`NEW_MIN_RATE_RAD_S`] or more: a
+/// field that stays the same while the body is still shows nothing of whether it is the
+/// room's or a disturbance beside the body, or a reading that has not changed at all
+/// (session 14: two iPhone 5 trials start with the field frozen, one reading for 5 to
+/// 9 s while the phone lies still and then turns; that reading was confirmed and kept
+/// as the reference: 19.2 -> 14.5 and 17.6 -> 13.0 deg. On every dataset no trial is
+/// worse by more than 0.02 deg; 9D means Nexus 5 9.42 -> 9.39, iPhone 5 17.98 ->
+/// 17.75, the rest unchanged).
 pub const NEW_FIRST_TIME_S: f64 = 5.0;
 /// After the time-out a disturbed field is used with its noise density times this
 /// (the gain about halved), and undisturbed time refills the budget this much faster.
@@ -226,7 +234,7 @@ impl MagGate {
             None => self.set_reference(cur.norm, cur.sin_dip),
             Some(r) if self.inside(&r, &cur) => {
                 self.undisturbed_s += dt;
-                if self.provisional {
+                if self.provisional && rate_rad_s >= NEW_MIN_RATE_RAD_S {
                     self.confirmed_s += dt;
                     self.provisional = self.confirmed_s < NEW_FIRST_TIME_S;
                 }
