@@ -465,8 +465,7 @@ impl Kalman {
         if !self.state.initialised || gap_s <= 0.0 {
             return;
         }
-        let pw = self.orientation_covariance_world();
-        self.state.tilt_var_before_gap = pw[(0, 0)].max(pw[(1, 1)]);
+        self.state.tilt_var_before_gap = self.tilt_var_world();
         for (w, h) in super::driver::line_steps(gyr_from, gyr_to, gap_s) {
             self.predict(&w, h);
         }
@@ -964,22 +963,29 @@ impl Kalman {
     /// A tilt error `e` turns the tilt-compensated field's heading by about
     /// `e tan(dip)` (2.5 e at BROAD's 68 deg), so the update waits until the
     /// accelerometer has brought that part down to no more than the spread, or to what
-    /// it was before the gap. In a model with the field's error as a state of its own (a slow noise of that spread), the first look after the gap
-    /// splits the innovation between the hidden rotation and the field's error in
-    /// proportion to their variances, which this gain does; later samples tell mostly
-    /// the field's slow error, as `mag_noise_rad_sqrt_s` has it. `None`: no gap pending,
-    /// or the tilt still too uncertain.
+    /// it was before the gap. In a model with the field's error as a state of its own
+    /// (a slow noise of that spread), the first look after the gap splits the
+    /// innovation between the hidden rotation and the field's error in proportion to
+    /// their variances, which this gain does; later samples tell mostly the field's
+    /// slow error, as `mag_noise_rad_sqrt_s` has it. `None`: no gap pending, or the
+    /// tilt still too uncertain.
     fn heading_after_gap_noise(&self, mag: &Vector3<f64>) -> Option<f64> {
         if !self.state.heading_after_gap {
             return None;
         }
-        let sin_dip = (-(self.state.q * mag).z / mag.norm()).clamp(-1.0, 1.0);
-        let tan2_dip = sin_dip.powi(2) / (1.0 - sin_dip.powi(2)).max(1e-9);
-        let pw = self.orientation_covariance_world();
-        let from_tilt = tan2_dip * pw[(0, 0)].max(pw[(1, 1)]);
+        let sin2_dip = self.norm_sin_dip(mag).1.powi(2).min(1.0);
+        let tan2_dip = sin2_dip / (1.0 - sin2_dip).max(1e-9);
+        let from_tilt = tan2_dip * self.tilt_var_world();
         let own = self.state.heading_spread_ms;
         let usual = tan2_dip * self.state.tilt_var_before_gap;
         (from_tilt <= own.max(usual)).then_some(own + from_tilt)
+    }
+
+    /// The larger of the two horizontal attitude variances in the world frame (the
+    /// tilt's), rad^2.
+    fn tilt_var_world(&self) -> f64 {
+        let pw = self.orientation_covariance_world();
+        pw[(0, 0)].max(pw[(1, 1)])
     }
 
     pub fn orientation(&self) -> Option<UnitQuaternion<f64>> {
