@@ -304,17 +304,64 @@ fn mcap_write(c: &mut Criterion, d: &Data) {
                 let mut total = Duration::ZERO;
                 for _ in 0..iters {
                     let mut w = BagWriter::create_with(&path, comp).expect("bag");
-                    w.add_topic::<Imu>(
-                        "imu/data",
-                        &trifuse::bag::writer::qos_yaml(
-                            &trifuse::iface::qos::QosIntent::Sensor.qos(),
-                        ),
-                    )
-                    .expect("topic");
+                    let ch = w
+                        .add_topic::<Imu>(
+                            "imu/data",
+                            &trifuse::bag::writer::qos_yaml(
+                                &trifuse::iface::qos::QosIntent::Sensor.qos(),
+                            ),
+                        )
+                        .expect("topic");
                     let t0 = Instant::now();
                     for (i, m) in imu.iter().enumerate() {
                         let t = 1_000_000_000 + i as u64 * 1_220_703;
-                        w.write_cdr("imu/data", m, t, t).expect("write");
+                        w.write_cdr_to(ch, m, t, t).expect("write");
+                    }
+                    total += t0.elapsed();
+                    w.finish().expect("finish");
+                }
+                total
+            })
+        });
+    }
+    // The mcap crate's writer used well, as trifuse used it until session 15: a known
+    // channel, 256 KiB chunks, compression on the writing thread, zstd level 1, one
+    // write per chunk to the unbuffered file. Ours must beat it by 2x (issue 26.3).
+    for (id, comp, level) in [
+        ("crate_imu_zstd", Some(mcap::Compression::Zstd), 1),
+        ("crate_imu_lz4", Some(mcap::Compression::Lz4), 0),
+        ("crate_imu_none", None, 0),
+    ] {
+        g.bench_function(id, |b| {
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                for _ in 0..iters {
+                    let f = std::fs::File::create(&path).expect("bag");
+                    let mut w = mcap::WriteOptions::new()
+                        .profile("ros2")
+                        .compression(comp)
+                        .chunk_size(Some(256 * 1024))
+                        .compression_threads(0)
+                        .compression_level(level)
+                        .disable_seeking(true)
+                        .create(f)
+                        .expect("writer");
+                    let schema = w
+                        .add_schema("sensor_msgs/msg/Imu", "ros2msg", b"")
+                        .expect("schema");
+                    let ch = w
+                        .add_channel(schema, "imu/data", "cdr", &Default::default())
+                        .expect("channel");
+                    let t0 = Instant::now();
+                    for (i, m) in imu.iter().enumerate() {
+                        let t = 1_000_000_000 + i as u64 * 1_220_703;
+                        let header = mcap::records::MessageHeader {
+                            channel_id: ch,
+                            sequence: i as u32,
+                            log_time: t,
+                            publish_time: t,
+                        };
+                        w.write_to_known_channel(&header, m).expect("write");
                     }
                     total += t0.elapsed();
                     w.finish().expect("finish");

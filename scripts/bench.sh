@@ -132,7 +132,9 @@ for b, label in [("imu", "sensor_msgs/Imu"), ("magnetic_field", "sensor_msgs/Mag
     print(f"| CDR encode {label} | {ns:.1f} per message | {1e9 / ns:,.0f} msgs/s | |")
 for b, label in [("imu_zstd", "zstd"), ("imu_lz4", "lz4"), ("imu_none", "none")]:
     ns, _, _ = bench("mcap_write", b)
-    print(f"| MCAP write of one Imu message, {label} | {ns:.1f} per message | {1e9 / ns:,.0f} msgs/s | mcap crate 0.26 |")
+    crate_ns, _, _ = bench("mcap_write", "crate_" + b)
+    print(f"| MCAP write of one Imu message, {label} | {ns:.1f} per message | {1e9 / ns:,.0f} msgs/s | ours (bag/mcap_out.rs) |")
+    print(f"| the same with the mcap crate 0.26, used well | {crate_ns:.1f} per message | {1e9 / crate_ns:,.0f} msgs/s | ours is {crate_ns / ns:.2f}x as fast |")
 
 filters = ["trifuse_complementary", "trifuse_kalman", "vqf_rs", "imu_fusion", "ahrs_madgwick", "ahrs_mahony"]
 names = {"trifuse_complementary": "trifuse complementary (seed)", "trifuse_kalman": "trifuse Kalman (MEKF)",
@@ -241,16 +243,15 @@ smt = float(sv["secs"])
 target("offline smoother: 1 h at 819.2 Hz in < 60 s on one core, bounded memory", f"{smt:.1f} s, {float(sv['hwm_mib']):.1f} MiB peak", smt < 60)
 k9, _, _ = bench("filter_9d", "trifuse_kalman")
 target("9D Kalman update >= 1.5x as fast as vqf-rs (same run)", f"{vqf9 / k9:.2f}x", vqf9 / k9 >= 1.5)
+none_ns, _, _ = bench("mcap_write", "imu_none")
+crate_none_ns, _, _ = bench("mcap_write", "crate_imu_none")
+target("own MCAP writer >= 2x the mcap crate used well (uncompressed, issue 26.3)", f"{crate_none_ns / none_ns:.2f}x", crate_none_ns / none_ns >= 2)
 if rn < 1e6:
-    none_ns, _, _ = bench("mcap_write", "imu_none")
-    zstd_ns, _, _ = bench("mcap_write", "imu_zstd")
-    print(f"\nThe MCAP write limit: the mcap crate (0.26) takes {none_ns:.0f} ns per message into an")
-    print(f"uncompressed chunk and {zstd_ns:.0f} ns with zstd (each record passes four nested writers")
-    print("and a binrw header serialiser; callgrind: about 2 400 instructions per record). A replay")
-    print("records about 3.3 messages per frame (imu/data_raw, imu/data, ground truth, the serial")
-    print(f"chunk of every 4th frame, imu/mag every 30th), so the writer alone needs about {3.3 * none_ns:.0f} ns")
-    print(f"per frame, beyond the 1000 ns budget, while everything before it takes {1e9 / nr:.0f} ns.")
-    print("Meeting the target with recording needs an MCAP writer of our own; not done.")
+    print(f"\nThe MCAP write: our writer takes {none_ns:.0f} ns per message into an uncompressed chunk")
+    print(f"(the mcap crate took {crate_none_ns:.0f}); a replay records about 3.3 messages per frame")
+    print("(imu/data_raw, imu/data, ground truth, the serial chunk of every 4th frame, imu/mag every")
+    print(f"33rd), about {3.3 * none_ns:.0f} ns per frame, while everything before it takes {1e9 / nr:.0f} ns: the")
+    print("1 M frames/s target is out of reach on this machine before any recording (docs/profile.md).")
 # Where the time goes (perf, strace): hand-written, kept beside this output.
 print()
 print(open("docs/profile.md").read().rstrip())

@@ -64,10 +64,11 @@ export TRIFUSE_RCLPY_JAZZY="$PWD/.venv-jazzy/bin/python"
 export TRIFUSE_RCLPY_KILTED="$PWD/.venv-kilted/bin/python"
 
 # --- Foxglove client (npm) -------------------------------------------------------------
-# Foxglove's own client libraries for the live-view test (tests/app_foxglove.rs), pinned
+# Foxglove's own client libraries for the live-view test (tests/app_foxglove.rs) and its
+# MCAP readers (@mcap/core, tests/bag_readers.rs), pinned
 # by tests/peers/foxglove/package-lock.json; Node.js and npm come with the machine.
 command -v node >/dev/null || { echo "test.sh: node (Node.js) is needed for tests/app_foxglove.rs" >&2; exit 1; }
-if [ ! -d tests/peers/foxglove/node_modules/@foxglove/ws-protocol ]; then
+if [ ! -d tests/peers/foxglove/node_modules/@foxglove/ws-protocol ] || [ ! -d tests/peers/foxglove/node_modules/@mcap/core ]; then
   log "installing the Foxglove client's npm packages"
   (cd tests/peers/foxglove && npm ci --no-audit --no-fund --loglevel=error)
 fi

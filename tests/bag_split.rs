@@ -266,6 +266,20 @@ fn a_split_bag_opens_in_third_party_readers() {
     let _ = std::fs::remove_dir_all(&split);
     record_replay(&split, &["max_bag_size:=300000"]);
     let report = common::run_python("check_split.py", &[split.as_os_str()]);
+    // Each file of the split bag stands alone as MCAP (tests/peers/check_mcap.py).
+    let mut files: Vec<_> = std::fs::read_dir(&split)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+        .collect();
+    files.sort();
+    let args: Vec<&std::ffi::OsStr> = files.iter().map(|f| f.as_os_str()).collect();
+    let conformance = common::run_python("check_mcap.py", &args);
+    assert_eq!(
+        conformance.matches("\"chunks\"").count(),
+        files.len(),
+        "{conformance}"
+    );
     let counts: serde_yaml::Value = serde_yaml::from_str(report.lines().last().unwrap()).unwrap();
     let mut ours = std::collections::BTreeMap::<String, u64>::new();
     for (t, ..) in messages(&split) {

@@ -17,7 +17,7 @@
 
 use super::endpoint::{Control, Endpoint, Switches};
 pub use super::report::RunReport;
-use super::sink::{Sample, Sink, SinkError};
+use super::sink::{RecordedCdr, Sample, Sink, SinkError};
 use super::source::{Event, Source, SourceError};
 use super::stamp_clock::{host_now_s, StampClock};
 use crate::core::device::Device;
@@ -145,6 +145,8 @@ struct Turn<'a> {
     samples: u64,
     /// Board restarts the pipeline had counted when the device last looked.
     restarts_seen: u64,
+    /// Each sample's recorded messages in CDR, for the sinks that want bytes.
+    cdr: RecordedCdr,
 }
 
 /// How often the endpoints' requests (services, parameters, lifecycle) are served: a
@@ -170,6 +172,7 @@ impl<'a> RunLoop<'a> {
             waiting_logged: false,
             moving_logged: false,
             samples: 0,
+            cdr: RecordedCdr::default(),
             restarts_seen: 0,
         };
         let mut buf = Vec::with_capacity(4096);
@@ -418,20 +421,23 @@ impl<'a> RunLoop<'a> {
         t.sinks.each(|s| s.bytes(port, data, stamp))?;
         let recv = stamp.as_secs_f64();
         let mut errors: Vec<(usize, SinkError)> = Vec::new();
-        let (sinks, source, msg_cfg, samples) = (
+        let (sinks, source, msg_cfg, samples, cdr) = (
             &mut t.sinks.list,
             &mut *self.source,
             &t.msg_cfg,
             &mut t.samples,
+            &t.cdr,
         );
         self.pipeline.push_bytes(data, recv, &mut |o| {
             let m = messages(o, msg_cfg);
             let truth = source.truth(o.seq, *samples);
+            cdr.clear();
             let sample = Sample {
                 output: o,
                 messages: &m,
                 receive_s: recv,
                 truth: truth.as_ref(),
+                cdr,
             };
             for (i, s) in sinks.iter_mut().enumerate() {
                 if errors.iter().any(|(j, _)| *j == i) {

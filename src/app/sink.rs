@@ -9,6 +9,8 @@
 
 use super::report::RunReport;
 use crate::core::output::{Output, PipelineStats};
+use crate::iface::catalogue::Topic;
+use crate::iface::cdr::CdrEncode;
 use crate::iface::convert::Messages;
 use crate::iface::msgs::{DiagnosticArray, Time};
 use nalgebra::UnitQuaternion;
@@ -41,6 +43,60 @@ pub struct Sample<'a> {
     pub receive_s: f64,
     /// The true orientation, when the source knows it.
     pub truth: Option<&'a UnitQuaternion<f64>>,
+    /// The recorded messages' CDR, encoded on first use ([`Sample::recorded_cdr`]).
+    pub cdr: &'a RecordedCdr,
+}
+
+/// A sample's recorded messages in CDR, encoded once for every sink that wants the
+/// bytes: the golden comparator and the recorder each encoded them (a replay with
+/// `--record` did it twice; issue 26.3). The run loop keeps one and clears it per
+/// sample, so its buffers are reused.
+#[derive(Default)]
+pub struct RecordedCdr {
+    inner: std::cell::RefCell<CdrScratch>,
+}
+
+#[derive(Default)]
+struct CdrScratch {
+    filled: bool,
+    bytes: Vec<u8>,
+    /// Each message: its topic, where its bytes end, its header stamp (ns).
+    entries: Vec<(&'static Topic, usize, u64)>,
+}
+
+impl RecordedCdr {
+    /// Forgets the last sample's bytes (keeps the buffers).
+    pub fn clear(&self) {
+        self.inner.borrow_mut().filled = false;
+    }
+}
+
+impl Sample<'_> {
+    /// Calls `f` with each recorded message of the sample, in catalogue order: its topic,
+    /// its CDR bytes (encapsulation header included) and its header stamp (ns). The
+    /// first sink to ask encodes them; `f`'s first error ends the walk.
+    pub fn recorded_cdr<E>(
+        &self,
+        mut f: impl FnMut(&'static Topic, &[u8], u64) -> Result<(), E>,
+    ) -> Result<(), E> {
+        let mut c = self.cdr.inner.borrow_mut();
+        if !c.filled {
+            let c = &mut *c;
+            c.bytes.clear();
+            c.entries.clear();
+            for (t, msg) in self.messages.recorded() {
+                msg.encode_append(&mut c.bytes);
+                c.entries.push((t, c.bytes.len(), msg.stamp_ns()));
+            }
+            c.filled = true;
+        }
+        let mut start = 0;
+        for &(t, end, stamp) in &c.entries {
+            f(t, &c.bytes[start..end], stamp)?;
+            start = end;
+        }
+        Ok(())
+    }
 }
 
 pub trait Sink {

@@ -5,6 +5,7 @@
 
 pub mod chunks;
 pub mod info;
+pub mod mcap_out;
 pub mod reader;
 pub mod recorder;
 pub mod stream;

@@ -121,6 +121,23 @@ impl Recorder {
         self.chunk(TopicId::SerialTx, port, data, stamp)
     }
 
+    /// One recorded message of a sample, already in CDR (`app::sink::Sample::recorded_cdr`).
+    pub fn message_cdr(
+        &mut self,
+        topic: TopicId,
+        cdr: &[u8],
+        receive_s: f64,
+        stamp_ns: u64,
+    ) -> Result<(), BagError> {
+        match self.channels[topic as usize] {
+            Some(ch) => {
+                let log = Time::from_secs_f64(receive_s).as_nanos();
+                self.bag.write_cdr_to(ch, cdr, log, stamp_ns)
+            }
+            None => Ok(()),
+        }
+    }
+
     /// One sample's recorded messages, in catalogue order.
     pub fn messages(&mut self, m: &Messages, receive_s: f64) -> Result<(), BagError> {
         let log = Time::from_secs_f64(receive_s).as_nanos();

@@ -11,12 +11,14 @@
 //! `max_bag_duration`): `<name>_0.mcap`, `<name>_1.mcap`, ..., each a whole MCAP file
 //! with every schema, channel and session metadata record of the bag, and one
 //! `metadata.yaml` listing them all. Splitting is also what keeps a day-long
-//! recording's memory flat: the mcap crate keeps each file's chunk and message-index
-//! summary in memory until the file ends.
+//! recording's memory flat: the file's chunk indexes stay in memory until it ends
+//! (77 bytes plus 10 per channel, per 256 KiB chunk).
+//!
+//! The MCAP records are ours (`mcap_out.rs`; why there).
 
+use super::mcap_out::{Codec, McapOut};
 use crate::iface::cdr::CdrEncode;
 use crate::iface::schema::RosType;
-use mcap::{records::MessageHeader, WriteOptions, Writer};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -29,13 +31,12 @@ pub enum BagError {
         file: PathBuf,
         source: std::io::Error,
     },
-    /// A write failed. `os` is the first error the file itself returned (a full disk:
-    /// "No space left on device"): the mcap crate reports only its own state after it.
-    #[error("{file}: {}", match os { Some(os) => format!("{os} (then: {source})"), None => source.to_string() })]
-    Mcap {
+    /// A write (or the file's sync) failed: the OS's error (a full disk: "No space left
+    /// on device"), or, after it, the refusal of every later write.
+    #[error("{file}: {source}")]
+    Write {
         file: PathBuf,
-        os: Option<String>,
-        source: mcap::McapError,
+        source: std::io::Error,
     },
     #[error("{file}: topic {topic} was not added")]
     UnknownTopic { file: PathBuf, topic: String },
@@ -139,10 +140,10 @@ pub fn qos_yaml(q: &crate::iface::qos::Qos) -> String {
 
 /// Chunk size before compression. Small enough that a SIGKILL loses under half a
 /// second (a recording of every topic takes about 0.7 MB/s at 819.2 frames/s), large
-/// enough that the chunk index the mcap crate keeps per chunk until a file ends (about
-/// 550 bytes) stays small: 2.1 KiB of memory per MiB of data (issue 26.4; 128 KiB
-/// chunks made it twice that).
-const CHUNK_BYTES: u64 = 256 * 1024;
+/// enough that the chunk index kept per chunk until a file ends stays small (encoded:
+/// 77 bytes plus 10 per channel in the chunk; the mcap crate's writer kept about 550:
+/// issue 26.4).
+const CHUNK_BYTES: usize = 256 * 1024;
 
 /// Chunk compression (`bag_compression` parameter). zstd makes the smallest bags; `none`
 /// makes recording a memory copy (the replay throughput figures, docs/benchmarks.md).
@@ -179,55 +180,12 @@ impl Compression {
         }
     }
 
-    fn mcap(self) -> Option<mcap::Compression> {
+    fn codec(self) -> Codec {
         match self {
-            Compression::Zstd => Some(mcap::Compression::Zstd),
-            Compression::Lz4 => Some(mcap::Compression::Lz4),
-            Compression::None => None,
+            Compression::Zstd => Codec::Zstd(self.level() as i32),
+            Compression::Lz4 => Codec::Lz4(self.level()),
+            Compression::None => Codec::None,
         }
-    }
-}
-
-/// The bag file, remembering the first error the OS returned for it: the mcap crate
-/// turns a failed write into "attempted another write after a write method failed" on
-/// the next one, and the user must be told the real cause.
-struct OsErrorFile {
-    file: File,
-    first_error: std::sync::Arc<std::sync::Mutex<Option<String>>>,
-    /// Bytes the file has taken so far (what `max_bag_size` is held to).
-    written: std::sync::Arc<std::sync::atomic::AtomicU64>,
-}
-
-impl OsErrorFile {
-    fn keep<T>(&self, r: std::io::Result<T>) -> std::io::Result<T> {
-        if let Err(e) = &r {
-            if let Ok(mut first) = self.first_error.lock() {
-                first.get_or_insert_with(|| e.to_string());
-            }
-        }
-        r
-    }
-}
-
-impl std::io::Write for OsErrorFile {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let r = self.file.write(buf);
-        if let Ok(n) = r {
-            self.written
-                .fetch_add(n as u64, std::sync::atomic::Ordering::Relaxed);
-        }
-        self.keep(r)
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        let r = self.file.flush();
-        self.keep(r)
-    }
-}
-
-impl std::io::Seek for OsErrorFile {
-    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
-        let r = self.file.seek(pos);
-        self.keep(r)
     }
 }
 
@@ -265,15 +223,13 @@ pub struct BagWriter {
     file: PathBuf,
     /// Bag directory (rosbag2 layout) when not a plain file, and its name.
     dir: Option<(PathBuf, String)>,
-    writer: Option<Writer<OsErrorFile>>,
+    writer: Option<McapOut<File>>,
     compression: Compression,
     split: Split,
     topics: Vec<TopicInfo>,
     by_name: BTreeMap<String, Channel>,
     /// Every metadata record so far: each file of a split bag carries them all.
-    records: Vec<mcap::records::Metadata>,
-    first_os_error: std::sync::Arc<std::sync::Mutex<Option<String>>>,
-    written: std::sync::Arc<std::sync::atomic::AtomicU64>,
+    records: Vec<(String, BTreeMap<String, String>)>,
     sequence: u32,
     /// The files before the current one, and the current one's span so far.
     done: Vec<FileSpan>,
@@ -331,8 +287,6 @@ impl BagWriter {
             topics: Vec::new(),
             by_name: BTreeMap::new(),
             records: Vec::new(),
-            first_os_error: std::sync::Arc::default(),
-            written: std::sync::Arc::default(),
             sequence: 0,
             done: Vec::new(),
             syncing: Vec::new(),
@@ -342,34 +296,23 @@ impl BagWriter {
         Ok(w)
     }
 
-    /// Creates `self.file` and starts its MCAP stream.
-    fn open_file(&self) -> Result<Writer<OsErrorFile>, BagError> {
+    /// Creates `self.file` and starts its MCAP stream. The file is not buffered: each
+    /// chunk is assembled in memory and written with one write, so a killed recording
+    /// ends on a whole chunk.
+    fn open_file(&self) -> Result<McapOut<File>, BagError> {
         let file = &self.file;
         let f = File::create(file).map_err(|source| BagError::Create {
             file: file.clone(),
             source,
         })?;
-        self.written.store(0, std::sync::atomic::Ordering::Relaxed);
-        let f = OsErrorFile {
-            file: f,
-            first_error: std::sync::Arc::clone(&self.first_os_error),
-            written: std::sync::Arc::clone(&self.written),
-        };
-        WriteOptions::new()
-            .profile("ros2")
-            .library(concat!("trifuse ", env!("CARGO_PKG_VERSION")))
-            .compression(self.compression.mcap())
-            .chunk_size(Some(CHUNK_BYTES))
-            // One context on the recording's thread: zstd's worker threads cannot start
-            // on a 256 KiB chunk before its end, where the writer waits for them anyway
-            // (measured: as fast on one core, 20-40 % faster on two).
-            .compression_threads(0)
-            .compression_level(self.compression.level())
-            // Each chunk is assembled in memory and written with one write: no small
-            // writes to the unbuffered file, and a killed recording ends on a whole chunk.
-            .disable_seeking(true)
-            .create(f)
-            .map_err(|source| self.mcap_err(source))
+        McapOut::new(
+            f,
+            "ros2",
+            concat!("trifuse ", env!("CARGO_PKG_VERSION")),
+            self.compression.codec(),
+            CHUNK_BYTES,
+        )
+        .map_err(|e| self.write_err(e))
     }
 
     /// Ends the current file (summary, indexes) and syncs it to disk: here, or, with
@@ -378,8 +321,8 @@ impl BagWriter {
         let Some(mut w) = self.writer.take() else {
             return Ok(());
         };
-        w.finish().map_err(|e| self.mcap_err(e))?;
-        let f = w.into_inner().file;
+        w.finish().map_err(|e| self.write_err(e))?;
+        let f = w.into_inner();
         if in_background {
             let handle = std::thread::Builder::new()
                 .name("bag-sync".into())
@@ -387,12 +330,11 @@ impl BagWriter {
             match handle {
                 Ok(h) => self.syncing.push((self.file.clone(), h)),
                 // No thread to be had: sync here rather than not at all.
-                Err(e) => return Err(self.mcap_err(mcap::McapError::Io(e))),
+                Err(e) => return Err(self.write_err(e)),
             }
             return Ok(());
         }
-        f.sync_all()
-            .map_err(|e| self.mcap_err(mcap::McapError::Io(e)))
+        f.sync_all().map_err(|e| self.write_err(e))
     }
 
     /// Joins the earlier files' syncs (`all`: waits for every one; else only those
@@ -408,11 +350,7 @@ impl BagWriter {
                 .join()
                 .unwrap_or_else(|_| Err(std::io::Error::other("the sync thread panicked")));
             if let Err(source) = r {
-                first.get_or_insert(BagError::Mcap {
-                    file,
-                    os: Some(source.to_string()),
-                    source: mcap::McapError::Io(source),
-                });
+                first.get_or_insert(BagError::Write { file, source });
             }
         }
         first.map_or(Ok(()), Err)
@@ -424,7 +362,8 @@ impl BagWriter {
             return false;
         };
         let s = self.split;
-        (s.max_bytes > 0 && self.written.load(std::sync::atomic::Ordering::Relaxed) >= s.max_bytes)
+        let written = self.writer.as_ref().map_or(0, |w| w.position());
+        (s.max_bytes > 0 && written >= s.max_bytes)
             || (s.max_duration_ns > 0 && log_time_ns.saturating_sub(first) >= s.max_duration_ns)
     }
 
@@ -442,41 +381,37 @@ impl BagWriter {
         self.done.push(span);
         self.file = next;
         let mut w = self.open_file()?;
+        let file = &self.file;
         for t in &mut self.topics {
             let r = w
                 .add_schema(&t.type_name, &t.schema_encoding, &t.schema)
                 .and_then(|s| w.add_channel(s, &t.topic, "cdr", &t.metadata));
-            t.channel = match r {
-                Ok(c) => c,
-                Err(e) => {
-                    return Err(BagError::Mcap {
-                        file: self.file.clone(),
-                        os: None,
-                        source: e,
-                    })
-                }
-            };
-        }
-        for r in &self.records {
-            w.write_metadata(r).map_err(|source| BagError::Mcap {
-                file: self.file.clone(),
-                os: None,
+            t.channel = r.map_err(|source| BagError::Write {
+                file: file.clone(),
                 source,
             })?;
+        }
+        for (name, entries) in &self.records {
+            w.write_metadata(name, entries)
+                .map_err(|e| self.write_err(e))?;
         }
         self.writer = Some(w);
         Ok(())
     }
 
-    fn w(&mut self) -> Result<&mut Writer<OsErrorFile>, BagError> {
-        let file = self.file.clone();
-        self.writer.as_mut().ok_or(BagError::Finished { file })
+    fn w(&mut self) -> Result<&mut McapOut<File>, BagError> {
+        // No clone of the path per message: only a finished writer needs it.
+        match self.writer.as_mut() {
+            Some(w) => Ok(w),
+            None => Err(BagError::Finished {
+                file: self.file.clone(),
+            }),
+        }
     }
 
-    fn mcap_err(&self, source: mcap::McapError) -> BagError {
-        BagError::Mcap {
+    fn write_err(&self, source: std::io::Error) -> BagError {
+        BagError::Write {
             file: self.file.clone(),
-            os: self.first_os_error.lock().ok().and_then(|e| e.clone()),
             source,
         }
     }
@@ -494,7 +429,7 @@ impl BagWriter {
         let r = w
             .add_schema(type_name, schema_encoding, schema)
             .and_then(|s| w.add_channel(s, topic, "cdr", metadata));
-        let channel = r.map_err(|e| self.mcap_err(e))?;
+        let channel = r.map_err(|e| self.write_err(e))?;
         let qos = metadata
             .get("offered_qos_profiles")
             .cloned()
@@ -623,14 +558,11 @@ impl BagWriter {
         c.first_ns.get_or_insert(log_time_ns);
         c.last_ns = c.last_ns.max(log_time_ns);
         c.count += 1;
-        let header = MessageHeader {
-            channel_id,
-            sequence: self.sequence,
-            log_time: log_time_ns,
-            publish_time: publish_time_ns,
-        };
-        let r = self.w()?.write_to_known_channel(&header, data);
-        r.map_err(|e| self.mcap_err(e))
+        let sequence = self.sequence;
+        let r = self
+            .w()?
+            .write_message(channel_id, sequence, log_time_ns, publish_time_ns, data);
+        r.map_err(|e| self.write_err(e))
     }
 
     /// Writes an MCAP metadata record (e.g. the parameters used).
@@ -639,14 +571,10 @@ impl BagWriter {
         name: &str,
         entries: BTreeMap<String, String>,
     ) -> Result<(), BagError> {
-        let record = mcap::records::Metadata {
-            name: name.into(),
-            metadata: entries,
-        };
-        let r = self.w()?.write_metadata(&record);
-        r.map_err(|e| self.mcap_err(e))?;
+        let r = self.w()?.write_metadata(name, &entries);
+        r.map_err(|e| self.write_err(e))?;
         if self.split.active() {
-            self.records.push(record);
+            self.records.push((name.into(), entries));
         }
         Ok(())
     }

@@ -32,6 +32,14 @@ impl<'a> CdrWriter<'a> {
         CdrWriter { out, origin: 4 }
     }
 
+    /// Writes the encapsulation header after what `out` holds: one more message in a
+    /// buffer of several (aligned from its own start).
+    pub fn append(out: &'a mut Vec<u8>) -> Self {
+        out.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
+        let origin = out.len();
+        CdrWriter { out, origin }
+    }
+
     fn align(&mut self, n: usize) {
         let pos = self.out.len() - self.origin;
         let pad = (n - pos % n) % n;
@@ -84,6 +92,11 @@ pub trait CdrEncode {
     /// Encodes into `out` (cleared first), reusing its allocation.
     fn encode_into(&self, out: &mut Vec<u8>) {
         let mut w = CdrWriter::new(out);
+        self.encode(&mut w);
+    }
+    /// Encodes after what `out` holds (`CdrWriter::append`).
+    fn encode_append(&self, out: &mut Vec<u8>) {
+        let mut w = CdrWriter::append(out);
         self.encode(&mut w);
     }
     fn to_cdr_vec(&self) -> Vec<u8> {

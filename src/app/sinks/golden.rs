@@ -6,7 +6,6 @@
 
 use crate::app::report::RunReport;
 use crate::app::sink::{Sample, Sink, SinkError};
-use crate::iface::cdr::CdrEncode;
 
 /// Comparison of the replayed outputs with the recorded ones.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -47,7 +46,6 @@ impl RecordedOutputs for std::rc::Rc<std::cell::RefCell<crate::app::sources::bag
 pub struct GoldenComparator<R: RecordedOutputs> {
     recorded: R,
     golden: Golden,
-    cdr_buf: Vec<u8>,
 }
 
 impl<R: RecordedOutputs> GoldenComparator<R> {
@@ -55,7 +53,6 @@ impl<R: RecordedOutputs> GoldenComparator<R> {
         GoldenComparator {
             golden: Golden::default(),
             recorded,
-            cdr_buf: Vec::with_capacity(1024),
         }
     }
 }
@@ -66,19 +63,20 @@ impl<R: RecordedOutputs> Sink for GoldenComparator<R> {
     }
 
     fn sample(&mut self, s: &Sample<'_>) -> Result<(), SinkError> {
-        for (topic, msg) in s.messages.recorded() {
-            msg.encode_into(&mut self.cdr_buf);
-            let g = &mut self.golden;
+        let (g, recorded) = (&mut self.golden, &mut self.recorded);
+        s.recorded_cdr(|topic, cdr, _| {
             let i = g.replayed;
             g.replayed += 1;
-            match self.recorded.next_output() {
-                Some(r) if r == self.cdr_buf => g.identical += 1,
+            match recorded.next_output() {
+                Some(r) if r == cdr => g.identical += 1,
                 _ => {
                     g.first_difference
                         .get_or_insert((i, topic.name.to_string()));
                 }
             }
-        }
+            Ok::<(), std::convert::Infallible>(())
+        })
+        .unwrap_or_else(|never| match never {});
         Ok(())
     }
 

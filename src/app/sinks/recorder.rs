@@ -44,8 +44,8 @@ impl Sink for RecorderSink {
     }
 
     fn sample(&mut self, s: &Sample<'_>) -> Result<(), SinkError> {
-        self.rec
-            .messages(s.messages, s.receive_s)
+        let rec = &mut self.rec;
+        s.recorded_cdr(|t, cdr, stamp_ns| rec.message_cdr(t.id, cdr, s.receive_s, stamp_ns))
             .map_err(bag_error)?;
         if let Some(t) = s.truth {
             let msg = QuaternionStamped {
