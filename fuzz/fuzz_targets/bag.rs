@@ -1,6 +1,7 @@
-//! The bag reader, `info` and `recover` on arbitrary bytes (seeded with the library's
-//! bags, so the mutations are mostly damaged real bags). Checks: no panic; recover
-//! writes a bag that opens again and holds as many messages as it reported.
+//! The bag reader, the streaming reader (replay), `info` and `recover` on arbitrary
+//! bytes (seeded with the library's bags, so the mutations are mostly damaged real
+//! bags). Checks: no panic; the stream ends after its first error; recover writes a bag
+//! that opens again and holds as many messages as it reported.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 use std::path::PathBuf;
@@ -25,6 +26,15 @@ fuzz_target!(|data: &[u8]| {
         let _ = r.channels(false);
         let _ = r.messages(false);
         let _ = r.messages(true);
+    }
+    if let Ok(ix) = trifuse::bag::stream::BagIndex::open(&input) {
+        let mut s = ix.stream();
+        while let Some(m) = s.next_message() {
+            if m.is_err() {
+                assert!(s.next_message().is_none(), "the stream goes on after an error");
+                break;
+            }
+        }
     }
     let _ = trifuse::bag::info::info(&input);
     if let Ok((n, _damaged)) = recover(&input, &output) {

@@ -14,11 +14,11 @@ use super::stamp_clock::HostClock;
 use crate::bag::chunks::{bad, is_sent_topic, Chunk};
 use crate::bag::reader::BagReadError;
 use crate::bag::recorder::{recorded_names, Recorder};
-use crate::bag::stream::{BagIndex, StreamedMessage};
+use crate::bag::stream::{BagIndex, MessageView};
 use crate::core::calib::Calibration;
 use crate::core::output::PipelineStats;
 use crate::iface::catalogue::{Origin, TopicId, TopicNames};
-use crate::iface::cdr::from_cdr;
+use crate::iface::cdr::{from_cdr, serial_chunk_from_cdr};
 use crate::iface::msgs::{DiagnosticArray, QuaternionStamped, SerialChunk};
 use crate::iface::schema::RosType;
 use crate::params::{ParamError, Params};
@@ -179,8 +179,8 @@ fn classifier(file: PathBuf, names: TopicNames) -> Classify {
     // file among its messages (a bag has a handful of channels; kept, so no address
     // is reused).
     let mut kinds: Vec<(Arc<mcap::Channel<'static>>, Kind)> = Vec::new();
-    Box::new(move |m: &StreamedMessage| {
-        let known = kinds.iter().find(|(c, _)| Arc::ptr_eq(c, &m.channel));
+    Box::new(move |m: &MessageView<'_>| {
+        let known = kinds.iter().find(|(c, _)| Arc::ptr_eq(c, m.channel));
         let kind = match known {
             Some((_, k)) => *k,
             None => {
@@ -196,13 +196,13 @@ fn classifier(file: PathBuf, names: TopicNames) -> Classify {
                 } else {
                     Kind::Other
                 };
-                kinds.push((Arc::clone(&m.channel), k));
+                kinds.push((Arc::clone(m.channel), k));
                 k
             }
         };
         Ok(match kind {
             Kind::Serial => {
-                let c: SerialChunk = from_cdr(&m.data).map_err(|e| bad(&file, m.topic(), e))?;
+                let c = serial_chunk_from_cdr(m.data).map_err(|e| bad(&file, m.topic(), e))?;
                 Recorded::Chunk(Chunk {
                     stamp: c.header.stamp,
                     data: c.data,
@@ -212,14 +212,14 @@ fn classifier(file: PathBuf, names: TopicNames) -> Classify {
             }
             Kind::Truth => {
                 let q: QuaternionStamped =
-                    from_cdr(&m.data).map_err(|e| bad(&file, m.topic(), e))?;
+                    from_cdr(m.data).map_err(|e| bad(&file, m.topic(), e))?;
                 let q = q.quaternion;
                 Recorded::Truth(UnitQuaternion::new_normalize(Quaternion::new(
                     q.w, q.x, q.y, q.z,
                 )))
             }
             Kind::Output => Recorded::Output,
-            Kind::Diagnostics if !is_link_report(&m.data) => Recorded::Output,
+            Kind::Diagnostics if !is_link_report(m.data) => Recorded::Output,
             Kind::Diagnostics | Kind::Other => Recorded::Other,
         })
     })

@@ -84,7 +84,6 @@ impl BagIndex {
             files: self.files.clone(),
             next: 0,
             current: None,
-            checked: Vec::new(),
             done: false,
         }
     }
@@ -122,14 +121,360 @@ impl StreamedMessage {
     }
 }
 
+/// One message of the stream, borrowed from the stream's buffers until the next call
+/// ([`BagStream::next_message`]): no copy and no allocation per message.
+#[derive(Debug, Clone, Copy)]
+pub struct MessageView<'a> {
+    pub channel: &'a Arc<mcap::Channel<'static>>,
+    pub log_time_ns: u64,
+    pub publish_time_ns: u64,
+    pub data: &'a [u8],
+}
+
+impl MessageView<'_> {
+    pub fn topic(&self) -> &str {
+        &self.channel.topic
+    }
+
+    /// The schema's name (the ROS type); "" without a schema.
+    pub fn type_name(&self) -> &str {
+        self.channel.schema.as_ref().map_or("", |s| s.name.as_str())
+    }
+
+    /// An owned copy.
+    pub fn to_owned(&self) -> StreamedMessage {
+        StreamedMessage {
+            channel: Arc::clone(self.channel),
+            log_time_ns: self.log_time_ns,
+            publish_time_ns: self.publish_time_ns,
+            data: self.data.to_vec(),
+        }
+    }
+}
+
 /// The messages of a bag, one at a time ([`BagIndex::stream`]); after an error, nothing.
+///
+/// The records are read here, as the MCAP specification lays them out, rather than
+/// through the mcap crate's message reader: it parsed each record through a
+/// serialiser, looked its channel up in a hash map and copied each message into a
+/// vector of its own, about a third of a replay's time (perf, issue 26.3). Each chunk
+/// is read into one buffer, decompressed into another (both reused), its CRC checked
+/// before any of its messages is given, and its messages are then lent out in place.
 pub struct BagStream {
     files: Vec<PathBuf>,
     next: usize,
-    current: Option<(PathBuf, mcap::io::MessageReader<BufReader<File>>)>,
-    /// Channel ids of the current file whose encodings were checked.
-    checked: Vec<bool>,
+    current: Option<FileCursor>,
     done: bool,
+}
+
+/// Where a file's data section is being read.
+struct FileCursor {
+    file: PathBuf,
+    r: BufReader<File>,
+    schemas: BTreeMap<u16, Arc<mcap::Schema<'static>>>,
+    /// Channels by id, each checked once (`ros2_channel`).
+    channels: Vec<Option<Arc<mcap::Channel<'static>>>>,
+    /// The top-level record being read.
+    rec: Vec<u8>,
+    /// The current chunk's records, decompressed, and the next one's offset in them.
+    raw: Vec<u8>,
+    at: usize,
+    zstd: Option<zstd::bulk::Decompressor<'static>>,
+}
+
+/// Where the next message is: in `rec` (a message outside chunks) or `raw`.
+struct Found {
+    in_chunk: bool,
+    channel: u16,
+    log_time_ns: u64,
+    publish_time_ns: u64,
+    data: std::ops::Range<usize>,
+}
+
+mod opcode {
+    pub const SCHEMA: u8 = 0x03;
+    pub const CHANNEL: u8 = 0x04;
+    pub const MESSAGE: u8 = 0x05;
+    pub const CHUNK: u8 = 0x06;
+    pub const FOOTER: u8 = 0x02;
+    pub const DATA_END: u8 = 0x0F;
+}
+
+/// Little-endian fields of a record body, each checked against its end.
+struct Fields<'a> {
+    b: &'a [u8],
+    i: usize,
+}
+
+impl<'a> Fields<'a> {
+    fn take(&mut self, n: usize) -> Result<&'a [u8], mcap::McapError> {
+        let end = self.i.checked_add(n).filter(|e| *e <= self.b.len());
+        let end = end.ok_or_else(|| mcap::McapError::UnexpectedEoc)?;
+        let s = &self.b[self.i..end];
+        self.i = end;
+        Ok(s)
+    }
+    fn u16(&mut self) -> Result<u16, mcap::McapError> {
+        Ok(u16::from_le_bytes(
+            self.take(2)?.try_into().unwrap_or_default(),
+        ))
+    }
+    fn u32(&mut self) -> Result<u32, mcap::McapError> {
+        Ok(u32::from_le_bytes(
+            self.take(4)?.try_into().unwrap_or_default(),
+        ))
+    }
+    fn u64(&mut self) -> Result<u64, mcap::McapError> {
+        Ok(u64::from_le_bytes(
+            self.take(8)?.try_into().unwrap_or_default(),
+        ))
+    }
+    fn bytes32(&mut self) -> Result<&'a [u8], mcap::McapError> {
+        let n = self.u32()? as usize;
+        self.take(n)
+    }
+    fn string(&mut self) -> Result<String, mcap::McapError> {
+        let b = self.bytes32()?;
+        String::from_utf8(b.to_vec())
+            .map_err(|e| mcap::McapError::DecompressionError(format!("a string is not UTF-8: {e}")))
+    }
+}
+
+/// A Message record's body: channel id, sequence, log and publish times, then the data.
+fn message_at(body: &[u8], base: usize) -> Result<Found, mcap::McapError> {
+    let mut f = Fields { b: body, i: 0 };
+    let channel = f.u16()?;
+    let _sequence = f.u32()?;
+    let log_time_ns = f.u64()?;
+    let publish_time_ns = f.u64()?;
+    Ok(Found {
+        in_chunk: false,
+        channel,
+        log_time_ns,
+        publish_time_ns,
+        data: base + f.i..base + body.len(),
+    })
+}
+
+impl FileCursor {
+    fn corrupt(&self, source: mcap::McapError) -> BagReadError {
+        BagReadError::Corrupt {
+            file: self.file.clone(),
+            source,
+        }
+    }
+
+    fn schema(&mut self, body: &[u8]) -> Result<(), mcap::McapError> {
+        let mut f = Fields { b: body, i: 0 };
+        let id = f.u16()?;
+        let name = f.string()?;
+        let encoding = f.string()?;
+        let data = f.bytes32()?.to_vec();
+        let s = mcap::Schema {
+            id,
+            name,
+            encoding,
+            data: std::borrow::Cow::Owned(data),
+        };
+        self.schemas.entry(id).or_insert_with(|| Arc::new(s));
+        Ok(())
+    }
+
+    fn channel(&mut self, body: &[u8]) -> Result<(), BagReadError> {
+        let parse = |this: &Self| -> Result<mcap::Channel<'static>, mcap::McapError> {
+            let mut f = Fields { b: body, i: 0 };
+            let id = f.u16()?;
+            let schema_id = f.u16()?;
+            let topic = f.string()?;
+            let message_encoding = f.string()?;
+            let map = f.bytes32()?;
+            let mut m = Fields { b: map, i: 0 };
+            let mut metadata = BTreeMap::new();
+            while m.i < map.len() {
+                let k = m.string()?;
+                let v = m.string()?;
+                metadata.insert(k, v);
+            }
+            let schema = match schema_id {
+                0 => None,
+                s => Some(Arc::clone(this.schemas.get(&s).ok_or_else(|| {
+                    mcap::McapError::UnknownSchema(topic.clone(), s)
+                })?)),
+            };
+            Ok(mcap::Channel {
+                id,
+                topic,
+                schema,
+                message_encoding,
+                metadata,
+            })
+        };
+        let c = parse(self).map_err(|e| self.corrupt(e))?;
+        let id = usize::from(c.id);
+        if self.channels.get(id).is_some_and(Option::is_some) {
+            return Ok(());
+        }
+        ros2_channel(&self.file, &c)?;
+        if self.channels.len() <= id {
+            self.channels.resize(id + 1, None);
+        }
+        self.channels[id] = Some(Arc::new(c));
+        Ok(())
+    }
+
+    /// Decompresses the chunk in `rec` into `raw` and checks its CRC.
+    fn open_chunk(&mut self) -> Result<(), mcap::McapError> {
+        let rec = std::mem::take(&mut self.rec);
+        let r = self.open_chunk_of(&rec);
+        self.rec = rec;
+        r
+    }
+
+    fn open_chunk_of(&mut self, rec: &[u8]) -> Result<(), mcap::McapError> {
+        let mut f = Fields { b: rec, i: 0 };
+        let _start = f.u64()?;
+        let _end = f.u64()?;
+        let size = f.u64()?;
+        let crc = f.u32()?;
+        let compression = f.bytes32()?;
+        let n = f.u64()?;
+        let data = f.take(usize::try_from(n).map_err(|_| mcap::McapError::ChunkTooLarge(n))?)?;
+        if size > RECORD_LIMIT as u64 {
+            return Err(mcap::McapError::ChunkTooLarge(size));
+        }
+        let size = size as usize;
+        self.raw.clear();
+        match compression {
+            b"" => self.raw.extend_from_slice(data),
+            b"zstd" => {
+                let z = match &mut self.zstd {
+                    Some(z) => z,
+                    None => self.zstd.insert(zstd::bulk::Decompressor::new()?),
+                };
+                self.raw.resize(size, 0);
+                let got = z
+                    .decompress_to_buffer(data, &mut self.raw[..])
+                    .map_err(|e| mcap::McapError::DecompressionError(e.to_string()))?;
+                self.raw.truncate(got);
+            }
+            b"lz4" => {
+                let mut d = lz4::Decoder::new(data)?;
+                self.raw.reserve(size);
+                std::io::copy(&mut (&mut d).take(size as u64 + 1), &mut self.raw)
+                    .map_err(|e| mcap::McapError::DecompressionError(e.to_string()))?;
+            }
+            other => {
+                return Err(mcap::McapError::UnsupportedCompression(
+                    String::from_utf8_lossy(other).into_owned(),
+                ))
+            }
+        }
+        if self.raw.len() != size {
+            return Err(mcap::McapError::DecompressionError(format!(
+                "the chunk holds {} bytes, its header says {size}",
+                self.raw.len()
+            )));
+        }
+        if crc != 0 {
+            let calculated = crc32fast::hash(&self.raw);
+            if calculated != crc {
+                return Err(mcap::McapError::BadChunkCrc {
+                    saved: crc,
+                    calculated,
+                });
+            }
+        }
+        self.at = 0;
+        Ok(())
+    }
+
+    /// The next record inside the current chunk that is a message (schemas and channels
+    /// on the way are taken in); `None` at the chunk's end.
+    fn next_in_chunk(&mut self) -> Result<Option<Found>, BagReadError> {
+        while self.at < self.raw.len() {
+            let i = self.at;
+            if self.raw.len() - i < 9 {
+                return Err(self.corrupt(mcap::McapError::UnexpectedEoc));
+            }
+            let op = self.raw[i];
+            let len = u64::from_le_bytes(self.raw[i + 1..i + 9].try_into().unwrap_or_default());
+            let end = usize::try_from(len)
+                .ok()
+                .and_then(|l| (i + 9).checked_add(l))
+                .filter(|e| *e <= self.raw.len())
+                .ok_or_else(|| self.corrupt(mcap::McapError::UnexpectedEoc))?;
+            self.at = end;
+            let raw = std::mem::take(&mut self.raw);
+            let body = &raw[i + 9..end];
+            let r = match op {
+                opcode::MESSAGE => message_at(body, i + 9)
+                    .map(|mut m| {
+                        m.in_chunk = true;
+                        Some(m)
+                    })
+                    .map_err(|e| self.corrupt(e)),
+                opcode::SCHEMA => self.schema(body).map(|_| None).map_err(|e| self.corrupt(e)),
+                opcode::CHANNEL => self.channel(body).map(|_| None),
+                _ => Ok(None),
+            };
+            self.raw = raw;
+            if let Some(m) = r? {
+                return Ok(Some(m));
+            }
+        }
+        Ok(None)
+    }
+
+    /// The next message of the file; `None` at its data section's end.
+    fn next(&mut self) -> Result<Option<Found>, BagReadError> {
+        loop {
+            if let Some(m) = self.next_in_chunk()? {
+                return Ok(Some(m));
+            }
+            let mut head = [0u8; 9];
+            match self.r.read_exact(&mut head) {
+                Ok(()) => {}
+                // The data section ends at Data End; a file without one ends here.
+                Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => return Ok(None),
+                Err(source) => {
+                    return Err(BagReadError::Io {
+                        file: self.file.clone(),
+                        source,
+                    })
+                }
+            }
+            let op = head[0];
+            let len = u64::from_le_bytes(head[1..].try_into().unwrap_or_default());
+            if op == opcode::DATA_END || op == opcode::FOOTER {
+                return Ok(None);
+            }
+            if len > RECORD_LIMIT as u64 {
+                return Err(self.corrupt(mcap::McapError::RecordTooLarge { opcode: op, len }));
+            }
+            self.rec.clear();
+            let got = (&mut self.r)
+                .take(len)
+                .read_to_end(&mut self.rec)
+                .map_err(io_err(&self.file))?;
+            if got as u64 != len {
+                return Err(self.corrupt(mcap::McapError::UnexpectedEof));
+            }
+            let rec = std::mem::take(&mut self.rec);
+            let r = match op {
+                opcode::MESSAGE => message_at(&rec, 0).map(Some).map_err(|e| self.corrupt(e)),
+                opcode::SCHEMA => self.schema(&rec).map(|_| None).map_err(|e| self.corrupt(e)),
+                opcode::CHANNEL => self.channel(&rec).map(|_| None),
+                _ => Ok(None),
+            };
+            self.rec = rec;
+            if let Some(m) = r? {
+                return Ok(Some(m));
+            }
+            if op == opcode::CHUNK {
+                self.open_chunk().map_err(|e| self.corrupt(e))?;
+            }
+        }
+    }
 }
 
 impl BagStream {
@@ -142,25 +487,27 @@ impl BagStream {
             file: file.clone(),
             source,
         })?;
-        let options = mcap::sans_io::LinearReaderOptions::default()
-            .with_prevalidate_chunk_crcs(true)
-            .with_record_length_limit(RECORD_LIMIT);
-        let reader = mcap::io::MessageReader::new_with_options(
-            BufReader::with_capacity(1 << 16, f),
-            options,
-        );
-        self.current = Some((file, reader));
-        self.checked.clear();
+        let mut r = BufReader::with_capacity(1 << 16, f);
+        // The magic was checked when the bag was opened (`read_summary`).
+        let mut magic = [0u8; 8];
+        r.read_exact(&mut magic).map_err(io_err(&file))?;
+        self.current = Some(FileCursor {
+            file,
+            r,
+            schemas: BTreeMap::new(),
+            channels: Vec::new(),
+            rec: Vec::new(),
+            raw: Vec::new(),
+            at: 0,
+            zstd: None,
+        });
         Ok(true)
     }
-}
 
-impl Iterator for BagStream {
-    type Item = Result<StreamedMessage, BagReadError>;
-
-    fn next(&mut self) -> Option<Self::Item> {
+    /// Where the next message is, and in which file's buffers.
+    fn advance(&mut self) -> Option<Result<Found, BagReadError>> {
         while !self.done {
-            let Some((file, reader)) = self.current.as_mut() else {
+            let Some(cur) = self.current.as_mut() else {
                 match self.open_next() {
                     Ok(true) => continue,
                     Ok(false) => self.done = true,
@@ -171,39 +518,52 @@ impl Iterator for BagStream {
                 }
                 continue;
             };
-            match reader.next() {
-                None => self.current = None,
-                Some(Err(source)) => {
+            match cur.next() {
+                Ok(None) => self.current = None,
+                Err(e) => {
                     self.done = true;
-                    return Some(Err(BagReadError::Corrupt {
-                        file: file.clone(),
-                        source,
-                    }));
+                    return Some(Err(e));
                 }
-                Some(Ok(m)) => {
-                    // The summary checked every channel's encodings; a channel that
-                    // only the data section declares is checked here, once.
-                    let id = usize::from(m.channel.id);
-                    if !self.checked.get(id).copied().unwrap_or(false) {
-                        if let Err(e) = ros2_channel(file, &m.channel) {
-                            self.done = true;
-                            return Some(Err(e));
-                        }
-                        if self.checked.len() <= id {
-                            self.checked.resize(id + 1, false);
-                        }
-                        self.checked[id] = true;
+                Ok(Some(m)) => {
+                    let known = cur
+                        .channels
+                        .get(usize::from(m.channel))
+                        .is_some_and(Option::is_some);
+                    if !known {
+                        self.done = true;
+                        let e = mcap::McapError::UnknownChannel(0, m.channel);
+                        return Some(Err(cur.corrupt(e)));
                     }
-                    return Some(Ok(StreamedMessage {
-                        channel: m.channel,
-                        log_time_ns: m.log_time,
-                        publish_time_ns: m.publish_time,
-                        data: m.data.into_owned(),
-                    }));
+                    return Some(Ok(m));
                 }
             }
         }
         None
+    }
+
+    /// The next message, lent until the next call; after an error, nothing.
+    pub fn next_message(&mut self) -> Option<Result<MessageView<'_>, BagReadError>> {
+        let found = match self.advance()? {
+            Ok(f) => f,
+            Err(e) => return Some(Err(e)),
+        };
+        let cur = self.current.as_ref()?;
+        let channel = cur.channels.get(usize::from(found.channel))?.as_ref()?;
+        let buf = if found.in_chunk { &cur.raw } else { &cur.rec };
+        Some(Ok(MessageView {
+            channel,
+            log_time_ns: found.log_time_ns,
+            publish_time_ns: found.publish_time_ns,
+            data: &buf[found.data],
+        }))
+    }
+}
+
+impl Iterator for BagStream {
+    type Item = Result<StreamedMessage, BagReadError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        self.next_message().map(|r| r.map(|m| m.to_owned()))
     }
 }
 
@@ -358,6 +718,46 @@ mod tests {
                 index.stream().map(|m| m.unwrap().into_stored()).collect();
             assert_eq!(streamed, whole.messages(false).unwrap(), "{name}");
         }
+    }
+
+    /// Each chunk codec trifuse writes (and messages across several chunks) streams as
+    /// the whole-bag reader (the mcap crate's) reads it, the lent messages equal to the
+    /// owned ones.
+    #[test]
+    fn every_codec_streams_as_the_whole_bag_reader_reads_it() {
+        use crate::bag::writer::{qos_yaml, BagWriter, Compression};
+        let dir = std::env::temp_dir().join(format!("trifuse-codecs-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for c in [Compression::Zstd, Compression::Lz4, Compression::None] {
+            let path = dir.join(format!("{}.mcap", c.name()));
+            let _ = std::fs::remove_file(&path);
+            let mut w = BagWriter::create_with(&path, c).unwrap();
+            let qos = qos_yaml(&crate::iface::qos::QosIntent::Sensor.qos());
+            let a = w.add_topic::<crate::iface::msgs::Imu>("/a", &qos).unwrap();
+            let b = w
+                .add_topic::<crate::iface::msgs::Temperature>("/b", &qos)
+                .unwrap();
+            for i in 0..3000u64 {
+                let mut imu = crate::iface::msgs::Imu::default();
+                imu.angular_velocity.x = i as f64;
+                w.write_to(a, &imu, i, i).unwrap();
+                if i % 7 == 0 {
+                    w.write_to(b, &crate::iface::msgs::Temperature::default(), i, i)
+                        .unwrap();
+                }
+            }
+            w.finish().unwrap();
+            let whole = BagReader::open(&path).unwrap().messages(false).unwrap();
+            let index = BagIndex::open(&path).unwrap();
+            let mut s = index.stream();
+            let mut lent = Vec::new();
+            while let Some(m) = s.next_message() {
+                lent.push(m.unwrap().to_owned().into_stored());
+            }
+            assert_eq!(lent.len(), 3000 + 429, "{}", c.name());
+            assert_eq!(lent, whole, "{}", c.name());
+        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     /// A cut file is refused before any message, a damaged chunk ends the stream with an

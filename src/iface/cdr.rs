@@ -235,9 +235,88 @@ pub fn from_cdr<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, cdr_e
     cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(&bytes[4..]).map(|(v, _)| v)
 }
 
+/// `trifuse_msgs/SerialChunk` from CDR, read directly: serde visits a byte sequence one
+/// byte at a time, 4 % of a replay's time for its serial chunks (perf, issue 26.3).
+/// The same result and errors as [`from_cdr`] (tested against it).
+pub fn serial_chunk_from_cdr(
+    bytes: &[u8],
+) -> Result<crate::iface::msgs::SerialChunk, cdr_encoding::Error> {
+    let short = || cdr_encoding::Error::Message("CDR: the message ends early".into());
+    if bytes.len() < 4 || bytes[..2] != [0x00, 0x01] {
+        return Err(cdr_encoding::Error::Message(
+            "not little-endian CDR (encapsulation header)".into(),
+        ));
+    }
+    let body = &bytes[4..];
+    let mut i = 0usize;
+    let u32_at = |i: &mut usize| -> Result<u32, cdr_encoding::Error> {
+        *i = i.next_multiple_of(4);
+        let b = body.get(*i..*i + 4).ok_or_else(short)?;
+        *i += 4;
+        Ok(u32::from_le_bytes(b.try_into().unwrap_or_default()))
+    };
+    let sec = u32_at(&mut i)? as i32;
+    let nanosec = u32_at(&mut i)?;
+    let n = u32_at(&mut i)? as usize;
+    let s = body
+        .get(i..i.checked_add(n).ok_or_else(short)?)
+        .ok_or_else(short)?;
+    i += n;
+    // A CDR string counts its terminating NUL.
+    let text = match s.split_last() {
+        Some((0, text)) => text,
+        _ => {
+            return Err(cdr_encoding::Error::Message(
+                "CDR: a string without its terminating NUL".into(),
+            ))
+        }
+    };
+    let frame_id = std::str::from_utf8(text)
+        .map_err(|e| cdr_encoding::Error::Message(format!("CDR: {e}")))?
+        .to_string();
+    let n = u32_at(&mut i)? as usize;
+    let data = body
+        .get(i..i.checked_add(n).ok_or_else(short)?)
+        .ok_or_else(short)?;
+    Ok(crate::iface::msgs::SerialChunk {
+        header: crate::iface::msgs::Header {
+            stamp: Time { sec, nanosec },
+            frame_id,
+        },
+        data: data.to_vec(),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The direct reader agrees with serde's on every length of data and of the port's
+    /// name, and refuses every cut of a message, as serde does.
+    #[test]
+    fn serial_chunks_read_directly_as_serde_reads_them() {
+        use crate::iface::msgs::SerialChunk;
+        for port_len in 0..6 {
+            for n in [0usize, 1, 3, 4, 5, 41, 164] {
+                let m = SerialChunk {
+                    header: Header {
+                        stamp: Time {
+                            sec: -3,
+                            nanosec: 999_999_999,
+                        },
+                        frame_id: "p".repeat(port_len),
+                    },
+                    data: (0..n).map(|i| i as u8).collect(),
+                };
+                let bytes = m.to_cdr_vec();
+                assert_eq!(serial_chunk_from_cdr(&bytes).unwrap(), m);
+                assert_eq!(from_cdr::<SerialChunk>(&bytes).unwrap(), m);
+                for cut in 0..bytes.len() {
+                    assert!(serial_chunk_from_cdr(&bytes[..cut]).is_err(), "{cut}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn imu_cdr_layout() {

@@ -30,6 +30,8 @@ pub trait RecordedOutputs {
     fn next_output(&mut self) -> Option<Vec<u8>>;
     /// How many there are (read when the run has ended).
     fn total(&self) -> u64;
+    /// Takes back an output's buffer once compared.
+    fn recycle(&mut self, _: Vec<u8>) {}
 }
 
 /// The replay's bag feed (`sources/bag.rs`), shared with the source.
@@ -40,6 +42,10 @@ impl RecordedOutputs for std::rc::Rc<std::cell::RefCell<crate::app::sources::bag
 
     fn total(&self) -> u64 {
         self.borrow().outputs_total()
+    }
+
+    fn recycle(&mut self, v: Vec<u8>) {
+        self.borrow_mut().recycle(v);
     }
 }
 
@@ -67,12 +73,16 @@ impl<R: RecordedOutputs> Sink for GoldenComparator<R> {
         s.recorded_cdr(|topic, cdr, _| {
             let i = g.replayed;
             g.replayed += 1;
-            match recorded.next_output() {
+            let r = recorded.next_output();
+            match &r {
                 Some(r) if r == cdr => g.identical += 1,
                 _ => {
                     g.first_difference
                         .get_or_insert((i, topic.name.to_string()));
                 }
+            }
+            if let Some(r) = r {
+                recorded.recycle(r);
             }
             Ok::<(), std::convert::Infallible>(())
         })

@@ -11,7 +11,7 @@
 use crate::app::source::{Event, Source, SourceError};
 use crate::bag::chunks::Chunk;
 use crate::bag::reader::BagReadError;
-use crate::bag::stream::{BagStream, StreamedMessage};
+use crate::bag::stream::{BagStream, MessageView};
 use crate::edge::signals;
 use nalgebra::UnitQuaternion;
 use std::cell::RefCell;
@@ -32,7 +32,7 @@ pub enum Recorded {
 }
 
 /// Sorts each message into [`Recorded`]; a message that does not decode is an error.
-pub type Classify = Box<dyn FnMut(&StreamedMessage) -> Result<Recorded, BagReadError>>;
+pub type Classify = Box<dyn FnMut(&MessageView<'_>) -> Result<Recorded, BagReadError>>;
 
 /// The bag as the replay consumes it (see the module header).
 pub struct BagFeed {
@@ -41,9 +41,11 @@ pub struct BagFeed {
     /// The next serial chunk, read ahead; `None` once the bag has no more.
     ahead: Option<Chunk>,
     started: bool,
-    /// Recorded outputs not yet compared, and how many were queued in all.
+    /// Recorded outputs not yet compared, and how many were queued in all; compared
+    /// ones come back to `spare` (no allocation per message).
     outputs: VecDeque<Vec<u8>>,
     outputs_total: u64,
+    spare: Vec<Vec<u8>>,
     /// Ground truth from sample index `truth_base` on.
     truth: VecDeque<UnitQuaternion<f64>>,
     truth_base: u64,
@@ -58,6 +60,7 @@ impl BagFeed {
             started: false,
             outputs: VecDeque::new(),
             outputs_total: 0,
+            spare: Vec::new(),
             truth: VecDeque::new(),
             truth_base: 0,
         }
@@ -65,12 +68,15 @@ impl BagFeed {
 
     /// Reads up to the next serial chunk, queueing what comes before it.
     fn read_to_chunk(&mut self) -> Result<Option<Chunk>, BagReadError> {
-        for m in self.stream.by_ref() {
+        while let Some(m) = self.stream.next_message() {
             let m = m?;
             match (self.classify)(&m)? {
                 Recorded::Chunk(c) => return Ok(Some(c)),
                 Recorded::Output => {
-                    self.outputs.push_back(m.data);
+                    let mut v = self.spare.pop().unwrap_or_default();
+                    v.clear();
+                    v.extend_from_slice(m.data);
+                    self.outputs.push_back(v);
                     self.outputs_total += 1;
                 }
                 Recorded::Truth(q) => self.truth.push_back(q),
@@ -108,6 +114,14 @@ impl BagFeed {
     /// The next recorded output, in the recorder's order.
     pub fn next_output(&mut self) -> Option<Vec<u8>> {
         self.outputs.pop_front()
+    }
+
+    /// Gives back a buffer [`Self::next_output`] gave, for a later output.
+    pub fn recycle(&mut self, v: Vec<u8>) {
+        // A sample has a handful of outputs; more spares than that are never used.
+        if self.spare.len() < 64 {
+            self.spare.push(v);
+        }
     }
 
     /// Recorded outputs met so far (all of them once the source has ended).
