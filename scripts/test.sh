@@ -114,10 +114,12 @@ log "benches as smoke tests (criterion runs each benchmark once; the live latenc
 cargo test --release --features zenoh --bench trifuse --bench latency --bench smoother 2>&1 | tee "$bout"
 log "colcon build in a fresh workspace, and the installed node (tests/ros_colcon.rs)"
 cargo test --release --features zenoh --test ros_colcon -- --ignored 2>&1 | tee -a "$out"
-log "coverage-guided fuzzing, 30 s per target (scripts/fuzz.sh; 10-minute figures in docs/reliability.md)"
+# 20 s per target keeps the whole run under 45 minutes on a fresh 2-core machine (46.5 with
+# 30 s on 2026-12-23); the 10-minute runs are scripts/fuzz.sh 600.
+log "coverage-guided fuzzing, 20 s per target (scripts/fuzz.sh; 10-minute figures in docs/reliability.md)"
 fout=$(mktemp)
 trap 'rm -f "$out" "$bout" "$fout"' EXIT
-scripts/fuzz.sh 30 2>&1 | tee "$fout"
+scripts/fuzz.sh 20 2>&1 | tee "$fout"
 # Tests re-executed inside a network namespace print their own result line too; count
 # each test binary once (the outer line); each benchmark that ran counts as one test.
 benches=$(grep -c -E '^Success|^LATENCY |^SMOOTH ' "$bout" || true)
