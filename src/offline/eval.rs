@@ -249,7 +249,7 @@ pub fn report_json(filter: &str, six_d: bool, reports: &[TrialReport]) -> String
         .map(|r| {
             let s = &r.score;
             format!(
-                "{{\"name\":{:?},\"total_deg\":{},\"heading_deg\":{},\"inclination_deg\":{},\"scored\":{},\"skipped_imu\":{},\"skipped_mag\":{},\"mag_dead\":{},\"warnings\":[{}]}}",
+                "{{\"name\":{:?},\"total_deg\":{},\"heading_deg\":{},\"inclination_deg\":{},\"scored\":{},\"skipped_imu\":{},\"skipped_mag\":{},\"gaps_bridged\":{},\"gap_restarts\":{},\"mag_dead\":{},\"warnings\":[{}]}}",
                 s.name,
                 json_num(s.total_deg),
                 json_num(s.heading_deg),
@@ -257,6 +257,8 @@ pub fn report_json(filter: &str, six_d: bool, reports: &[TrialReport]) -> String
                 s.scored,
                 r.stats.bad_imu,
                 r.stats.bad_mag,
+                r.stats.gaps_bridged,
+                r.stats.gap_restarts,
                 r.mag_dead,
                 r.warnings()
                     .iter()

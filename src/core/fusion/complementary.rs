@@ -123,6 +123,9 @@ pub struct Complementary {
     rate_rad_s: f64,
     mag_gate: MagGate,
     rejected: u64,
+    /// The heading a start without a field takes, rad: the one held before a gap that
+    /// lost the state (`restart_after_gap`), else 0.
+    start_yaw_rad: f64,
 }
 
 impl Complementary {
@@ -150,6 +153,7 @@ impl Complementary {
                 reject_timeout_s: params.mag_reject_timeout_s,
             }),
             rejected: 0,
+            start_yaw_rad: 0.0,
         }
     }
 
@@ -161,6 +165,19 @@ impl Complementary {
         self.rested = old.rested;
         self.mag_gate = old.mag_gate;
         self.rejected = old.rejected;
+    }
+
+    /// [`Self::reset`] after a gap that lost the state; a start without a field then
+    /// keeps the heading held before the gap (`Kalman::restart_after_gap` says why).
+    pub fn restart_after_gap(&mut self) {
+        let yaw = self
+            .orientation()
+            .filter(|_| !self.have_heading)
+            .map(|q| q.euler_angles().2)
+            .filter(|y| y.is_finite())
+            .unwrap_or(0.0);
+        self.reset();
+        self.start_yaw_rad = yaw;
     }
 
     /// The gyro offset measured at rest, rad/s.
@@ -188,7 +205,7 @@ impl Complementary {
     /// beats starting from one noisy sample.
     pub fn initialise(&mut self, acc: &Vector3<f64>, mag: Option<&Vector3<f64>>) {
         let (roll, pitch) = tilt_rad(acc);
-        let yaw = mag.map_or(0.0, |m| {
+        let yaw = mag.map_or(self.start_yaw_rad, |m| {
             heading_rad(m, roll, pitch, self.params.declination_rad)
         });
         self.q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
@@ -261,7 +278,7 @@ impl Complementary {
     pub fn update_imu(&mut self, gyr_rad_s: &Vector3<f64>, acc: &Vector3<f64>, dt_s: f64) {
         if !self.initialised {
             let (roll, pitch) = tilt_rad(acc);
-            self.q = UnitQuaternion::from_euler_angles(roll, pitch, 0.0);
+            self.q = UnitQuaternion::from_euler_angles(roll, pitch, self.start_yaw_rad);
             self.initialised = true;
             self.tilt_n = 1;
             return;

@@ -338,7 +338,7 @@ impl FilterDriver {
             let gap_s = raw_dt - step;
             let sigma = gap_sigma_rad(gap_s, (gyr - self.last_gyr).norm());
             if sigma > GAP_LOST_RAD {
-                self.fusion.reset();
+                self.fusion.restart_after_gap();
                 self.stats.gap_restarts += 1;
             } else {
                 self.fusion.bridge(&self.last_gyr, gyr, gap_s, sigma);

@@ -262,6 +262,9 @@ struct State {
     scale: Vector3<f64>,
     cov: Cov,
     initialised: bool,
+    /// The heading the next start takes where no field gives one, rad: the one held
+    /// before a gap that lost the state (`restart_after_gap`), else 0.
+    start_yaw_rad: f64,
     have_heading: bool,
     /// Mean square heading innovation of the field samples used, rad^2, and the time it
     /// covers, s ([`HEADING_SPREAD_TAU_S`]).
@@ -318,6 +321,7 @@ impl State {
             scale: Vector3::zeros(),
             cov: Cov::identity(),
             initialised: false,
+            start_yaw_rad: 0.0,
             have_heading: false,
             heading_spread_ms: 0.0,
             heading_spread_s: 0.0,
@@ -366,6 +370,23 @@ impl Kalman {
         self.state.scale = scale;
     }
 
+    /// Starts again after a gap that lost the state, as [`Self::reset`]; a filter that
+    /// has no heading from a field (6D) then starts with the heading it held before
+    /// the gap. Without a magnetometer the heading's reference is the one the filter
+    /// started on; the hidden rotation is unknown, and the heading held is the likeliest
+    /// after it, where yaw 0 would put the heading back on the first sample's, an error
+    /// of any size. With a field the next field sample gives the heading, as before.
+    pub fn restart_after_gap(&mut self) {
+        let yaw = self
+            .orientation()
+            .filter(|_| !self.state.have_heading)
+            .map(|q| q.euler_angles().2)
+            .filter(|y| y.is_finite())
+            .unwrap_or(0.0);
+        self.reset();
+        self.state.start_yaw_rad = yaw;
+    }
+
     fn init_cov(&mut self) {
         let a = 5f64.to_radians().powi(2);
         let b = self.p.bias_init_rad_s.powi(2);
@@ -380,7 +401,9 @@ impl Kalman {
     /// Starts from the gravity and (9D) field vectors.
     pub fn initialise(&mut self, acc: &Vector3<f64>, mag: Option<&Vector3<f64>>) {
         let (r, p) = tilt_rad(acc);
-        let y = mag.map_or(0.0, |m| heading_rad(m, r, p, self.p.declination_rad));
+        let y = mag.map_or(self.state.start_yaw_rad, |m| {
+            heading_rad(m, r, p, self.p.declination_rad)
+        });
         let s = &mut self.state;
         s.q = UnitQuaternion::from_euler_angles(r, p, y);
         s.have_heading = mag.is_some();
@@ -1089,6 +1112,39 @@ mod tests {
             }
         }
         (k, q)
+    }
+
+    /// Without a field, a restart after a gap that lost the state keeps the heading
+    /// held before it (yaw 0 would be the first sample's reference); a plain reset
+    /// (`~/reset`) still starts at yaw 0. The tilt comes from the next force sample.
+    #[test]
+    fn a_restart_without_a_field_keeps_the_heading() {
+        let g = Vector3::new(0.0, 0.0, G);
+        let start = |k: &mut Kalman| {
+            k.initialise(&g, None);
+            // 1 rad about the vertical in 10 s.
+            for _ in 0..1000 {
+                k.update_imu(&Vector3::new(0.0, 0.0, 0.1), &g, 0.01);
+            }
+            assert!((k.orientation().unwrap().euler_angles().2 - 1.0).abs() < 1e-6);
+        };
+        let tilted = UnitQuaternion::from_euler_angles(0.2, -0.1, 0.0);
+        let mut k = Kalman::new(KalmanParams::default());
+        start(&mut k);
+        k.restart_after_gap();
+        assert!(k.orientation().is_none(), "the state is lost");
+        k.update_imu(&Vector3::zeros(), &(tilted.inverse() * g), 0.01);
+        let (r, p, y) = k.orientation().unwrap().euler_angles();
+        assert!((y - 1.0).abs() < 1e-6, "heading kept: {y} rad");
+        assert!(
+            (r - 0.2).abs() < 1e-6 && (p + 0.1).abs() < 1e-6,
+            "tilt {r} {p}"
+        );
+        let mut k = Kalman::new(KalmanParams::default());
+        start(&mut k);
+        k.reset();
+        k.update_imu(&Vector3::zeros(), &g, 0.01);
+        assert!(k.orientation().unwrap().euler_angles().2.abs() < 1e-9);
     }
 
     /// A level body turning about the vertical at 10 deg/s for 30 s, then a 1 s gap

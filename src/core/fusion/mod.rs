@@ -98,6 +98,14 @@ impl Fusion {
             Fusion::Kalman(f) => f.reset(),
         }
     }
+    /// Starts again after a gap that lost the state; a start without a field keeps the
+    /// heading held before it (`Kalman::restart_after_gap`).
+    pub fn restart_after_gap(&mut self) {
+        match self {
+            Fusion::Complementary(f) => f.restart_after_gap(),
+            Fusion::Kalman(f) => f.restart_after_gap(),
+        }
+    }
     /// Gyro + accelerometer step; `trust_acc` false for clipped samples (gyro only).
     pub fn update_imu(
         &mut self,

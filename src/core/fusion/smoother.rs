@@ -14,7 +14,8 @@
 //!   `P_b` times [`BACKWARD_VAR_FACTOR`], and both without their tilt-heading
 //!   correlations (tilt and heading combined each on its own, `combine`). Starting the
 //!   backward pass from the forward state keeps the two headings on one reference in 6D
-//!   (where heading is unobservable); the price is that the two are not independent,
+//!   (where heading is unobservable; after a restart of the backward pass only the tilt
+//!   is combined, `emit`); the price is that the two are not independent,
 //!   and the formula, which assumes they are, over-weights the backward heading.
 //!
 //! **Bounded memory**: samples are buffered and emitted in blocks of [`BLOCK_S`]; each
@@ -76,6 +77,8 @@ struct Buffered {
 pub struct Smoother {
     forward: FilterDriver,
     buf: VecDeque<Buffered>,
+    /// A field sample has been pushed: the passes' headings are the field's (9D).
+    saw_field: bool,
 }
 
 fn estimate(d: &FilterDriver, q: Option<UnitQuaternion<f64>>) -> Option<Smoothed> {
@@ -86,8 +89,10 @@ fn estimate(d: &FilterDriver, q: Option<UnitQuaternion<f64>>) -> Option<Smoothed
     })
 }
 
-/// The combination of two estimates (module header).
-fn combine(f: &Smoothed, b: &Smoothed) -> Smoothed {
+/// The combination of two estimates (module header); `b_heading` false where the
+/// backward heading is on another reference than the forward's (a restart in 6D, `emit`),
+/// so only the tilt is combined.
+fn combine(f: &Smoothed, b: &Smoothed, b_heading: bool) -> Smoothed {
     let d = (b.orientation * f.orientation.inverse()).scaled_axis();
     // The backward estimate's whole covariance, taken BACKWARD_VAR_FACTOR times
     // larger (see the constant).
@@ -107,6 +112,10 @@ fn combine(f: &Smoothed, b: &Smoothed) -> Smoothed {
         pf[(i, 2)] = 0.0;
         pf[(2, i)] = 0.0;
     }
+    if !b_heading {
+        // Infinite in effect: the heading's gain is 1e-12 of the forward's variance.
+        pb[(2, 2)] = 1e12;
+    }
     let sum = pf + pb;
     let Some(inv) = sum.try_inverse() else {
         return *f;
@@ -124,6 +133,7 @@ impl Smoother {
         Smoother {
             forward: FilterDriver::new(Fusion::Kalman(Box::new(Kalman::new(p)))),
             buf: VecDeque::new(),
+            saw_field: false,
         }
     }
 
@@ -156,6 +166,7 @@ impl Smoother {
             gyr_clipped: None,
         });
         let forward = estimate(&self.forward, q);
+        self.saw_field |= s.mag_t.is_some();
         self.buf.push_back(Buffered { input: s, forward });
         let t0 = self.buf.front().map_or(s.t_s, |b| b.input.t_s);
         if s.t_s - t0 >= BLOCK_S + LEAD_S {
@@ -188,6 +199,15 @@ impl Smoother {
         let mut back =
             FilterDriver::running(Fusion::Kalman(Box::new(k.reversed())), -last.input.t_s);
         let mut backward: Vec<Option<Smoothed>> = vec![None; n];
+        // Without a field, a restart of the backward pass (a gap that lost the state)
+        // leaves its heading on another reference than the forward's: the hidden
+        // rotation is in it. From that sample on (back in time) only its tilt is
+        // combined. Session 17: a Nexus 5 trial with such a gap scored 23.1 deg in 6D,
+        // its causal filter 2.9 (docs/fusion.md).
+        let lost = |d: &FilterDriver| d.stats.gap_restarts + d.stats.faults;
+        let lost_before = lost(&back);
+        // Samples below this index have a backward heading on another reference.
+        let mut heading_below = 0;
         let len = self.buf.len();
         if n == len {
             backward[n - 1] = last.forward;
@@ -205,6 +225,9 @@ impl Smoother {
                 mag: this.mag_t.as_ref().map(|(m, age)| (m, -*age)),
                 gyr_clipped: None,
             });
+            if heading_below == 0 && !self.saw_field && lost(&back) != lost_before {
+                heading_below = i + 1;
+            }
             if i < n {
                 backward[i] = estimate(&back, q);
             }
@@ -212,8 +235,9 @@ impl Smoother {
         self.buf
             .drain(..n)
             .zip(backward)
-            .map(|(f, b)| match (f.forward, b) {
-                (Some(f), Some(b)) => Some(combine(&f, &b)),
+            .enumerate()
+            .map(|(i, (f, b))| match (f.forward, b) {
+                (Some(f), Some(b)) => Some(combine(&f, &b, i >= heading_below)),
                 (f, b) => f.or(b),
             })
             .collect()
@@ -223,6 +247,44 @@ impl Smoother {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// 6D, a tilted body turning about the vertical at 10 deg/s, and 30 s of data
+    /// missing in the middle (the stamps jump: a gap that loses the state). Both passes
+    /// restart there. Before the gap the smoothed heading stays the forward pass's, on
+    /// the first sample's reference; the backward pass's heading there comes from after
+    /// the gap, 300 deg of hidden rotation away. Either rule keeps it: the restart
+    /// keeping its heading (`Kalman::restart_after_gap`) or that heading not combined
+    /// (`emit`); with neither, the error before the gap is 115 deg (session 17).
+    #[test]
+    fn a_restart_in_6d_does_not_move_the_heading_before_it() {
+        let rate = 100.0;
+        let w = 10f64.to_radians();
+        let tilt = UnitQuaternion::from_euler_angles(0.3, 0.0, 0.0);
+        let g = Vector3::new(0.0, 0.0, 9.81);
+        let mut rng = crate::core::rng::Rng::new(9);
+        let mut noise = |s: f64| Vector3::new(rng.normal(), rng.normal(), rng.normal()) * s;
+        let mut sm = Smoother::new(KalmanParams::default());
+        let (mut out, mut truth) = (Vec::new(), Vec::new());
+        for k in 0..12_000 {
+            let t = k as f64 / rate + if k >= 6_000 { 30.0 } else { 0.0 };
+            let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), w * t) * tilt;
+            truth.push(q);
+            out.extend(sm.push(SmoothInput {
+                t_s: t,
+                gyr_rad_s: q.inverse() * Vector3::new(0.0, 0.0, w) + noise(0.002),
+                acc_m_s2: q.inverse() * g + noise(0.05),
+                mag_t: None,
+            }));
+        }
+        assert_eq!(sm.stats().gap_restarts, 1);
+        out.extend(sm.finish());
+        let worst = out[..6_000]
+            .iter()
+            .zip(&truth)
+            .map(|(o, t)| o.unwrap().orientation.angle_to(t).to_degrees())
+            .fold(0.0, f64::max);
+        assert!(worst < 2.0, "worst error before the gap {worst} deg");
+    }
 
     /// A tilted body turning about the vertical with a gyro bias the filters must learn:
     /// the smoothed estimate is closer to the truth than the forward one, on every
