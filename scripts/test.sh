@@ -7,7 +7,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-log() { printf '== %s\n' "$*"; }
+# Each stage with the time since the script started, so a run's log shows what takes long.
+log() { printf '== [%d:%02d] %s\n' $((SECONDS / 60)) $((SECONDS % 60)) "$*"; }
 
 # --- Debian packages -------------------------------------------------------------------
 need=()

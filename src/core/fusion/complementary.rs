@@ -167,12 +167,13 @@ impl Complementary {
         self.rejected = old.rejected;
     }
 
-    /// [`Self::reset`] after a gap that lost the state; a start without a field then
-    /// keeps the heading held before the gap (`Kalman::restart_after_gap` says why).
-    pub fn restart_after_gap(&mut self) {
+    /// [`Self::reset`] after a gap that lost the state; without a heading from a field,
+    /// or with the field gone (`no_field`), the next start keeps the heading held before
+    /// the gap (`Kalman::restart_after_gap` says why).
+    pub fn restart_after_gap(&mut self, no_field: bool) {
         let yaw = self
             .orientation()
-            .filter(|_| !self.have_heading)
+            .filter(|_| no_field || !self.have_heading)
             .map(|q| q.euler_angles().2)
             .filter(|y| y.is_finite())
             .unwrap_or(0.0);

@@ -338,7 +338,7 @@ impl FilterDriver {
             let gap_s = raw_dt - step;
             let sigma = gap_sigma_rad(gap_s, (gyr - self.last_gyr).norm());
             if sigma > GAP_LOST_RAD {
-                self.fusion.restart_after_gap();
+                self.fusion.restart_after_gap(self.mag_health.dead());
                 self.stats.gap_restarts += 1;
             } else {
                 self.fusion.bridge(&self.last_gyr, gyr, gap_s, sigma);
@@ -581,6 +581,44 @@ mod tests {
             .filter(|&&x| c.push(&Vector3::new(x.clamp(-clip, clip), 0.1, -0.2)))
             .count();
         assert!(n > 50, "{n} detections");
+    }
+
+    /// A gap that loses the state while the magnetometer is dead: the restart keeps the
+    /// heading held before it, since no field will give one (it used to start at yaw 0);
+    /// with a live field the heading comes from the field again.
+    #[test]
+    fn a_restart_with_a_dead_magnetometer_keeps_the_heading() {
+        let mut rows = turning(1500);
+        let stuck = rows[0].3;
+        let live_field: Vec<_> = rows.iter().map(|r| r.3).collect();
+        // Stuck for the first 10 s, then 30 s lost: the stamps jump.
+        for r in rows.iter_mut().take(1000) {
+            r.3 = stuck;
+        }
+        for r in rows.iter_mut().skip(1000) {
+            r.0 += 30.0;
+        }
+        let yaw = |q: &Option<UnitQuaternion<f64>>| q.unwrap().euler_angles().2;
+        let (out, d) = run(&rows);
+        // Dead after 5 s of turning with one reading (alive again 5 s after the gap).
+        assert!(d.stats.mag_dead_samples > 400, "{:?}", d.stats);
+        assert_eq!(d.stats.gap_restarts, 1);
+        let before = yaw(&out[999]);
+        assert!(
+            before.abs() > 0.3,
+            "a heading far from 0 before the gap: {before}"
+        );
+        assert!((yaw(&out[1000]) - before).abs() < 1e-9);
+        // The same with the field alive throughout: the restart takes the field's.
+        for (r, m) in rows.iter_mut().zip(&live_field) {
+            r.3 = *m;
+        }
+        let (out, d) = run(&rows);
+        assert_eq!(d.stats.mag_dead_samples, 0);
+        assert_eq!(d.stats.gap_restarts, 1);
+        let truth = UnitQuaternion::from_scaled_axis(rows[1000].1 * (rows[1000].0 - 30.0));
+        let err = out[1000].unwrap().angle_to(&truth).to_degrees();
+        assert!(err < 1.0, "restart from the live field: {err} deg");
     }
 
     #[test]

@@ -371,15 +371,16 @@ impl Kalman {
     }
 
     /// Starts again after a gap that lost the state, as [`Self::reset`]; a filter that
-    /// has no heading from a field (6D) then starts with the heading it held before
-    /// the gap. Without a magnetometer the heading's reference is the one the filter
+    /// has no heading from a field (6D), or whose field is gone (`no_field`: the
+    /// driver found the magnetometer dead), then starts with the heading it held
+    /// before the gap. Without a field the heading's reference is the one the filter
     /// started on; the hidden rotation is unknown, and the heading held is the likeliest
     /// after it, where yaw 0 would put the heading back on the first sample's, an error
-    /// of any size. With a field the next field sample gives the heading, as before.
-    pub fn restart_after_gap(&mut self) {
+    /// of any size. With a live field the next field sample gives the heading, as before.
+    pub fn restart_after_gap(&mut self, no_field: bool) {
         let yaw = self
             .orientation()
-            .filter(|_| !self.state.have_heading)
+            .filter(|_| no_field || !self.state.have_heading)
             .map(|q| q.euler_angles().2)
             .filter(|y| y.is_finite())
             .unwrap_or(0.0);
@@ -1131,7 +1132,7 @@ mod tests {
         let tilted = UnitQuaternion::from_euler_angles(0.2, -0.1, 0.0);
         let mut k = Kalman::new(KalmanParams::default());
         start(&mut k);
-        k.restart_after_gap();
+        k.restart_after_gap(false);
         assert!(k.orientation().is_none(), "the state is lost");
         k.update_imu(&Vector3::zeros(), &(tilted.inverse() * g), 0.01);
         let (r, p, y) = k.orientation().unwrap().euler_angles();

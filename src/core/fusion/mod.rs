@@ -98,12 +98,13 @@ impl Fusion {
             Fusion::Kalman(f) => f.reset(),
         }
     }
-    /// Starts again after a gap that lost the state; a start without a field keeps the
-    /// heading held before it (`Kalman::restart_after_gap`).
-    pub fn restart_after_gap(&mut self) {
+    /// Starts again after a gap that lost the state; without a field (none so far, or
+    /// `no_field`: the magnetometer is dead) the start keeps the heading held before it
+    /// (`Kalman::restart_after_gap`).
+    pub fn restart_after_gap(&mut self, no_field: bool) {
         match self {
-            Fusion::Complementary(f) => f.restart_after_gap(),
-            Fusion::Kalman(f) => f.restart_after_gap(),
+            Fusion::Complementary(f) => f.restart_after_gap(no_field),
+            Fusion::Kalman(f) => f.restart_after_gap(no_field),
         }
     }
     /// Gyro + accelerometer step; `trust_acc` false for clipped samples (gyro only).
