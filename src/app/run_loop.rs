@@ -25,7 +25,7 @@ use crate::core::link::LinkState;
 use crate::core::pipeline::Pipeline;
 use crate::edge::logging::{console, Level};
 use crate::edge::signals;
-use crate::iface::convert::{diagnostic_array, messages, MessageConfig};
+use crate::iface::convert::{diagnostic_array, messages_into, MessageConfig, Messages};
 use crate::iface::msgs::{DiagnosticArray, Time};
 use crate::params::Params;
 use std::time::{Duration, Instant};
@@ -147,6 +147,8 @@ struct Turn<'a> {
     restarts_seen: u64,
     /// Each sample's recorded messages in CDR, for the sinks that want bytes.
     cdr: RecordedCdr,
+    /// Each sample's messages, rewritten in place (`messages_into`).
+    msgs: Messages,
 }
 
 /// How often the endpoints' requests (services, parameters, lifecycle) are served: a
@@ -173,6 +175,7 @@ impl<'a> RunLoop<'a> {
             moving_logged: false,
             samples: 0,
             cdr: RecordedCdr::default(),
+            msgs: Messages::default(),
             restarts_seen: 0,
         };
         let mut buf = Vec::with_capacity(4096);
@@ -421,20 +424,22 @@ impl<'a> RunLoop<'a> {
         t.sinks.each(|s| s.bytes(port, data, stamp))?;
         let recv = stamp.as_secs_f64();
         let mut errors: Vec<(usize, SinkError)> = Vec::new();
-        let (sinks, source, msg_cfg, samples, cdr) = (
+        let (sinks, source, msg_cfg, samples, cdr, msgs) = (
             &mut t.sinks.list,
             &mut *self.source,
             &t.msg_cfg,
             &mut t.samples,
             &t.cdr,
+            &mut t.msgs,
         );
         self.pipeline.push_bytes(data, recv, &mut |o| {
-            let m = messages(o, msg_cfg);
+            messages_into(o, msg_cfg, msgs);
+            let m = &*msgs;
             let truth = source.truth(o.seq, *samples);
             cdr.clear();
             let sample = Sample {
                 output: o,
-                messages: &m,
+                messages: m,
                 receive_s: recv,
                 truth: truth.as_ref(),
                 cdr,

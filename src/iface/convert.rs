@@ -120,31 +120,40 @@ pub struct Messages {
 pub const TEMPERATURE_VARIANCE_C2: f64 = TEMP_C_PER_LSB * TEMP_C_PER_LSB / 12.0;
 
 pub fn messages(o: &Output, c: &MessageConfig) -> Messages {
-    let header = Header {
-        stamp: Time::from_secs_f64(o.time.stamp_s),
-        frame_id: c.frame_id.clone(),
+    let mut m = Messages::default();
+    messages_into(o, c, &mut m);
+    m
+}
+
+/// [`messages`] into `m`, reusing its messages: the frame ids are copied into the strings
+/// already there, so a stream of samples allocates nothing per sample for them (each
+/// clone was a malloc and a free, about 4 % of a replay: docs/profile.md).
+pub fn messages_into(o: &Output, c: &MessageConfig, m: &mut Messages) {
+    let stamp = Time::from_secs_f64(o.time.stamp_s);
+    let set_header = |h: &mut Header| {
+        h.stamp = stamp;
+        h.frame_id.clone_from(&c.frame_id);
     };
     let mut not_reported = [0.0; 9];
     not_reported[0] = -1.0;
-    let imu_raw = Imu {
-        header: header.clone(),
-        orientation: Quaternion {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-            w: 0.0,
-        },
-        orientation_covariance: not_reported,
-        angular_velocity: c.frames.vector(&o.imu.gyr_rad_s),
-        angular_velocity_covariance: diag(c.angular_velocity_stddev),
-        linear_acceleration: c.frames.vector(&o.imu.acc_m_s2),
-        linear_acceleration_covariance: diag(c.linear_acceleration_stddev),
+    let raw = &mut m.imu_raw;
+    set_header(&mut raw.header);
+    raw.orientation = Quaternion {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        w: 0.0,
     };
-    let tf = match (&c.tf_parent, o.orientation) {
+    raw.orientation_covariance = not_reported;
+    raw.angular_velocity = c.frames.vector(&o.imu.gyr_rad_s);
+    raw.angular_velocity_covariance = diag(c.angular_velocity_stddev);
+    raw.linear_acceleration = c.frames.vector(&o.imu.acc_m_s2);
+    raw.linear_acceleration_covariance = diag(c.linear_acceleration_stddev);
+    m.tf = match (&c.tf_parent, o.orientation) {
         (Some(parent), Some(q)) if o.seq.is_multiple_of(TF_DECIMATION) => Some(TfMessage {
             transforms: vec![TransformStamped {
                 header: Header {
-                    stamp: header.stamp,
+                    stamp,
                     frame_id: parent.clone(),
                 },
                 child_frame_id: c.frame_id.clone(),
@@ -156,33 +165,49 @@ pub fn messages(o: &Output, c: &MessageConfig) -> Messages {
         }),
         _ => None,
     };
-    let imu = o.orientation.map(|q| Imu {
-        orientation: c.frames.orientation(&q),
-        orientation_covariance: match o.orientation_cov {
-            // The filter's own, about the published world axes.
-            Some(p) => {
-                let w = c.frames.world_from_enu.to_rotation_matrix();
-                let m = w.matrix() * p * w.matrix().transpose();
-                std::array::from_fn(|i| m[(i / 3, i % 3)])
-            }
-            None => diag(c.orientation_stddev),
-        },
-        ..imu_raw.clone()
-    });
-    let temperature = o.temperature_c.map(|t| Temperature {
-        header: header.clone(),
-        temperature: t,
-        variance: TEMPERATURE_VARIANCE_C2,
-    });
-    let mag = o.mag.map(|m| MagneticField {
-        header,
-        magnetic_field: c.frames.vector(&m.mag_t),
-        magnetic_field_covariance: diag(c.magnetic_field_stddev),
-    });
-    let diagnostics = o.report.as_ref().map(|r| {
-        let stamp = Time::from_secs_f64(r.stamp_s);
+    match o.orientation {
+        Some(q) => {
+            let imu = m.imu.get_or_insert_with(Imu::default);
+            set_header(&mut imu.header);
+            imu.orientation = c.frames.orientation(&q);
+            imu.orientation_covariance = match o.orientation_cov {
+                // The filter's own, about the published world axes.
+                Some(p) => {
+                    let w = c.frames.world_from_enu.to_rotation_matrix();
+                    let r = w.matrix() * p * w.matrix().transpose();
+                    std::array::from_fn(|i| r[(i / 3, i % 3)])
+                }
+                None => diag(c.orientation_stddev),
+            };
+            let raw = &m.imu_raw;
+            imu.angular_velocity = raw.angular_velocity;
+            imu.angular_velocity_covariance = raw.angular_velocity_covariance;
+            imu.linear_acceleration = raw.linear_acceleration;
+            imu.linear_acceleration_covariance = raw.linear_acceleration_covariance;
+        }
+        None => m.imu = None,
+    }
+    match o.temperature_c {
+        Some(t) => {
+            let msg = m.temperature.get_or_insert_with(Temperature::default);
+            set_header(&mut msg.header);
+            msg.temperature = t;
+            msg.variance = TEMPERATURE_VARIANCE_C2;
+        }
+        None => m.temperature = None,
+    }
+    match o.mag {
+        Some(f) => {
+            let msg = m.mag.get_or_insert_with(MagneticField::default);
+            set_header(&mut msg.header);
+            msg.magnetic_field = c.frames.vector(&f.mag_t);
+            msg.magnetic_field_covariance = diag(c.magnetic_field_stddev);
+        }
+        None => m.mag = None,
+    }
+    m.diagnostics = o.report.as_ref().map(|r| {
         diagnostic_array(
-            stamp,
+            Time::from_secs_f64(r.stamp_s),
             r.level as u8,
             "trifuse: board",
             &r.message,
@@ -190,14 +215,6 @@ pub fn messages(o: &Output, c: &MessageConfig) -> Messages {
             &r.values,
         )
     });
-    Messages {
-        imu_raw,
-        imu,
-        mag,
-        diagnostics,
-        temperature,
-        tf,
-    }
 }
 
 /// A one-status diagnostic_msgs/DiagnosticArray.
