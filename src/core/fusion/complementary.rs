@@ -124,7 +124,7 @@ pub struct Complementary {
     mag_gate: MagGate,
     rejected: u64,
     /// The heading a start without a field takes, rad: the one held before a gap that
-    /// lost the state (`restart_after_gap`), else 0.
+    /// lost the state (`Fusion::restart_after_gap`), else 0.
     start_yaw_rad: f64,
 }
 
@@ -167,18 +167,16 @@ impl Complementary {
         self.rejected = old.rejected;
     }
 
-    /// [`Self::reset`] after a gap that lost the state; without a heading from a field,
-    /// or with the field gone (`no_field`), the next start keeps the heading held before
-    /// the gap (`Kalman::restart_after_gap` says why).
-    pub fn restart_after_gap(&mut self, no_field: bool) {
-        let yaw = self
-            .orientation()
-            .filter(|_| no_field || !self.have_heading)
-            .map(|q| q.euler_angles().2)
-            .filter(|y| y.is_finite())
-            .unwrap_or(0.0);
+    /// [`Self::reset`], the next start taking `yaw_rad` as its heading until a field
+    /// gives one (`Fusion::restart_after_gap` chooses it).
+    pub fn restart_at_yaw(&mut self, yaw_rad: f64) {
         self.reset();
-        self.start_yaw_rad = yaw;
+        self.start_yaw_rad = yaw_rad;
+    }
+
+    /// True once a field has given the heading (9D); false in 6D.
+    pub fn has_field_heading(&self) -> bool {
+        self.have_heading
     }
 
     /// The gyro offset measured at rest, rad/s.

@@ -263,7 +263,7 @@ struct State {
     cov: Cov,
     initialised: bool,
     /// The heading the next start takes where no field gives one, rad: the one held
-    /// before a gap that lost the state (`restart_after_gap`), else 0.
+    /// before a gap that lost the state (`Fusion::restart_after_gap`), else 0.
     start_yaw_rad: f64,
     have_heading: bool,
     /// Mean square heading innovation of the field samples used, rad^2, and the time it
@@ -370,22 +370,16 @@ impl Kalman {
         self.state.scale = scale;
     }
 
-    /// Starts again after a gap that lost the state, as [`Self::reset`]; a filter that
-    /// has no heading from a field (6D), or whose field is gone (`no_field`: the
-    /// driver found the magnetometer dead), then starts with the heading it held
-    /// before the gap. Without a field the heading's reference is the one the filter
-    /// started on; the hidden rotation is unknown, and the heading held is the likeliest
-    /// after it, where yaw 0 would put the heading back on the first sample's, an error
-    /// of any size. With a live field the next field sample gives the heading, as before.
-    pub fn restart_after_gap(&mut self, no_field: bool) {
-        let yaw = self
-            .orientation()
-            .filter(|_| no_field || !self.state.have_heading)
-            .map(|q| q.euler_angles().2)
-            .filter(|y| y.is_finite())
-            .unwrap_or(0.0);
+    /// [`Self::reset`], the next start taking `yaw_rad` as its heading until a field
+    /// gives one (`Fusion::restart_after_gap` chooses it).
+    pub fn restart_at_yaw(&mut self, yaw_rad: f64) {
         self.reset();
-        self.state.start_yaw_rad = yaw;
+        self.state.start_yaw_rad = yaw_rad;
+    }
+
+    /// True once a field has given the heading (9D); false in 6D.
+    pub fn has_field_heading(&self) -> bool {
+        self.state.have_heading
     }
 
     fn init_cov(&mut self) {
@@ -1132,7 +1126,11 @@ mod tests {
         let tilted = UnitQuaternion::from_euler_angles(0.2, -0.1, 0.0);
         let mut k = Kalman::new(KalmanParams::default());
         start(&mut k);
-        k.restart_after_gap(false);
+        let mut f = super::super::Fusion::Kalman(Box::new(k));
+        f.restart_after_gap(false);
+        let super::super::Fusion::Kalman(mut k) = f else {
+            unreachable!()
+        };
         assert!(k.orientation().is_none(), "the state is lost");
         k.update_imu(&Vector3::zeros(), &(tilted.inverse() * g), 0.01);
         let (r, p, y) = k.orientation().unwrap().euler_angles();

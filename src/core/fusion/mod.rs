@@ -98,13 +98,29 @@ impl Fusion {
             Fusion::Kalman(f) => f.reset(),
         }
     }
-    /// Starts again after a gap that lost the state; without a field (none so far, or
-    /// `no_field`: the magnetometer is dead) the start keeps the heading held before it
-    /// (`Kalman::restart_after_gap`).
+    /// Starts again after a gap that lost the state, as [`Self::reset`]. A filter that
+    /// has no heading from a field (6D), or whose field is gone (`no_field`: the driver
+    /// found the magnetometer dead), starts with the heading it held before the gap.
+    /// Without a field the heading's reference is the one the filter started on; the
+    /// hidden rotation is unknown, and the heading held is the likeliest after it, where
+    /// yaw 0 would put the heading back on the first sample's, an error of any size.
+    /// With a live field the next field sample gives the heading, as before: keeping
+    /// the heading there too cost a complementary trial with a magnet 12 deg
+    /// (docs/fusion.md, "Session 17"). The tilt comes from the next force sample.
     pub fn restart_after_gap(&mut self, no_field: bool) {
+        let has_field = match self {
+            Fusion::Complementary(f) => f.has_field_heading(),
+            Fusion::Kalman(f) => f.has_field_heading(),
+        };
+        let yaw_rad = self
+            .orientation()
+            .filter(|_| no_field || !has_field)
+            .map(|q| q.euler_angles().2)
+            .filter(|y| y.is_finite())
+            .unwrap_or(0.0);
         match self {
-            Fusion::Complementary(f) => f.restart_after_gap(no_field),
-            Fusion::Kalman(f) => f.restart_after_gap(no_field),
+            Fusion::Complementary(f) => f.restart_at_yaw(yaw_rad),
+            Fusion::Kalman(f) => f.restart_at_yaw(yaw_rad),
         }
     }
     /// Gyro + accelerometer step; `trust_acc` false for clipped samples (gyro only).

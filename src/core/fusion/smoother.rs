@@ -253,7 +253,7 @@ mod tests {
     /// restart there. Before the gap the smoothed heading stays the forward pass's, on
     /// the first sample's reference; the backward pass's heading there comes from after
     /// the gap, 300 deg of hidden rotation away. Either rule keeps it: the restart
-    /// keeping its heading (`Kalman::restart_after_gap`) or that heading not combined
+    /// keeping its heading (`Fusion::restart_after_gap`) or that heading not combined
     /// (`emit`); with neither, the error before the gap is 115 deg (session 17).
     #[test]
     fn a_restart_in_6d_does_not_move_the_heading_before_it() {
