@@ -18,8 +18,8 @@ use crate::bag::stream::{BagIndex, MessageView};
 use crate::core::calib::Calibration;
 use crate::core::output::PipelineStats;
 use crate::iface::catalogue::{Origin, TopicId, TopicNames};
-use crate::iface::cdr::{from_cdr, serial_chunk_from_cdr};
-use crate::iface::msgs::{DiagnosticArray, QuaternionStamped, SerialChunk};
+use crate::iface::cdr::{from_cdr, quaternion_stamped_from_cdr, serial_chunk_from_cdr};
+use crate::iface::msgs::{DiagnosticArray, SerialChunk};
 use crate::iface::schema::RosType;
 use crate::params::{ParamError, Params};
 use crate::ros::node::{RosConfig, RosError, RosNode};
@@ -211,9 +211,8 @@ fn classifier(file: PathBuf, names: TopicNames) -> Classify {
                 })
             }
             Kind::Truth => {
-                let q: QuaternionStamped =
-                    from_cdr(m.data).map_err(|e| bad(&file, m.topic(), e))?;
-                let q = q.quaternion;
+                let (_, q) =
+                    quaternion_stamped_from_cdr(m.data).map_err(|e| bad(&file, m.topic(), e))?;
                 Recorded::Truth(UnitQuaternion::new_normalize(Quaternion::new(
                     q.w, q.x, q.y, q.z,
                 )))
