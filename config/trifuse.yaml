@@ -150,7 +150,7 @@
     kalman_mag_norm_tolerance: 0.1
     # Kalman filter: magnetic disturbance gate, largest change of the dip angle, deg (0 = off) (0.0..90.0).
     kalman_mag_dip_tolerance_deg: 10.0
-    # Kalman filter: longest time a disturbed field is left out, s; after it the field is used with its noise doubled (0.001..1e6).
+    # Kalman filter: longest time a disturbed field is left out, s (a budget that starts spent and is earned by undisturbed time); after it the field is used with its noise doubled, unless no place on Earth has its norm (0.001..1e6).
     kalman_mag_reject_timeout_s: 60.0
     # Kalman filter: rotation time a new field must keep its norm and dip before it becomes the reference, s (0.001..1e6).
     kalman_mag_new_time_s: 20.0
@@ -177,7 +177,7 @@
     # the accepted field is not used for heading.
     mag_norm_tolerance: 0.1
     mag_dip_tolerance_deg: 10.0
-    # complementary filter: longest time a disturbed field is left out, s; after it the field is used at half the gain (0.001..3600.0).
+    # complementary filter: longest time a disturbed field is left out, s (a budget that starts spent and is earned by undisturbed time); after it the field is used at half the gain, unless no place on Earth has its norm (0.001..3600.0).
     mag_reject_timeout_s: 60.0
     # Covariances (REP-145): diagonal variance = stddev^2.
     # Gyro noise, rad/s (0.6 deg/s rms, ADIS16350).

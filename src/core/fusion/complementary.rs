@@ -81,7 +81,9 @@ pub struct ComplementaryParams {
     /// [0, pi/2]; 0 disables. Default 0.1745 (10 deg, VQF's magDipTh).
     pub mag_dip_tolerance_rad: f64,
     /// Longest time a disturbed field is left out, s; after it the field is used at half
-    /// the gain. Range (0, 3600]. Default 60 (VQF's magMaxRejectionTime).
+    /// the gain, unless its norm is one no place on Earth has. A budget that starts
+    /// spent and is earned by undisturbed time (`fusion::mag_gate`). Range (0, 3600].
+    /// Default 60 (VQF's magMaxRejectionTime).
     pub mag_reject_timeout_s: f64,
 }
 
@@ -428,6 +430,11 @@ mod tests {
         f.initialise(&g, Some(&field));
         let magnet = field + Vector3::new(25e-6, 0.0, 0.0);
         let yaw = |f: &Complementary| f.orientation().unwrap().euler_angles().2.to_degrees();
+        // 3 s undisturbed earn the 5 s time-out (it starts spent: `mag_gate`).
+        for _ in 0..75 {
+            f.update_imu(&Vector3::zeros(), &g, 0.04);
+            f.update_mag(&field, 0.04, 0.0);
+        }
         for _ in 0..100 {
             f.update_imu(&Vector3::zeros(), &g, 0.04);
             f.update_mag(&magnet, 0.04, 0.0);

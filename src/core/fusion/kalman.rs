@@ -86,7 +86,10 @@ pub struct KalmanParams {
     /// reference, s (`fusion::mag_gate`). Range (0, inf). Default 20 (VQF's magNewTime).
     pub mag_new_time_s: f64,
     /// Longest time a disturbed field is left out, s; after it the field is used with
-    /// its noise doubled. Range (0, inf). Default 60 (VQF's magMaxRejectionTime).
+    /// its noise doubled, unless its norm is one no place on Earth has
+    /// (`mag_gate::EARTH_FIELD_T`). The time is a budget that starts spent and is
+    /// earned by undisturbed time at twice the rate, as VQF's (`fusion::mag_gate`).
+    /// Range (0, inf). Default 60 (VQF's magMaxRejectionTime).
     pub mag_reject_timeout_s: f64,
     /// Magnetic declination (east positive), rad. Default 0.
     pub declination_rad: f64,

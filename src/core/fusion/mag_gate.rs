@@ -24,7 +24,14 @@
 //! - a disturbed field is not used for `reject_timeout_s`; after that it is used with
 //!   its noise raised by [`REJECTION_FACTOR`] (a gyro-only heading would drift without
 //!   bound). The time-out budget recovers at [`REJECTION_FACTOR`] times the rate it was
-//!   spent while the field is undisturbed.
+//!   spent while the field is undisturbed. It **starts spent**, as VQF's state does
+//!   (its reset sets magRejectT to magMaxRejectionTime): at the start nothing shows that
+//!   the reference, one sample's, is the room's field and not a disturbance, so a field
+//!   that disagrees with it is used at the reduced weight at once, not left out for the
+//!   whole time-out while the gyro's heading drifts; undisturbed time earns the budget
+//!   (session 18, docs/fusion.md);
+//! - after the time-out, a disturbed field whose norm no place on Earth has
+//!   ([`EARTH_FIELD_T`]) stays out: it is a magnet's, not a moved reference's.
 //!
 //! The dip is compared through its sine (monotonic on [-90, 90] deg), so a sample
 //! costs no trigonometry.
@@ -50,6 +57,11 @@ pub const NEW_FIRST_TIME_S: f64 = 5.0;
 /// After the time-out a disturbed field is used with its noise density times this
 /// (the gain about halved), and undisturbed time refills the budget this much faster.
 pub const REJECTION_FACTOR: f64 = 2.0;
+
+/// Norms of the geomagnetic field at the Earth's surface, T: 22 to 67 uT (World
+/// Magnetic Model 2020, total intensity), with 5 % on each side for a calibration's
+/// scale error. A disturbed field outside it is not used after the time-out either.
+pub const EARTH_FIELD_T: (f64, f64) = (22e-6 * 0.95, 67e-6 * 1.05);
 
 /// Parameters; tolerances of 0 switch their test off.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -121,7 +133,8 @@ impl MagGate {
             candidate_s: 0.0,
             undisturbed_s: 0.0,
             disturbed: false,
-            rejected_s: 0.0,
+            // Spent: the budget is earned by undisturbed time (module header).
+            rejected_s: p.reject_timeout_s,
             provisional: false,
             confirmed_s: 0.0,
             replaced_provisional: false,
@@ -281,6 +294,8 @@ impl MagGate {
         } else if self.rejected_s < self.p.reject_timeout_s {
             self.rejected_s += dt;
             MagUse::Reject
+        } else if !(EARTH_FIELD_T.0..=EARTH_FIELD_T.1).contains(&norm_t) {
+            MagUse::Reject
         } else {
             MagUse::Use(REJECTION_FACTOR)
         }
@@ -306,10 +321,21 @@ mod tests {
         dip_deg.to_radians().sin()
     }
 
+    /// A gate with its reference set and its time-out budget earned: the field
+    /// undisturbed for half the time-out (the budget refills at twice the rate).
+    fn earned(p: MagGateParams) -> MagGate {
+        let mut g = MagGate::new(p);
+        g.set_reference(N, s(65.0));
+        let n = (p.reject_timeout_s / REJECTION_FACTOR / 0.01).ceil() as usize + 1;
+        for _ in 0..n {
+            assert_eq!(g.step(N, s(65.0), 0.0, 0.01), MagUse::Use(1.0));
+        }
+        g
+    }
+
     #[test]
     fn a_magnet_is_rejected_and_the_field_used_again_after_it() {
-        let mut g = MagGate::new(params());
-        g.set_reference(N, s(65.0));
+        let mut g = earned(params());
         let dt = 0.01;
         assert_eq!(g.step(N, s(65.0), 0.0, dt), MagUse::Use(1.0));
         // 10 % stronger: rejected (after the current value's low-pass has moved).
@@ -396,16 +422,58 @@ mod tests {
 
     #[test]
     fn after_the_time_out_a_disturbed_field_is_used_with_less_weight() {
-        let mut g = MagGate::new(MagGateParams {
+        let mut g = earned(MagGateParams {
             reject_timeout_s: 2.0,
             ..params()
         });
-        g.set_reference(N, s(65.0));
         let dt = 0.01;
+        // 30 % stronger (64 uT, a field Earth has somewhere).
         let uses: Vec<MagUse> = (0..400)
-            .map(|_| g.step(2.0 * N, s(65.0), 0.0, dt))
+            .map(|_| g.step(1.3 * N, s(65.0), 0.0, dt))
             .collect();
         assert_eq!(uses[100], MagUse::Reject);
         assert_eq!(uses[399], MagUse::Use(REJECTION_FACTOR));
+    }
+
+    /// The budget starts spent (VQF's reset state): a field that disagrees with the
+    /// first sample's reference is used at once, at the reduced weight; undisturbed time
+    /// earns the time-out.
+    #[test]
+    fn the_time_out_is_earned_by_undisturbed_time() {
+        let mut g = MagGate::new(params());
+        g.set_reference(N, s(65.0));
+        let dt = 0.01;
+        let uses: Vec<MagUse> = (0..100)
+            .map(|_| g.step(1.1 * N, s(65.0), 0.0, dt))
+            .collect();
+        assert!(g.disturbed());
+        assert_eq!(uses.last(), Some(&MagUse::Use(REJECTION_FACTOR)));
+        // 30 s inside earn the whole 60 s time-out.
+        for _ in 0..3000 {
+            g.step(N, s(65.0), 0.0, dt);
+        }
+        let uses: Vec<MagUse> = (0..100)
+            .map(|_| g.step(1.1 * N, s(65.0), 0.0, dt))
+            .collect();
+        assert!(g.disturbed());
+        assert_eq!(uses.last(), Some(&MagUse::Reject));
+    }
+
+    /// After the time-out a disturbed field stronger than any on Earth (a magnet beside
+    /// the sensor) stays out, and so does one weaker than any.
+    #[test]
+    fn a_field_no_place_on_earth_has_stays_out() {
+        let mut g = MagGate::new(params());
+        g.set_reference(N, s(65.0));
+        let dt = 0.01;
+        for (norm_t, expect) in [
+            (2.0 * N, MagUse::Reject),
+            (1.3 * N, MagUse::Use(REJECTION_FACTOR)),
+            (0.3 * N, MagUse::Reject),
+        ] {
+            let uses: Vec<MagUse> = (0..100).map(|_| g.step(norm_t, s(65.0), 0.0, dt)).collect();
+            assert!(g.disturbed(), "{norm_t}");
+            assert_eq!(uses.last(), Some(&expect), "{norm_t}");
+        }
     }
 }
