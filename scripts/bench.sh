@@ -33,22 +33,26 @@ echo "bench: replay throughput"
 for c in zstd lz4 none; do
   sed "s/bag_compression: zstd/bag_compression: $c/" config/trifuse.yaml >"$work/$c.yaml"
 done
-replay() { # label, extra args...
-  local label=$1; shift
-  local best=0
-  for _ in 1 2 3; do
-    rm -f "$work/out.mcap"
-    fps=$(taskset -c 0 "$bin" replay "$work/long.mcap" "$@" | awk '/processed/ {print $(NF-1)}')
-    best=$(awk -v a="$best" -v b="$fps" 'BEGIN {print (b > a) ? b : a}')
-  done
-  echo "$label $best"
+# One core (the measure), and two: a compressed recording's chunks are then
+# compressed on a thread of their own (bag/mcap_out.rs). The runs are interleaved, three
+# rounds over every case, best of 3 each: this machine's speed drifts by up to 2x within
+# minutes (docs/profile.md), and a case run three times in a row would carry the drift.
+declare -A best
+replay_once() { # label, cores (taskset list), extra args...
+  local label=$1 cores=$2; shift 2
+  rm -f "$work/out.mcap"
+  fps=$(taskset -c "$cores" "$bin" replay "$work/long.mcap" "$@" | awk '/processed/ {print $(NF-1)}')
+  best[$label]=$(awk -v a="${best[$label]:-0}" -v b="$fps" 'BEGIN {print (b > a) ? b : a}')
 }
-{
-  replay "no_record"
-  for c in zstd lz4 none; do
-    replay "record_$c" --params-file "$work/$c.yaml" --record "$work/out.mcap"
+for _ in 1 2 3; do
+  for cores in 0 0,1; do
+    replay_once "no_record@$cores" "$cores"
+    for c in zstd lz4 none; do
+      replay_once "record_$c@$cores" "$cores" --params-file "$work/$c.yaml" --record "$work/out.mcap"
+    done
   done
-} >"$work/replay.txt"
+done
+for k in "${!best[@]}"; do echo "$k ${best[$k]}"; done >"$work/replay.txt"
 
 echo "bench: live latency, CPU and RSS (25 s)"
 cargo bench --features zenoh,security --bench latency --quiet -- 20 >"$work/latency.txt" 2>&1 || {
@@ -153,15 +157,17 @@ print("\n## End to end\n")
 rep = dict(l.split() for l in open(os.path.join(work, "replay.txt")))
 print("Replay of a 120 s bag (98 304 frames) on one core (`taskset -c 0 trifuse replay`), the")
 print("processing loop, which since session 10 streams the bag: reading and decompressing it")
-print("are included (until then it was read beforehand and not counted); best of 3.\n")
-print("| replay | frames/s | ns per frame |")
-print("|---|---|---|")
+print("are included (until then it was read beforehand and not counted); best of 3. Beside it")
+print("the same on two cores (`taskset -c 0,1`), where a compressed recording's chunks are")
+print("compressed on a thread of their own (since session 19, `bag/mcap_out.rs`).\n")
+print("| replay | frames/s, one core | ns per frame | frames/s, two cores |")
+print("|---|---|---|---|")
 for k, label in [("no_record", "decode -> fuse -> CDR -> golden comparison"),
                  ("record_zstd", "... + MCAP write, zstd level 1 (default bag_compression)"),
                  ("record_lz4", "... + MCAP write, lz4"),
                  ("record_none", "... + MCAP write, uncompressed")]:
-    fps = float(rep[k])
-    print(f"| {label} | {fps:,.0f} | {1e9 / fps:.0f} |")
+    fps, two = float(rep[k + "@0"]), float(rep[k + "@0,1"])
+    print(f"| {label} | {fps:,.0f} | {1e9 / fps:.0f} | {two:,.0f} |")
 lat = next(l for l in open(os.path.join(work, "latency.txt")) if l.startswith("LATENCY"))
 v = dict(kv.split("=") for kv in lat.split()[1:])
 print("\nLive: the virtual board writes 16 384 frames, one at a time at 819.2 frames/s, into a")
@@ -221,12 +227,14 @@ print("| target | measured | |")
 print("|---|---|---|")
 def target(name, measured, ok):
     print(f"| {name} | {measured} | {'met' if ok else 'MISSED'} |")
-nr, rz, rn = float(rep["no_record"]), float(rep["record_zstd"]), float(rep["record_none"])
+nr, rz, rn = float(rep["no_record@0"]), float(rep["record_zstd@0"]), float(rep["record_none@0"])
+rz2 = float(rep["record_zstd@0,1"])
 dec_ns, _, _ = bench("decoder", "wire_bytes")
 target("decoder <= 50 ns per frame (>= 800 MB/s)", f"{dec_ns * 41:.1f} ns, {1e3 / dec_ns:,.0f} MB/s", dec_ns * 41 <= 50)
 target("replay >= 1 000 000 frames/s (read the bag, decode, fuse, CDR, compare)", f"{nr:,.0f} frames/s", nr >= 1e6)
 target("replay >= 1 000 000 frames/s recording uncompressed", f"{rn:,.0f} frames/s", rn >= 1e6)
 target("replay >= 500 000 frames/s recording with the default compression (zstd 1)", f"{rz:,.0f} frames/s", rz >= 5e5)
+target("... the same on two cores (compression on its own thread)", f"{rz2:,.0f} frames/s", rz2 >= 5e5)
 target("live CPU per frame <= 1.5x the floor's", f"{ratio:.2f}x", ratio <= 1.5)
 target("live p99 <= the floor's p99 + 50 us", f"{float(v['p99_us']):.0f} us, floor {float(fl['p99_us']):.0f} us", float(v['p99_us']) <= float(fl['p99_us']) + 50)
 vqf9, _, _ = bench("filter_9d", "vqf_rs")

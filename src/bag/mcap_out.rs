@@ -15,12 +15,25 @@
 //! The summary is kept encoded while the file is written: a chunk's index is 77 bytes
 //! plus 10 per channel in it, held until the file ends.
 //!
+//! Compression off the caller's thread (issue 26.3): with zstd or lz4 on a machine that
+//! gives this process a second core, a chunk is compressed on a thread of its own while
+//! the caller fills the next one (the pipeline's thread never waits for zstd unless the
+//! compressor falls a whole chunk behind). The compressed chunk is written by the caller
+//! when it seals the next chunk, or before any other record, so the file is the same,
+//! byte for byte, as without the thread, and a split falls at the same message
+//! ([`McapOut::reached`]). What the thread costs: a killed recording loses up to two
+//! chunks instead of one (a 256 KiB chunk is about 0.35 s of the board's data). On one
+//! core (`available_parallelism` 1, e.g. under `taskset -c 0`) chunks are compressed
+//! inline, as before.
+//!
 //! Checked against third-party readers (Python `mcap` with CRC validation,
 //! `mcap-ros2-support`, `rosbags`) and by `tests/peers/check_mcap.py`, which walks every
 //! record and index of a file as the specification lays them out.
 
 use std::collections::BTreeMap;
 use std::io::{self, Write};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+use std::thread::JoinHandle;
 
 /// The file's first and last 8 bytes.
 pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
@@ -77,6 +90,130 @@ enum Compressor {
     Lz4(u32),
 }
 
+impl Compressor {
+    fn new(codec: Codec) -> io::Result<Self> {
+        Ok(match codec {
+            Codec::None => Compressor::None,
+            Codec::Zstd(level) => Compressor::Zstd(Box::new(zstd::bulk::Compressor::new(level)?)),
+            Codec::Lz4(level) => Compressor::Lz4(level),
+        })
+    }
+
+    /// Compresses `raw[head..]` into `out` after `head` bytes left for the chunk
+    /// record's header. `Compressor::None` is never asked (its chunk is its own output).
+    fn compress(&mut self, raw: &[u8], head: usize, mut out: Vec<u8>) -> io::Result<Vec<u8>> {
+        match self {
+            Compressor::None => {
+                out.clear();
+                out.extend_from_slice(raw);
+                Ok(out)
+            }
+            Compressor::Zstd(z) => {
+                let bound = zstd::zstd_safe::compress_bound(raw.len() - head);
+                out.resize(head + bound, 0);
+                let n = z.compress_to_buffer(&raw[head..], &mut out[head..])?;
+                out.truncate(head + n);
+                Ok(out)
+            }
+            Compressor::Lz4(level) => {
+                out.clear();
+                out.resize(head, 0);
+                let mut enc = lz4::EncoderBuilder::new()
+                    .level(*level)
+                    .block_checksum(lz4::liblz4::BlockChecksum::NoBlockChecksum)
+                    .build(out)?;
+                enc.write_all(&raw[head..])?;
+                let (out, r) = enc.finish();
+                r?;
+                Ok(out)
+            }
+        }
+    }
+}
+
+/// A chunk for the compressor thread: its bytes (records after `head` bytes of room),
+/// and a buffer for the output.
+struct Job {
+    raw: Vec<u8>,
+    head: usize,
+    out: Vec<u8>,
+}
+
+/// A compressed chunk back from the thread: the raw buffer for reuse, the output (room
+/// for the header, then the compressed records) and the records' CRC-32.
+struct Done {
+    raw: Vec<u8>,
+    out: io::Result<Vec<u8>>,
+    crc: crc32fast::Hasher,
+}
+
+/// The compressor's thread: one chunk in, one out, in order.
+struct CompressorThread {
+    jobs: Option<SyncSender<Job>>,
+    done: Receiver<Done>,
+    handle: Option<JoinHandle<()>>,
+}
+
+impl CompressorThread {
+    fn spawn(codec: Codec) -> io::Result<Self> {
+        let mut c = Compressor::new(codec)?;
+        let (jobs, inbox) = sync_channel::<Job>(1);
+        let (outbox, done) = sync_channel::<Done>(1);
+        let handle = std::thread::Builder::new()
+            .name("mcap-compress".into())
+            .spawn(move || {
+                for Job { raw, head, out } in inbox {
+                    let mut crc = crc32fast::Hasher::new();
+                    crc.update(&raw[head..]);
+                    let out = c.compress(&raw, head, out);
+                    if outbox.send(Done { raw, out, crc }).is_err() {
+                        break;
+                    }
+                }
+            })?;
+        Ok(CompressorThread {
+            jobs: Some(jobs),
+            done,
+            handle: Some(handle),
+        })
+    }
+}
+
+impl Drop for CompressorThread {
+    fn drop(&mut self) {
+        // The thread ends when its inbox closes; a chunk it is on is dropped with it.
+        self.jobs = None;
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+/// What a sealed chunk's record and indexes need besides its bytes.
+struct Sealed {
+    start_ns: u64,
+    end_ns: u64,
+    uncompressed_size: u64,
+    /// Per channel id: the chunk's Message Index entries (log time, offset), encoded.
+    index: Vec<Vec<u8>>,
+}
+
+impl Sealed {
+    /// The most the chunk can take in the file: its record (zstd's and lz4's bounds are
+    /// below n + n/128 + 1 KiB) and its Message Indexes.
+    fn written_bound(&self, head: usize) -> u64 {
+        let n = self.uncompressed_size;
+        let index: usize = self.index.iter().map(|e| 15 + e.len()).sum();
+        head as u64 + n + n / 128 + 1024 + index as u64
+    }
+}
+
+/// Whether chunks get their own compressor thread: only with a codec, and only where
+/// this process may run on a second core (the thread would otherwise only add switches).
+fn compressor_thread_wanted(codec: Codec) -> bool {
+    codec != Codec::None && std::thread::available_parallelism().is_ok_and(|n| n.get() > 1)
+}
+
 /// An MCAP file being written to `W` (see the module's documentation).
 pub struct McapOut<W: Write> {
     out: W,
@@ -97,6 +234,12 @@ pub struct McapOut<W: Write> {
     index: Vec<Vec<u8>>,
     /// A compressed chunk record and its indexes, assembled for one write.
     compressed: Vec<u8>,
+    /// The compressor's thread (see the module's documentation), the chunk it has, and
+    /// the buffers that come back from it for the next chunks.
+    thread: Option<CompressorThread>,
+    in_flight: Option<Sealed>,
+    spare_chunk: Vec<u8>,
+    spare_index: Vec<Vec<u8>>,
     /// The summary so far, encoded: Schema records, Channel records, Chunk Indexes,
     /// Metadata Indexes.
     schemas: Vec<u8>,
@@ -163,10 +306,29 @@ impl<W: Write> McapOut<W> {
         codec: Codec,
         chunk_bytes: usize,
     ) -> io::Result<Self> {
-        let compressor = match codec {
-            Codec::None => Compressor::None,
-            Codec::Zstd(level) => Compressor::Zstd(Box::new(zstd::bulk::Compressor::new(level)?)),
-            Codec::Lz4(level) => Compressor::Lz4(level),
+        let threaded = compressor_thread_wanted(codec);
+        Self::with_thread(out, profile, library, codec, chunk_bytes, threaded)
+    }
+
+    /// [`Self::new`] with the compressor's thread chosen by the caller (`threaded`; no
+    /// thread for `Codec::None`, and none if one cannot be started).
+    pub fn with_thread(
+        out: W,
+        profile: &str,
+        library: &str,
+        codec: Codec,
+        chunk_bytes: usize,
+        threaded: bool,
+    ) -> io::Result<Self> {
+        let thread = if threaded && codec != Codec::None {
+            CompressorThread::spawn(codec).ok()
+        } else {
+            None
+        };
+        let compressor = if thread.is_some() {
+            Compressor::None
+        } else {
+            Compressor::new(codec)?
         };
         let mut w = McapOut {
             out,
@@ -180,6 +342,10 @@ impl<W: Write> McapOut<W> {
             chunk_times: None,
             index: Vec::new(),
             compressed: Vec::new(),
+            thread,
+            in_flight: None,
+            spare_chunk: Vec::new(),
+            spare_index: Vec::new(),
             schemas: Vec::new(),
             channels: Vec::new(),
             chunk_indexes: Vec::new(),
@@ -203,8 +369,10 @@ impl<W: Write> McapOut<W> {
         Ok(w)
     }
 
-    /// Gives `bytes` to the file in one write, counted and checksummed.
+    /// Gives `bytes` to the file in one write, counted and checksummed; a chunk the
+    /// compressor's thread has goes first, so records keep their order.
     fn emit(&mut self, bytes: &[u8]) -> io::Result<()> {
+        self.complete_in_flight()?;
         let mut crc = crc32fast::Hasher::new();
         crc.update(bytes);
         self.emit_checked(bytes, &crc)
@@ -342,6 +510,8 @@ impl<W: Write> McapOut<W> {
             put_str(b, name);
             put_map(b, entries);
         });
+        // The chunk the compressor's thread has goes first: the record's offset is after it.
+        self.complete_in_flight()?;
         let offset = self.pos;
         self.emit(&b)?;
         self.metadata_count += 1;
@@ -353,43 +523,108 @@ impl<W: Write> McapOut<W> {
         Ok(())
     }
 
-    /// Compresses and writes the open chunk and its Message Indexes (one write), and
-    /// keeps its Chunk Index for the summary. The chunk record's header is filled in the
-    /// room left before the records (no copy of the records); the data section's CRC
-    /// takes the records' CRC over (`combine`) rather than a second pass.
+    /// Seals the open chunk: compressed and written here, or handed to the compressor's
+    /// thread (after the chunk it had is written).
     fn finish_chunk(&mut self) -> io::Result<()> {
-        let Some((start_ns, end_ns)) = self.chunk_times else {
+        let Some((start_ns, end_ns)) = self.chunk_times.take() else {
             return Ok(());
         };
+        if self.failed || self.finished {
+            return Err(failed_before());
+        }
         let head = self.head;
-        let uncompressed_size = (self.chunk.len() - head) as u64;
+        // The open chunk's indexes go with it; the spare set (cleared) takes their place.
+        let channels = self.index.len();
+        let index = std::mem::replace(&mut self.index, std::mem::take(&mut self.spare_index));
+        self.index.resize_with(channels, Vec::new);
+        let sealed = Sealed {
+            start_ns,
+            end_ns,
+            uncompressed_size: (self.chunk.len() - head) as u64,
+            index,
+        };
+        if self.thread.is_some() {
+            self.complete_in_flight()?;
+            let mut next = std::mem::take(&mut self.spare_chunk);
+            next.clear();
+            next.reserve(self.chunk_bytes + 4096);
+            next.resize(head, 0);
+            let raw = std::mem::replace(&mut self.chunk, next);
+            let out = std::mem::take(&mut self.compressed);
+            let sent = self
+                .thread
+                .as_ref()
+                .and_then(|t| t.jobs.as_ref())
+                .map(|j| j.send(Job { raw, head, out }));
+            if !matches!(sent, Some(Ok(()))) {
+                self.failed = true;
+                return Err(io::Error::other("the chunk compressor's thread has ended"));
+            }
+            self.in_flight = Some(sealed);
+            return Ok(());
+        }
         let mut records_crc = crc32fast::Hasher::new();
         records_crc.update(&self.chunk[head..]);
-        let uncompressed_crc = records_crc.clone().finalize();
         let mut out = match &mut self.compressor {
             Compressor::None => std::mem::take(&mut self.chunk),
-            Compressor::Zstd(z) => {
-                let mut out = std::mem::take(&mut self.compressed);
-                let bound = zstd::zstd_safe::compress_bound(self.chunk.len() - head);
-                out.resize(head + bound, 0);
-                let n = z.compress_to_buffer(&self.chunk[head..], &mut out[head..])?;
-                out.truncate(head + n);
-                out
+            c => c.compress(&self.chunk, head, std::mem::take(&mut self.compressed))?,
+        };
+        let r = self.write_chunk(sealed, &mut out, &records_crc);
+        out.truncate(head);
+        match self.codec {
+            Codec::None => self.chunk = out,
+            _ => {
+                self.compressed = out;
+                self.chunk.truncate(head);
             }
-            Compressor::Lz4(level) => {
-                let mut out = std::mem::take(&mut self.compressed);
-                out.clear();
-                out.resize(head, 0);
-                let mut enc = lz4::EncoderBuilder::new()
-                    .level(*level)
-                    .block_checksum(lz4::liblz4::BlockChecksum::NoBlockChecksum)
-                    .build(out)?;
-                enc.write_all(&self.chunk[head..])?;
-                let (out, r) = enc.finish();
-                r?;
-                out
+        }
+        r
+    }
+
+    /// Waits for the chunk the compressor's thread has, if any, and writes it.
+    fn complete_in_flight(&mut self) -> io::Result<()> {
+        let Some(sealed) = self.in_flight.take() else {
+            return Ok(());
+        };
+        let done = self.thread.as_ref().and_then(|t| t.done.recv().ok());
+        let Some(Done { raw, out, crc }) = done else {
+            self.failed = true;
+            return Err(io::Error::other("the chunk compressor's thread has ended"));
+        };
+        self.spare_chunk = raw;
+        let mut out = match out {
+            Ok(o) => o,
+            Err(e) => {
+                self.failed = true;
+                return Err(e);
             }
         };
+        let r = self.write_chunk(sealed, &mut out, &crc);
+        out.truncate(self.head);
+        self.compressed = out;
+        r
+    }
+
+    /// Writes a sealed chunk: `out` holds room for the chunk record's header, then its
+    /// records (compressed, or as they are); `records_crc` is theirs uncompressed. The
+    /// header is filled in the room left (no copy of the records), the Message Indexes
+    /// are appended, all of it goes in one write, and the Chunk Index is kept for the
+    /// summary. The data section's CRC takes the records' CRC over (`combine`) rather
+    /// than a second pass when they are not compressed.
+    fn write_chunk(
+        &mut self,
+        s: Sealed,
+        out: &mut Vec<u8>,
+        records_crc: &crc32fast::Hasher,
+    ) -> io::Result<()> {
+        let head = self.head;
+        let Sealed {
+            start_ns,
+            end_ns,
+            uncompressed_size,
+            mut index,
+        } = s;
+        let uncompressed_crc = records_crc.clone().finalize();
         let compressed_size = (out.len() - head) as u64;
         let compression = self.codec.name();
         let mut h = Vec::with_capacity(head);
@@ -406,43 +641,35 @@ impl<W: Write> McapOut<W> {
         let chunk_start = self.pos;
         let chunk_length = out.len() as u64;
         let mut offsets: Vec<(u16, u64)> = Vec::new();
-        for (id, entries) in self.index.iter_mut().enumerate() {
+        for (id, entries) in index.iter_mut().enumerate() {
             if entries.is_empty() {
                 continue;
             }
             offsets.push((id as u16, chunk_start + out.len() as u64));
-            record(&mut out, op::MESSAGE_INDEX, |b| {
+            record(out, op::MESSAGE_INDEX, |b| {
                 put_u16(b, id as u16);
                 put_u32(b, entries.len() as u32);
                 b.extend_from_slice(entries);
             });
             entries.clear();
         }
+        self.spare_index = index;
         let index_length = out.len() as u64 - chunk_length;
         let crc = match self.codec {
             Codec::None => {
                 let mut c = crc32fast::Hasher::new();
                 c.update(&out[..head]);
-                c.combine(&records_crc);
+                c.combine(records_crc);
                 c.update(&out[chunk_length as usize..]);
                 c
             }
             _ => {
                 let mut c = crc32fast::Hasher::new();
-                c.update(&out);
+                c.update(out);
                 c
             }
         };
-        let r = self.emit_checked(&out, &crc);
-        out.truncate(head);
-        match self.codec {
-            Codec::None => self.chunk = out,
-            _ => {
-                self.compressed = out;
-                self.chunk.truncate(head);
-            }
-        }
-        r?;
+        self.emit_checked(out, &crc)?;
         record(&mut self.chunk_indexes, op::CHUNK_INDEX, |c| {
             put_u64(c, start_ns);
             put_u64(c, end_ns);
@@ -463,7 +690,6 @@ impl<W: Write> McapOut<W> {
             None => (start_ns, end_ns),
             Some((a, b)) => (a.min(start_ns), b.max(end_ns)),
         });
-        self.chunk_times = None;
         Ok(())
     }
 
@@ -474,6 +700,7 @@ impl<W: Write> McapOut<W> {
             return Ok(());
         }
         self.finish_chunk()?;
+        self.complete_in_flight()?;
         let mut b = Vec::new();
         let data_crc = self.data_crc.clone().finalize();
         record(&mut b, op::DATA_END, |b| put_u32(b, data_crc));
@@ -539,9 +766,22 @@ impl<W: Write> McapOut<W> {
         self.out.flush()
     }
 
-    /// The file's bytes so far (what a split bag's size limit is held to).
+    /// The file's bytes written so far (without a chunk the compressor's thread has).
     pub fn position(&self) -> u64 {
         self.pos
+    }
+
+    /// Whether the file has reached `limit` bytes (a split bag's size limit), the chunk
+    /// the compressor's thread has counted: while that chunk could take the file to the
+    /// limit, this waits for it and writes it, so the answer, and the split, are what
+    /// they are without the thread.
+    pub fn reached(&mut self, limit: u64) -> io::Result<bool> {
+        if let Some(s) = &self.in_flight {
+            if self.pos + s.written_bound(self.head) >= limit {
+                self.complete_in_flight()?;
+            }
+        }
+        Ok(self.pos >= limit)
     }
 
     /// The underlying writer (after [`Self::finish`], a complete file).
@@ -561,8 +801,9 @@ mod tests {
     /// A file of three channels and several chunks, read back by the mcap crate's reader
     /// (an independent implementation): every message, in order, with its channel,
     /// times and bytes; the summary's statistics, chunk indexes and metadata.
-    fn roundtrip(codec: Codec) {
-        let mut w = McapOut::new(Vec::new(), "ros2", "test", codec, 4096).unwrap();
+    fn roundtrip(codec: Codec, threaded: bool) {
+        let mut w =
+            McapOut::with_thread(Vec::new(), "ros2", "test", codec, 4096, threaded).unwrap();
         let s = w.add_schema("a/msg/A", "ros2msg", b"int32 x").unwrap();
         assert_eq!(w.add_schema("a/msg/A", "ros2msg", b"int32 x").unwrap(), s);
         let ids: Vec<u16> = ["/a", "/b", "/c"]
@@ -634,9 +875,58 @@ mod tests {
 
     #[test]
     fn files_read_back_by_the_mcap_crate_uncompressed_zstd_and_lz4() {
-        roundtrip(Codec::None);
-        roundtrip(Codec::Zstd(1));
-        roundtrip(Codec::Lz4(0));
+        for threaded in [false, true] {
+            roundtrip(Codec::None, threaded);
+            roundtrip(Codec::Zstd(1), threaded);
+            roundtrip(Codec::Lz4(0), threaded);
+        }
+    }
+
+    /// Messages of varied bytes (they compress, but not to nothing), a metadata record
+    /// between chunks, and the size limit asked after every message as a split bag does:
+    /// the file and every answer of `reached`.
+    fn written(codec: Codec, threaded: bool, limit: u64) -> (Vec<u8>, Vec<bool>) {
+        let mut w = McapOut::with_thread(Vec::new(), "ros2", "t", codec, 2048, threaded).unwrap();
+        assert_eq!(w.thread.is_some(), threaded && codec != Codec::None);
+        let s = w.add_schema("a/msg/A", "ros2msg", b"int32 x").unwrap();
+        let a = w.add_channel(s, "/a", "cdr", &meta()).unwrap();
+        let mut answers = Vec::new();
+        let mut x = 1u32;
+        for i in 0..3000u32 {
+            if i == 1500 {
+                w.write_metadata("middle", &meta()).unwrap();
+            }
+            if i == 2000 {
+                // A channel declared late, while a chunk may be with the thread.
+                w.add_channel(s, "/late", "cdr", &meta()).unwrap();
+            }
+            let data: Vec<u8> = (0..40)
+                .map(|_| {
+                    x = x.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+                    (x >> 27) as u8
+                })
+                .collect();
+            let ch = if i >= 2000 && i % 2 == 0 { a + 1 } else { a };
+            w.write_message(ch, i, u64::from(i), u64::from(i), &data)
+                .unwrap();
+            answers.push(w.reached(limit).unwrap());
+        }
+        w.finish().unwrap();
+        (w.into_inner(), answers)
+    }
+
+    /// The compressor's thread changes no byte of the file and no answer of the size
+    /// limit (so a split bag splits at the same message), for both codecs.
+    #[test]
+    fn the_compressor_thread_writes_the_same_file() {
+        for codec in [Codec::Zstd(1), Codec::Lz4(0)] {
+            let (inline, at) = written(codec, false, 60_000);
+            let (threaded, at_t) = written(codec, true, 60_000);
+            assert!(at.contains(&true) && at.contains(&false), "{codec:?}");
+            assert_eq!(at, at_t, "{codec:?}: the limit's answers");
+            assert!(inline == threaded, "{codec:?}: the files differ");
+            mcap::Summary::read(&threaded).unwrap().unwrap();
+        }
     }
 
     #[test]
@@ -665,14 +955,19 @@ mod tests {
                 Ok(())
             }
         }
-        let mut w = McapOut::new(Full(1000), "ros2", "t", Codec::None, 256).unwrap();
-        let s = w.add_schema("a/msg/A", "ros2msg", b"").unwrap();
-        let c = w.add_channel(s, "/a", "cdr", &meta()).unwrap();
-        let e = (0..100)
-            .find_map(|i| w.write_message(c, i, 0, 0, &[0; 64]).err())
-            .unwrap();
-        assert!(e.to_string().contains("disk full"), "{e}");
-        let e = w.finish().unwrap_err();
-        assert!(e.to_string().contains("earlier write"), "{e}");
+        for (codec, threaded) in [(Codec::None, false), (Codec::Zstd(1), true)] {
+            let mut w =
+                McapOut::with_thread(Full(1000), "ros2", "t", codec, 256, threaded).unwrap();
+            let s = w.add_schema("a/msg/A", "ros2msg", b"").unwrap();
+            let c = w.add_channel(s, "/a", "cdr", &meta()).unwrap();
+            // Bytes that do not compress away, so the disk fills either way.
+            let data: Vec<u8> = (0..64u32).map(|i| (i * 151 % 251) as u8).collect();
+            let e = (0..1000)
+                .find_map(|i| w.write_message(c, i, 0, 0, &data).err())
+                .unwrap();
+            assert!(e.to_string().contains("disk full"), "{codec:?}: {e}");
+            let e = w.finish().unwrap_err();
+            assert!(e.to_string().contains("earlier write"), "{codec:?}: {e}");
+        }
     }
 }

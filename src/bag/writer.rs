@@ -357,14 +357,22 @@ impl BagWriter {
     }
 
     /// Whether a message received at `log_time_ns` starts the next file.
-    fn full(&self, log_time_ns: u64) -> bool {
+    fn full(&mut self, log_time_ns: u64) -> Result<bool, BagError> {
         let Some(first) = self.current.first_ns else {
-            return false;
+            return Ok(false);
         };
         let s = self.split;
-        let written = self.writer.as_ref().map_or(0, |w| w.position());
-        (s.max_bytes > 0 && written >= s.max_bytes)
-            || (s.max_duration_ns > 0 && log_time_ns.saturating_sub(first) >= s.max_duration_ns)
+        if s.max_duration_ns > 0 && log_time_ns.saturating_sub(first) >= s.max_duration_ns {
+            return Ok(true);
+        }
+        if s.max_bytes == 0 {
+            return Ok(false);
+        }
+        let r = self
+            .writer
+            .as_mut()
+            .map_or(Ok(false), |w| w.reached(s.max_bytes));
+        r.map_err(|e| self.write_err(e))
     }
 
     /// Ends this file and goes on in the next, declaring every topic and writing every
@@ -547,7 +555,7 @@ impl BagWriter {
         log_time_ns: u64,
         publish_time_ns: u64,
     ) -> Result<(), BagError> {
-        if self.split.active() && self.full(log_time_ns) {
+        if self.split.active() && self.full(log_time_ns)? {
             self.next_file()?;
         }
         let info = &mut self.topics[ch.0];
