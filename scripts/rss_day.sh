@@ -75,9 +75,11 @@ print(f"| 2 h, one file | {wsize / 1e9:.2f} GB | {wref:.1f} MiB | - / {whi:.1f} 
 ok = max(abs(hi - ref), abs(ref - lo)) <= 2.0
 print(f"\nTarget: within 2 MiB of the value after the first minute: "
       f"{'met' if ok else 'MISSED'} ({max(abs(hi - ref), abs(ref - lo)):.2f} MiB).")
-print("Without splitting, the mcap crate keeps one chunk index per 256 KiB chunk (about")
-print("550 bytes each) until the file's summary is written, so a single file's RSS grows")
-print("with its length; a split bag frees them at each file's end.")
+print("Without splitting, the writer keeps each chunk's index (77 bytes plus 10 per channel")
+print("in it, `bag/mcap_out.rs`) until the file's summary is written, so a single file's RSS")
+print("may grow with its length (the mcap crate's writer kept about 550 bytes per chunk); a")
+print("split bag frees them at each file's end. A split bag hands its compressor thread from")
+print("one file to the next (session 19: one thread per file had swung the RSS by 1.9 MiB).")
 
 # The SVG: RSS (MiB) against data time (h), both recordings.
 W, H, L, B = 720, 360, 60, 40

@@ -147,8 +147,11 @@ struct Done {
     crc: crc32fast::Hasher,
 }
 
-/// The compressor's thread: one chunk in, one out, in order.
-struct CompressorThread {
+/// The compressor's thread: one chunk in, one out, in order. A split bag hands it from
+/// one file to the next ([`McapOut::take_compressor`]), so a day of recording starts it
+/// once, not once per file.
+pub struct CompressorThread {
+    codec: Codec,
     jobs: Option<SyncSender<Job>>,
     done: Receiver<Done>,
     handle: Option<JoinHandle<()>>,
@@ -172,6 +175,7 @@ impl CompressorThread {
                 }
             })?;
         Ok(CompressorThread {
+            codec,
             jobs: Some(jobs),
             done,
             handle: Some(handle),
@@ -325,6 +329,35 @@ impl<W: Write> McapOut<W> {
         } else {
             None
         };
+        Self::build(out, profile, library, codec, chunk_bytes, thread)
+    }
+
+    /// [`Self::new`] for the next file of a split bag: with the previous file's
+    /// compressor thread if it had one for this codec, else as `new` decides.
+    pub fn with_compressor(
+        out: W,
+        profile: &str,
+        library: &str,
+        codec: Codec,
+        chunk_bytes: usize,
+        thread: Option<CompressorThread>,
+    ) -> io::Result<Self> {
+        match thread {
+            Some(t) if t.codec == codec => {
+                Self::build(out, profile, library, codec, chunk_bytes, Some(t))
+            }
+            _ => Self::new(out, profile, library, codec, chunk_bytes),
+        }
+    }
+
+    fn build(
+        out: W,
+        profile: &str,
+        library: &str,
+        codec: Codec,
+        chunk_bytes: usize,
+        thread: Option<CompressorThread>,
+    ) -> io::Result<Self> {
         let compressor = if thread.is_some() {
             Compressor::None
         } else {
@@ -784,6 +817,16 @@ impl<W: Write> McapOut<W> {
         Ok(self.pos >= limit)
     }
 
+    /// The compressor's thread, for the next file ([`Self::with_compressor`]); only
+    /// after [`Self::finish`] (before it, the file still needs it).
+    pub fn take_compressor(&mut self) -> Option<CompressorThread> {
+        if self.finished {
+            self.thread.take()
+        } else {
+            None
+        }
+    }
+
     /// The underlying writer (after [`Self::finish`], a complete file).
     pub fn into_inner(self) -> W {
         self.out
@@ -936,6 +979,51 @@ mod tests {
         assert!(e.to_string().contains("not added"), "{e}");
         let e = w.add_channel(3, "/x", "cdr", &meta()).unwrap_err();
         assert!(e.to_string().contains("schema 3"), "{e}");
+    }
+
+    /// A split bag's next file takes the finished file's compressor thread (not before
+    /// the file is finished), and writes what a fresh writer writes.
+    #[test]
+    fn the_next_file_takes_the_compressor_thread_on() {
+        let fill = |w: &mut McapOut<Vec<u8>>| {
+            let s = w.add_schema("a/msg/A", "ros2msg", b"int32 x").unwrap();
+            let a = w.add_channel(s, "/a", "cdr", &meta()).unwrap();
+            for i in 0..2000u32 {
+                let data: Vec<u8> = (0..40).map(|k| (i * 7 + k) as u8).collect();
+                w.write_message(a, i, u64::from(i), u64::from(i), &data)
+                    .unwrap();
+            }
+            w.finish().unwrap();
+        };
+        let codec = Codec::Zstd(1);
+        let mut first = McapOut::with_thread(Vec::new(), "ros2", "t", codec, 2048, true).unwrap();
+        let s = first.add_schema("a/msg/A", "ros2msg", b"").unwrap();
+        first.add_channel(s, "/a", "cdr", &meta()).unwrap();
+        assert!(
+            first.take_compressor().is_none(),
+            "taken before the file ends"
+        );
+        first.finish().unwrap();
+        let thread = first.take_compressor();
+        assert!(thread.is_some());
+        let mut next =
+            McapOut::with_compressor(Vec::new(), "ros2", "t", codec, 2048, thread).unwrap();
+        assert!(next.thread.is_some());
+        fill(&mut next);
+        let mut fresh = McapOut::with_thread(Vec::new(), "ros2", "t", codec, 2048, false).unwrap();
+        fill(&mut fresh);
+        assert!(next.into_inner() == fresh.into_inner(), "the files differ");
+        // A thread for another codec is not taken on.
+        let mut lz =
+            McapOut::with_thread(Vec::new(), "ros2", "t", Codec::Lz4(0), 2048, true).unwrap();
+        lz.finish().unwrap();
+        let other =
+            McapOut::with_compressor(Vec::new(), "ros2", "t", codec, 2048, lz.take_compressor())
+                .unwrap();
+        assert_eq!(
+            other.thread.as_ref().map(|t| t.codec),
+            other.thread.as_ref().map(|_| codec)
+        );
     }
 
     /// A writer whose output fails: the error comes back, and every later write is

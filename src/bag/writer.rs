@@ -16,7 +16,7 @@
 //!
 //! The MCAP records are ours (`mcap_out.rs`; why there).
 
-use super::mcap_out::{Codec, McapOut};
+use super::mcap_out::{Codec, CompressorThread, McapOut};
 use crate::iface::cdr::CdrEncode;
 use crate::iface::schema::RosType;
 use std::collections::BTreeMap;
@@ -224,6 +224,8 @@ pub struct BagWriter {
     /// Bag directory (rosbag2 layout) when not a plain file, and its name.
     dir: Option<(PathBuf, String)>,
     writer: Option<McapOut<File>>,
+    /// A finished file's compressor thread, for the next file of a split bag.
+    compressor: Option<CompressorThread>,
     compression: Compression,
     split: Split,
     topics: Vec<TopicInfo>,
@@ -282,6 +284,7 @@ impl BagWriter {
             file,
             dir,
             writer: None,
+            compressor: None,
             compression,
             split,
             topics: Vec::new(),
@@ -299,18 +302,19 @@ impl BagWriter {
     /// Creates `self.file` and starts its MCAP stream. The file is not buffered: each
     /// chunk is assembled in memory and written with one write, so a killed recording
     /// ends on a whole chunk.
-    fn open_file(&self) -> Result<McapOut<File>, BagError> {
+    fn open_file(&mut self) -> Result<McapOut<File>, BagError> {
         let file = &self.file;
         let f = File::create(file).map_err(|source| BagError::Create {
             file: file.clone(),
             source,
         })?;
-        McapOut::new(
+        McapOut::with_compressor(
             f,
             "ros2",
             concat!("trifuse ", env!("CARGO_PKG_VERSION")),
             self.compression.codec(),
             CHUNK_BYTES,
+            self.compressor.take(),
         )
         .map_err(|e| self.write_err(e))
     }
@@ -322,6 +326,8 @@ impl BagWriter {
             return Ok(());
         };
         w.finish().map_err(|e| self.write_err(e))?;
+        // The compressor's thread goes on to the next file of a split bag.
+        self.compressor = w.take_compressor();
         let f = w.into_inner();
         if in_background {
             let handle = std::thread::Builder::new()
