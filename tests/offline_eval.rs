@@ -534,3 +534,55 @@ fn gaps_are_bridged_in_eval() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A gap that loses the state in fast motion (BROAD 15, the board translated fast and
+/// turning at 100 to 250 deg/s; 1 s of rows removed at 55 s and at 85 s): the restart
+/// takes its tilt from one force sample with the translation's acceleration in it. It
+/// must recover from the force that follows (`kalman::LP_TURN_TAUS`,
+/// `Kalman::restart_at_yaw`). Before session 20 the low-pass kept the samples turned by
+/// the wrong start and held the tilt there: 6D inclination 10.8 and 26.9 deg over the
+/// excerpt (9D 16.6 and 28.2; totals 28.0 and 30.8); now 2.8 and 4.7 (9D the same;
+/// totals 10.7 and 13.4). The clean excerpt scores 0.94 (6D) and 1.25 (9D). The heading a 6D restart keeps is not this
+/// test's concern: the rotation the gap hid about the vertical is unknown.
+#[test]
+fn a_restart_in_fast_motion_recovers_its_tilt() {
+    let dir = std::env::temp_dir().join(format!("trifuse-evalrestart-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let lines = trial_lines("15_undisturbed_fast_translation_A.csv.gz");
+    for t0 in [55.0, 85.0] {
+        let kept: Vec<String> = lines[..2]
+            .iter()
+            .cloned()
+            .chain(
+                lines[2..]
+                    .iter()
+                    .filter(|l| {
+                        let t: f64 = l.split(',').next().unwrap().parse().unwrap();
+                        !(t0..t0 + 1.0).contains(&t)
+                    })
+                    .cloned(),
+            )
+            .collect();
+        let p = dir.join(format!("gap_{t0}.csv.gz"));
+        write_trial(&p, &kept);
+        for (six, inc_max, total_max) in [(true, 7.0, 8.0), (false, 7.0, 18.0)] {
+            let args: &[&str] = if six { &["--6d"] } else { &[] };
+            let (ok, j, err) = eval_json(args, &[&p]);
+            assert!(ok, "{err}");
+            let t = &j["trials"][0];
+            assert_eq!(t["gap_restarts"].as_u64(), Some(1), "{t:?}");
+            let inc = t["inclination_deg"].as_f64().unwrap();
+            let total = t["total_deg"].as_f64().unwrap();
+            eprintln!("gap at {t0} s, 6D {six}: inclination {inc:.2} deg, total {total:.2} deg");
+            assert!(
+                inc < inc_max,
+                "gap at {t0} s, 6D {six}: inclination {inc} deg"
+            );
+            assert!(
+                total < total_max,
+                "gap at {t0} s, 6D {six}: total {total} deg"
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -226,6 +226,19 @@ const ACC_RECOVER_S: f64 = 1.0;
 /// body spins (a phone in a running hand, 2 g and 300 deg/s, stayed 42 deg off for the
 /// whole trial, its force always rejected; session 10).
 pub const ACC_NORM_RECOVER_TAUS: f64 = 2.0;
+/// Time, in low-pass time constants, for which the world-frame low-pass of the force
+/// turns with each correction after a restart or a recovery from a tilt the force
+/// proved wrong (session 20). Its samples were turned into the world frame by an
+/// attitude then known to be wrong; left where they are, they pull the estimate after
+/// their own error: a restart during BROAD's fast translation (15, 1 s of rows removed
+/// at 85 s) left the tilt 40 to 70 deg off for 20 s, in 6D too (the trial's score 1.61
+/// deg without the gap, 49.7 with it; 6.4 with the low-pass turned, 3.7 with the start's
+/// tilt variance of `Kalman::restart_at_yaw` as well). After two time constants the
+/// low-pass holds 14 % of them (e^-2), and from then on corrections leave it, as they
+/// do in normal running, where turning it always cost BROAD 9D 1.96 -> 2.16 deg
+/// (session 10). The first start is not a restart: it comes from a standstill window
+/// in the node, and turning there moved the phones' trials both ways (session 20).
+pub const LP_TURN_TAUS: f64 = 2.0;
 
 /// What a measurement update may teach besides the attitude.
 #[derive(Debug, Clone, Copy)]
@@ -268,6 +281,10 @@ struct State {
     /// The heading the next start takes where no field gives one, rad: the one held
     /// before a gap that lost the state (`Fusion::restart_after_gap`), else 0.
     start_yaw_rad: f64,
+    /// Horizontal attitude variance the next start adds to the usual (5 deg)^2, rad^2:
+    /// after a restart in motion, what the acceleration in the one force sample that
+    /// start takes its tilt from may tilt it by ([`Kalman::restart_at_yaw`]).
+    start_tilt_var: f64,
     have_heading: bool,
     /// Mean square heading innovation of the field samples used, rad^2, and the time it
     /// covers, s ([`HEADING_SPREAD_TAU_S`]).
@@ -298,6 +315,9 @@ struct State {
     acc_lp_world: Option<Vector3<f64>>,
     /// Samples in that low-pass since its start (its equal-weight start).
     acc_lp_n: u64,
+    /// Time left during which the low-pass turns with each correction, s
+    /// ([`LP_TURN_TAUS`]).
+    lp_turn_s: f64,
     /// Mean square deviation of the specific force from its world-frame low-pass over
     /// [`FORCE_RMS_TAU_S`], (m/s^2)^2.
     force_dev_ms: f64,
@@ -325,6 +345,7 @@ impl State {
             cov: Cov::identity(),
             initialised: false,
             start_yaw_rad: 0.0,
+            start_tilt_var: 0.0,
             have_heading: false,
             heading_spread_ms: 0.0,
             heading_spread_s: 0.0,
@@ -341,6 +362,7 @@ impl State {
             acc_norm_out_s: 0.0,
             acc_lp_world: None,
             acc_lp_n: 0,
+            lp_turn_s: 0.0,
             force_dev_ms: 0.0,
             force_noise_ms: 0.0,
             w_rad_s: Vector3::zeros(),
@@ -375,9 +397,25 @@ impl Kalman {
 
     /// [`Self::reset`], the next start taking `yaw_rad` as its heading until a field
     /// gives one (`Fusion::restart_after_gap` chooses it).
+    ///
+    /// A restart comes in motion (a gap that lost the state), so the force's spread
+    /// about its low-pass, which describes the motion and not the lost attitude, is
+    /// kept: it tells how far the one force sample the next start takes its tilt from
+    /// may be off. An acceleration of mean square `a2` (the vector, beyond the sensor's
+    /// noise at rest) tilts the measured vertical by `a2 / (3 g^2)` per horizontal axis
+    /// (isotropic, small angles), which the start adds to its tilt variance; a
+    /// confident start from a sample 40 deg off gated out the force that would have
+    /// corrected it (BROAD 15, a restart at 85 s: 9D 12.7 -> 10.2 deg, 6D 6.4 -> 3.7, on
+    /// top of [`LP_TURN_TAUS`]). The low-pass then turns with the corrections.
     pub fn restart_at_yaw(&mut self, yaw_rad: f64) {
+        let (dev, noise) = (self.state.force_dev_ms, self.state.force_noise_ms);
         self.reset();
-        self.state.start_yaw_rad = yaw_rad;
+        let s = &mut self.state;
+        s.start_yaw_rad = yaw_rad;
+        s.force_dev_ms = dev;
+        s.force_noise_ms = noise;
+        s.start_tilt_var = (dev - noise).max(0.0) / (3.0 * G * G);
+        s.lp_turn_s = LP_TURN_TAUS * self.p.acc_lowpass_tau_s;
     }
 
     /// True once a field has given the heading (9D); false in 6D.
@@ -409,6 +447,15 @@ impl Kalman {
         s.acc_lp_world = None;
         s.acc_lp_n = 0;
         self.init_cov();
+        let v = std::mem::take(&mut self.state.start_tilt_var);
+        if v > 0.0 {
+            // Horizontal only (I - h h^T, h the vertical in the body frame): the
+            // heading keeps the small variance `init_cov` gives it.
+            let h = self.state.q.inverse_transform_vector(&Vector3::z());
+            let mut a: Matrix3<f64> = self.state.cov.fixed_view::<3, 3>(0, 0).into();
+            a += (Matrix3::identity() - h * h.transpose()) * v;
+            self.state.cov.fixed_view_mut::<3, 3>(0, 0).copy_from(&a);
+        }
         if let Some(m) = mag {
             let (n, sd) = self.norm_sin_dip(m);
             self.state.mag_gate.set_reference(n, sd);
@@ -428,9 +475,10 @@ impl Kalman {
         // known to be wrong, and left where it is it would drag the estimate after its
         // own error (the running phone's trial, 6D: 43 deg with its force always
         // rejected, 55 with the force used but the low-pass left, 13 with both).
+        // So it does for a while after a restart or a recovery ([`LP_TURN_TAUS`]).
         // Otherwise it stays, as tuned since session 2 (turned always: BROAD 9D 1.96 ->
-        // 2.16 deg, the phones 6D better by up to 1.2 deg; left for a later session).
-        if s.acc_norm_out_s >= self.p.acc_norm_recover_s() {
+        // 2.16 deg, the phones 6D better by up to 1.2 deg).
+        if s.acc_norm_out_s >= self.p.acc_norm_recover_s() || s.lp_turn_s > 0.0 {
             if let Some(lp) = s.acc_lp_world.as_mut() {
                 *lp = s.q * q_old.inverse_transform_vector(lp);
             }
@@ -451,6 +499,7 @@ impl Kalman {
             self.initialise(acc, None);
             return;
         }
+        self.state.lp_turn_s = (self.state.lp_turn_s - dt).max(0.0);
         self.predict(gyr, dt);
         self.track_rest(gyr, acc, dt);
         self.state.acc_due_s += dt;
@@ -737,6 +786,7 @@ impl Kalman {
                 s.acc_lp_n = 0;
             }
             let a = resid.norm_squared().max(5f64.to_radians().powi(2));
+            s.lp_turn_s = LP_TURN_TAUS * self.p.acc_lowpass_tau_s;
             s.cov[(0, 0)] += a;
             s.cov[(1, 1)] += a;
             s.acc_gated_s = 0.0;
@@ -1147,6 +1197,56 @@ mod tests {
         k.reset();
         k.update_imu(&Vector3::zeros(), &g, 0.01);
         assert!(k.orientation().unwrap().euler_angles().2.abs() < 1e-9);
+    }
+
+    /// A restart in motion (a gap that lost the state): the next start opens its tilt
+    /// variance by what the force's spread may tilt one sample, not its heading's, and
+    /// its low-pass turns with the corrections for two time constants. (A synthetic
+    /// spin with shaking recovers either way; the failure this prevents is on real data:
+    /// `tests/offline_eval.rs`, `a_restart_in_fast_motion_recovers_its_tilt`.)
+    #[test]
+    fn a_restart_in_motion_starts_with_the_tilt_its_force_allows() {
+        let dt = 1.0 / 200.0;
+        let g = Vector3::new(0.0, 0.0, G);
+        let mut k = Kalman::new(KalmanParams::default());
+        k.initialise(&g, None);
+        // 10 s shaken by 4 m/s^2 rms across gravity, level and still.
+        for i in 0..2000 {
+            let t = f64::from(i) * dt;
+            let a = Vector3::new((7.0 * t).sin(), (5.3 * t).cos(), 0.0) * 4.0 * 2f64.sqrt();
+            k.update_imu(&Vector3::zeros(), &(g + a), dt);
+        }
+        let dev = k.state.force_dev_ms;
+        assert!(dev > 10.0, "mean square deviation {dev}");
+        k.restart_at_yaw(0.3);
+        k.update_imu(&Vector3::zeros(), &g, dt);
+        let p = k.state.cov.fixed_view::<3, 3>(0, 0).clone_owned();
+        let start = 5f64.to_radians().powi(2);
+        let want = start + (dev - k.state.force_noise_ms) / (3.0 * G * G);
+        assert!(
+            (p[(0, 0)] - want).abs() < 1e-3 * want,
+            "{} {want}",
+            p[(0, 0)]
+        );
+        assert!(
+            (p[(1, 1)] - want).abs() < 1e-3 * want,
+            "{} {want}",
+            p[(1, 1)]
+        );
+        assert!(
+            (p[(2, 2)] - start).abs() < 1e-3 * start,
+            "heading {} {start}",
+            p[(2, 2)]
+        );
+        assert!((k.orientation().unwrap().euler_angles().2 - 0.3).abs() < 1e-9);
+        let turn = LP_TURN_TAUS * k.p.acc_lowpass_tau_s;
+        // The sample that started it did not run the filter yet.
+        assert!((k.state.lp_turn_s - turn).abs() < 1e-9);
+        // `~/reset` and the first start: no extra tilt variance, no turning.
+        k.reset();
+        k.update_imu(&Vector3::zeros(), &g, dt);
+        assert!((k.state.cov[(0, 0)] - start).abs() < 1e-3 * start);
+        assert_eq!(k.state.lp_turn_s, 0.0);
     }
 
     /// A level body turning about the vertical at 10 deg/s for 30 s, then a 1 s gap
